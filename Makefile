@@ -1,0 +1,128 @@
+# Orthoglide controller: build, test, demo and benchmarks.
+#
+#   make            build the tools into $(OUT)/bin (og-kin, og-bench)
+#   make test       unit tests, double and float builds, both under ASan + UBSan
+#   make demo       the thesis path computed by the core
+#   make bench      og-bench, JSON figures
+#   make REAL=float build with og_real = float
+#   make V=1        show the commands
+#
+# Dependencies (Debian packages) are installed once by tools/setup-deps.
+
+OUT ?= build
+REAL ?= double
+SAN ?=
+
+ifeq ($(V),1)
+Q :=
+else
+Q := @
+endif
+
+ifeq ($(filter $(REAL),double float),)
+$(error REAL must be double or float, not '$(REAL)')
+endif
+
+# Build directory of this variant; the plain double build's programs go to $(OUT)/bin.
+B := $(OUT)/$(REAL)$(if $(SAN),-san)
+ifeq ($(REAL)$(SAN),double)
+BIN := $(OUT)/bin
+else
+BIN := $(B)/bin
+endif
+
+CFLAGS_WARN := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
+	-Wvla -Wpointer-arith
+CFLAGS_OPT ?= -O2 -g
+CPPFLAGS_REAL := $(if $(filter float,$(REAL)),-DOG_REAL_FLOAT)
+SANFLAGS := $(if $(SAN),-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+CFLAGS := $(CFLAGS_WARN) $(CFLAGS_OPT) $(SANFLAGS) -MD -MP $(CPPFLAGS_REAL) -I.
+# The core must never promote to double silently in the float build.
+CFLAGS_FIRMWARE := $(if $(filter float,$(REAL)),-Wdouble-promotion)
+CFLAGS_HAL := -D_POSIX_C_SOURCE=200809L
+LDFLAGS := $(SANFLAGS)
+INIH_LIBS = $(shell pkg-config --libs inih 2>/dev/null || echo -linih)
+
+STAMP := $(OUT)/.setup-done
+
+FIRMWARE_SRC := $(wildcard firmware/*.c)
+HAL_SRC := $(filter-out hal/linux/cmd_%.c,$(wildcard hal/linux/*.c))
+PROGRAMS := og-kin og-bench
+TEST_SRC := $(wildcard tests/firmware/test_*.c) $(wildcard tests/hal/test_*.c)
+TEST_COMMON := tests/og_test.c
+
+FIRMWARE_OBJ := $(FIRMWARE_SRC:%.c=$(B)/%.o)
+HAL_OBJ := $(HAL_SRC:%.c=$(B)/%.o)
+TEST_BIN := $(TEST_SRC:%.c=$(B)/%)
+LIBCORE := $(B)/libogcore.a
+LIBHAL := $(B)/libog_linux.a
+
+.PHONY: all setup test check demo bench clean format
+.SECONDARY:
+
+all: $(PROGRAMS:%=$(BIN)/%)
+
+setup: $(STAMP)
+
+$(STAMP): tools/setup-deps tools/deps-apt.txt
+	@mkdir -p $(@D)
+	$(Q)./tools/setup-deps
+	@touch $@
+
+$(B)/firmware/%.o: firmware/%.c | $(STAMP)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CC      $@")
+	$(Q)$(CC) $(CFLAGS) $(CFLAGS_FIRMWARE) -c $< -o $@
+
+$(B)/hal/%.o: hal/%.c | $(STAMP)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CC      $@")
+	$(Q)$(CC) $(CFLAGS) $(CFLAGS_HAL) -c $< -o $@
+
+$(B)/tests/%.o: tests/%.c | $(STAMP)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CC      $@")
+	$(Q)$(CC) $(CFLAGS) $(CFLAGS_HAL) -Itests -c $< -o $@
+
+$(LIBCORE): $(FIRMWARE_OBJ)
+	$(Q)rm -f $@ && ar rcs $@ $^
+
+$(LIBHAL): $(HAL_OBJ)
+	$(Q)rm -f $@ && ar rcs $@ $^
+
+$(BIN)/og-%: $(B)/hal/linux/cmd_%.o $(LIBHAL) $(LIBCORE)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
+
+$(B)/tests/%: $(B)/tests/%.o $(B)/tests/og_test.o $(LIBHAL) $(LIBCORE)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) $^ -lcmocka $(INIH_LIBS) -lm -o $@
+
+# Build and run this variant's tests; results are appended to $(OUT)/test-results.txt.
+check: $(TEST_BIN) $(PROGRAMS:%=$(BIN)/%)
+	$(Q)OG_BIN=$(BIN) tests/run-tests $(OUT)/test-results.txt "$(REAL)$(if $(SAN),-san)" $(TEST_BIN)
+
+test: $(STAMP)
+	@rm -f $(OUT)/test-results.txt
+	$(Q)$(MAKE) --no-print-directory REAL=double SAN=1 check
+	$(Q)$(MAKE) --no-print-directory REAL=float SAN=1 check
+	$(Q)tests/run-tests --summary $(OUT)/test-results.txt
+
+demo: $(BIN)/og-kin
+	@mkdir -p $(OUT)/demo
+	$(Q)$(BIN)/og-kin --config config/orthoglide.ini path thesis-circle > $(OUT)/demo/thesis_circle.csv
+	$(Q)$(BIN)/og-kin --config config/orthoglide.ini peaks thesis-circle
+	@echo "thesis path CSV: $(OUT)/demo/thesis_circle.csv ($$(($$(wc -l < $(OUT)/demo/thesis_circle.csv) - 1)) samples)"
+
+bench: $(BIN)/og-bench
+	$(Q)$(BIN)/og-bench --config config/orthoglide.ini | tee $(OUT)/bench.json
+
+format:
+	clang-format -i firmware/*.[ch] hal/linux/*.[ch] tests/*.[ch] tests/*/*.c
+
+clean:
+	rm -rf $(OUT)
+
+-include $(shell find $(OUT) -name '*.d' 2>/dev/null)

@@ -1,0 +1,77 @@
+/* control.h - joint-space computed torque with PID (thesis eq. 5.8-5.11).
+ *
+ *   e = q_d - q,  w = qdd_d + K_p e + K_v (qd_d - qd) + K_i integral(e)
+ *   Gamma = A(q) w + H(q, qd) + Fv qd + Fs s(qd_d)
+ *
+ * Coulomb friction is compensated with the sign of the *desired* velocity (smooth tanh law): the
+ * measured velocity chatters at every reversal. Gains from a triple pole at -omega:
+ * K_v = 3 omega, K_p = 3 omega^2, K_i = omega^3. Each axis saturates at the drive limit; the
+ * integrator stops integrating an axis while it is saturated in the direction of its error
+ * (conditional-integration anti-windup). Saturation lasting longer than the budget, or a
+ * non-finite input, latches a fault: from then on every step returns OG_EFAULT and the one
+ * safe-stop output (hold the position at the fault, damp the velocity, compensate gravity),
+ * until og_ctl_reset.
+ */
+#ifndef OG_CONTROL_H
+#define OG_CONTROL_H
+
+#include <stdbool.h>
+
+#include "dynamics.h"
+#include "machine.h"
+#include "og_error.h"
+
+/* Controller parameters (constant during motion). */
+typedef struct og_ctl_params {
+    og_real kp_s2;            /* K_p, 1/s^2 */
+    og_real kv_s;             /* K_v, 1/s */
+    og_real ki_s3;            /* K_i, 1/s^3 */
+    og_real force_limit_n[3]; /* symmetric saturation per axis */
+    og_real sat_budget_s;     /* continuous saturation allowed before a fault (0: no limit) */
+    og_real hold_omega_rad_s; /* safe stop: hold law bandwidth (K_p = omega^2, K_v = 2 omega) */
+} og_ctl_params;
+
+/* Mutable controller state. Initialise with og_ctl_init. */
+typedef struct og_ctl_state {
+    og_real integral_m_s[3]; /* integral of the joint error */
+    og_real sat_time_s;      /* current continuous saturation time (any axis) */
+    bool faulted;            /* latched fault */
+    int fault_code;          /* OG_E* that latched the fault, OG_OK when none */
+    og_real hold_q_m[3];     /* safe stop: joint position held */
+    og_real last_q_m[3];     /* last finite measured position */
+    bool have_last_q;
+    unsigned long steps;     /* steps taken */
+} og_ctl_state;
+
+/* What one step produced, for logs and supervision. */
+typedef struct og_ctl_output {
+    og_real force_n[3];      /* commanded force after saturation */
+    og_real force_raw_n[3];  /* before saturation */
+    og_real error_m[3];      /* q_d - q */
+    bool saturated[3];
+} og_ctl_output;
+
+/* Parameters from the triple-pole bandwidth omega_rad_s, the drive limit of m and a saturation
+ * budget sat_budget_s. */
+void og_ctl_params_from_omega(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
+                              og_ctl_params *p);
+
+/* Reset s to a fresh, unfaulted controller with zero integral. */
+void og_ctl_init(og_ctl_state *s);
+
+/* Clear a latched fault and the integral (operator reset). */
+void og_ctl_reset(og_ctl_state *s);
+
+/* One servo step of dt_s seconds: desired (q_d, qd_d, qdd_d), measured (q, qd) -> out.
+ * Returns OG_OK; OG_EFAULT when the controller is (or just became) faulted, out then holds the
+ * safe-stop force; s->fault_code says why (OG_EINVAL non-finite input or dt, OG_EFORCE saturation
+ * budget exceeded, or a kinematic code when the measured q has no MGD). */
+int og_ctl_step(const og_machine *m, const og_ctl_params *p, og_ctl_state *s,
+                const og_real q_d_m[3], const og_real qd_d_m_s[3], const og_real qdd_d_m_s2[3],
+                const og_real q_m[3], const og_real qd_m_s[3], og_real dt_s, og_ctl_output *out);
+
+/* Latch a fault from outside the control law (supervisor: heartbeat lost, following error...).
+ * The next steps return OG_EFAULT with the safe-stop output. code is the reason (OG_E*). */
+void og_ctl_fault(og_ctl_state *s, int code);
+
+#endif

@@ -1,0 +1,98 @@
+/* trajectory.h - quintic time law, minimum-time law and the motions built on them (thesis §5.1).
+ *
+ * r(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5, tau = t / t_f in [0, 1]; before 0 the motion is at its
+ * start, after t_f it holds its end. Minimum time of a joint move of D under K_v, K_a (eq. 5.4):
+ * t_f = max(15 |D| / (8 K_v), sqrt(10 |D| / (sqrt(3) K_a))), coordinated on the slowest joint.
+ * Cartesian motions (line, arc) run the time law on their path parameter; their minimum time is
+ * the smallest t_f for which every joint's speed and acceleration stays within the machine limits
+ * along the whole path (joint speed scales as 1/t_f and acceleration as 1/t_f^2 exactly).
+ */
+#ifndef OG_TRAJECTORY_H
+#define OG_TRAJECTORY_H
+
+#include "machine.h"
+#include "og_error.h"
+
+/* Number of samples along a path used for the minimum-time law and the path checks. */
+#define OG_TRAJ_CHECK_SAMPLES 2001
+
+/* Desired state at one instant, Cartesian and joint. */
+typedef struct og_traj_sample {
+    og_real p_m[3];
+    og_real pd_m_s[3];
+    og_real pdd_m_s2[3];
+    og_real q_m[3];
+    og_real qd_m_s[3];
+    og_real qdd_m_s2[3];
+} og_traj_sample;
+
+enum og_traj_kind {
+    OG_TRAJ_JOINT = 1, /* straight line in joint space */
+    OG_TRAJ_LINE = 2,  /* straight line in Cartesian space */
+    OG_TRAJ_ARC = 3,   /* circular arc in Cartesian space */
+};
+
+/* One motion with the quintic time law. Fill it with an og_traj_*_init function. */
+typedef struct og_traj {
+    enum og_traj_kind kind;
+    og_real t_f_s;      /* duration of the motion */
+    og_real q0_m[3];    /* JOINT: start */
+    og_real q1_m[3];    /* JOINT: end */
+    og_real p0_m[3];    /* LINE: start */
+    og_real p1_m[3];    /* LINE: end */
+    og_real centre_m[3]; /* ARC: centre */
+    og_real u[3];        /* ARC: unit vector, angle 0 */
+    og_real v[3];        /* ARC: unit vector orthogonal to u, angle pi/2 */
+    og_real radius_m;    /* ARC: radius */
+    og_real angle0_rad;  /* ARC: start angle */
+    og_real sweep_rad;   /* ARC: signed swept angle */
+} og_traj;
+
+/* The thesis path: three quarters of a circle, quintic law on the angle (DESIGN.md §4). */
+typedef struct og_thesis_circle {
+    og_real centre_m[3];
+    og_real radius_m;
+    og_real angle0_rad;
+    og_real sweep_rad;
+    og_real t_f_s; /* 0: the minimum time under the joint limits */
+} og_thesis_circle;
+
+/* Fill c with the defaults: centre (-0.0669, -0.0669, -0.0669) m, xy-plane, radius 0.15 m,
+ * start angle 0, sweep 3 pi / 2, t_f = 1.5 s. */
+void og_thesis_circle_defaults(og_thesis_circle *c);
+
+/* Quintic law and its derivatives with respect to tau, tau clamped to [0, 1]. r, dr, ddr may be
+ * NULL. */
+void og_traj_quintic(og_real tau, og_real *r, og_real *dr_dtau, og_real *ddr_dtau2);
+
+/* Minimum coordinated time (s) of a joint move by d_m (eq. 5.4) under the machine limits. */
+og_real og_traj_min_time_s(const og_machine *m, const og_real d_m[3]);
+
+/* Joint-space motion q0 -> q1. t_f_s = 0 asks for the minimum time; a given t_f_s shorter than the
+ * minimum is refused. Start and end are checked with og_kin_check_joints and the straight joint
+ * line sampled; fills v (may be NULL) on failure.
+ * Returns OG_OK, OG_EINVAL, OG_EJOINTSPEED or OG_EJOINTACCEL (t_f too short), or a kinematic
+ * check's code. */
+int og_traj_joint_init(const og_machine *m, const og_real q0_m[3], const og_real q1_m[3],
+                       og_real t_f_s, og_traj *t, og_violation *v);
+
+/* Cartesian straight line p0 -> p1, same contract as og_traj_joint_init (poses checked with
+ * og_kin_check_pose at OG_TRAJ_CHECK_SAMPLES points). */
+int og_traj_line_init(const og_machine *m, const og_real p0_m[3], const og_real p1_m[3],
+                      og_real t_f_s, og_traj *t, og_violation *v);
+
+/* Cartesian arc: p(angle) = centre + radius (cos angle u + sin angle v), angle from angle0_rad
+ * to angle0_rad + sweep_rad. u and v are normalised and must be orthogonal. Same contract. */
+int og_traj_arc_init(const og_machine *m, const og_real centre_m[3], const og_real u[3],
+                     const og_real v[3], og_real radius_m, og_real angle0_rad, og_real sweep_rad,
+                     og_real t_f_s, og_traj *t, og_violation *v);
+
+/* The thesis path as an arc in the xy-plane. Same contract. */
+int og_traj_thesis_circle(const og_machine *m, const og_thesis_circle *c, og_traj *t,
+                          og_violation *v);
+
+/* Desired state at time t_s (clamped to [0, t_f]). Returns OG_OK, OG_EINVAL (t_s not finite), or
+ * a kinematic error (cannot happen for a trajectory whose init succeeded). */
+int og_traj_sample_at(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s);
+
+#endif

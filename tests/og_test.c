@@ -1,0 +1,48 @@
+/* og_test.c - shared helpers of the cmocka tests. */
+#include "og_test.h"
+
+#include <math.h>
+#include <stdio.h>
+
+void og_test_assert_near(double actual, double expected, double tol, const char *expr,
+                         const char *file, int line)
+{
+    if (!(fabs(actual - expected) <= tol)) {
+        print_error("%s = %.17g, expected %.17g within %.3g (off by %.3g)\n", expr, actual,
+                    expected, tol, fabs(actual - expected));
+        _fail(file, line);
+    }
+}
+
+void og_test_assert_rel(double actual, double expected, double rel, double floor,
+                        const char *expr, const char *file, int line)
+{
+    double scale = fmax(fabs(expected), floor);
+    if (!(fabs(actual - expected) <= rel * scale)) {
+        print_error("%s = %.17g, expected %.17g within relative %.3g (relative error %.3g)\n",
+                    expr, actual, expected, rel, fabs(actual - expected) / scale);
+        _fail(file, line);
+    }
+}
+
+void og_rng_seed(og_rng *r, uint64_t seed)
+{
+    r->state = seed;
+}
+
+double og_rng_uniform(og_rng *r, double lo, double hi)
+{
+    uint64_t z = (r->state += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+    return lo + (hi - lo) * ((double)(z >> 11) * 0x1.0p-53);
+}
+
+void og_test_random_pose(og_rng *r, const og_machine *m, double margin_m, og_real p_m[3])
+{
+    for (int i = 0; i < 3; i++) {
+        p_m[i] = (og_real)og_rng_uniform(r, (double)m->workspace_min_m[i] + margin_m,
+                                         (double)m->workspace_max_m[i] - margin_m);
+    }
+}

@@ -1,0 +1,48 @@
+/* og_test.h - shared helpers of the cmocka tests: tolerances per build, near-equality asserts,
+ * a deterministic random generator and random workspace points. */
+#ifndef OG_TEST_H
+#define OG_TEST_H
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+
+#include "firmware/machine.h"
+#include "firmware/og_real.h"
+
+/* Tolerance for the double build d, for the float build f. */
+#ifdef OG_REAL_FLOAT
+#define OG_TOL(d, f) (f)
+#else
+#define OG_TOL(d, f) (d)
+#endif
+
+/* Fail the test when |actual - expected| > tol, printing both values and the expression. */
+void og_test_assert_near(double actual, double expected, double tol, const char *expr,
+                         const char *file, int line);
+#define assert_near(actual, expected, tol)                                                      \
+    og_test_assert_near((double)(actual), (double)(expected), (double)(tol), #actual, __FILE__, \
+                        __LINE__)
+
+/* Fail when |actual - expected| > rel * max(|expected|, floor). */
+void og_test_assert_rel(double actual, double expected, double rel, double floor,
+                        const char *expr, const char *file, int line);
+#define assert_rel(actual, expected, rel, floor)                                              \
+    og_test_assert_rel((double)(actual), (double)(expected), (double)(rel), (double)(floor), \
+                       #actual, __FILE__, __LINE__)
+
+/* Deterministic generator (splitmix64) so every run tests the same points. */
+typedef struct og_rng {
+    uint64_t state;
+} og_rng;
+
+void og_rng_seed(og_rng *r, uint64_t seed);
+double og_rng_uniform(og_rng *r, double lo, double hi);
+
+/* A point uniformly drawn in the workspace cube of m, shrunk by margin_m on every side. */
+void og_test_random_pose(og_rng *r, const og_machine *m, double margin_m, og_real p_m[3]);
+
+#endif
