@@ -35,7 +35,8 @@ CFLAGS_WARN := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmis
 	-Wvla -Wpointer-arith
 CFLAGS_OPT ?= -O2 -g
 CPPFLAGS_REAL := $(if $(filter float,$(REAL)),-DOG_REAL_FLOAT)
-SANFLAGS := $(if $(SAN),-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+SANFLAGS := $(if $(SAN),$(SANITIZE))
 CFLAGS := $(CFLAGS_WARN) $(CFLAGS_OPT) $(SANFLAGS) -MD -MP $(CPPFLAGS_REAL) -I.
 # The core must never promote to double silently in the float build.
 CFLAGS_FIRMWARE := $(if $(filter float,$(REAL)),-Wdouble-promotion)
