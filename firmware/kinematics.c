@@ -322,7 +322,7 @@ int og_kin_check_pose(const og_machine *m, const og_real p_m[3], og_violation *v
         }
     }
     if ((err = og_kin_mgi(m, p_m, q)) != OG_OK) {
-        return og_violation_set(v, err, OG_CONSTRAINT_REACH, -1, 0, 0);
+        return og_violation_set(v, err, OG_CONSTRAINT_ASSEMBLY, -1, 0, 0);
     }
     for (int i = 0; i < 3; i++) {
         if (q[i] < m->q_min_m[i]) {
@@ -373,7 +373,8 @@ int og_kin_check_joints(const og_machine *m, const og_real q_m[3], og_violation 
     }
     if ((err = og_kin_mgd(m, q_m, p)) != OG_OK) {
         return og_violation_set(v, err,
-                                err == OG_ESINGULAR ? OG_CONSTRAINT_SINGULAR : OG_CONSTRAINT_REACH,
+                                err == OG_ESINGULAR ? OG_CONSTRAINT_SINGULAR
+                                                    : OG_CONSTRAINT_ASSEMBLY,
                                 -1, 0, 0);
     }
     return og_kin_check_pose(m, p, v);

@@ -49,6 +49,7 @@ const char *og_constraint_name(enum og_constraint c)
         [OG_CONSTRAINT_JOINT_SPEED] = "joint speed",
         [OG_CONSTRAINT_JOINT_ACCEL] = "joint acceleration",
         [OG_CONSTRAINT_FORCE] = "force saturation time",
+        [OG_CONSTRAINT_ASSEMBLY] = "no platform pose for these joints",
     };
     if ((int)c < 0 || (size_t)c >= sizeof(names) / sizeof(names[0]) || names[c] == NULL) {
         return "unknown constraint";

@@ -38,6 +38,7 @@ enum og_constraint {
     OG_CONSTRAINT_JOINT_SPEED,  /* value: |qd_axis| (m/s), limit: qd_max_m_s[axis] */
     OG_CONSTRAINT_JOINT_ACCEL,  /* value: |qdd_axis| (m/s^2), limit: qdd_max_m_s2[axis] */
     OG_CONSTRAINT_FORCE,        /* value: saturated time (s), limit: the budget (s) */
+    OG_CONSTRAINT_ASSEMBLY,     /* the joint positions admit no platform pose (MGD fails) */
 };
 
 /* A violated constraint: what, where and by how much. axis is 0..2 (x, y, z) or -1 when global. */

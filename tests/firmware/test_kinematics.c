@@ -388,7 +388,7 @@ static void test_check_joints_names_each_violated_constraint(void **state)
      * L/sqrt(6) + L sqrt(2/3) = 0.949 m. */
     og_real none[3] = {0.96, 0.96, 0.96};
     assert_int_equal(og_kin_check_joints(&m, none, &v), OG_EUNREACHABLE);
-    assert_int_equal(v.constraint, OG_CONSTRAINT_REACH);
+    assert_int_equal(v.constraint, OG_CONSTRAINT_ASSEMBLY);
 
     /* In range on every axis but the pose leaves the cube: q = (0.94, 0.94, 0.94) puts the
      * platform at p_i = 0.2513 m > 0.1827 m. */

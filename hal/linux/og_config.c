@@ -1,0 +1,228 @@
+/* og_config.c - INI configuration loader (inih): table of keys, strict numbers, ranges. */
+#include "og_config.h"
+
+#include <errno.h>
+#include <ini.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "firmware/control.h"
+
+#define OG_PI_D 3.14159265358979323846
+
+/* One configuration key: where it goes, how many values, its range and unit scale. */
+struct key {
+    const char *section;
+    const char *name;
+    size_t offset; /* into og_config */
+    int count;     /* 1 scalar, 3 per-axis vector (one value is copied to all three) */
+    double min, max;
+    double scale; /* stored = value * scale (unit conversion) */
+};
+
+#define K(sec, name, field, n, lo, hi, sc) {sec, name, offsetof(og_config, field), n, lo, hi, sc}
+
+static const struct key keys[] = {
+    K("geometry", "leg_length_m", machine.leg_length_m, 1, 0.05, 10.0, 1.0),
+    K("geometry", "workspace_min_m", machine.workspace_min_m, 3, -10.0, 10.0, 1.0),
+    K("geometry", "workspace_max_m", machine.workspace_max_m, 3, -10.0, 10.0, 1.0),
+    K("geometry", "transmission_min", machine.transmission_min, 1, 0.01, 1.0, 1.0),
+    K("geometry", "transmission_max", machine.transmission_max, 1, 1.0, 100.0, 1.0),
+    K("joints", "q_min_m", machine.q_min_m, 3, 0.0, 20.0, 1.0),
+    K("joints", "q_max_m", machine.q_max_m, 3, 0.0, 20.0, 1.0),
+    K("joints", "qd_max_m_s", machine.qd_max_m_s, 3, 1e-3, 100.0, 1.0),
+    K("joints", "qdd_max_m_s2", machine.qdd_max_m_s2, 3, 1e-3, 1000.0, 1.0),
+    K("dynamics", "carriage_mass_kg", machine.carriage_mass_kg, 3, 1e-3, 1e4, 1.0),
+    K("dynamics", "leg_mass_kg", machine.leg_mass_kg, 3, 0.0, 1e4, 1.0),
+    K("dynamics", "platform_mass_kg", machine.platform_mass_kg, 1, 1e-3, 1e4, 1.0),
+    K("dynamics", "gravity_m_s2", machine.gravity_m_s2, 3, -100.0, 100.0, 1.0),
+    K("dynamics", "viscous_n_s_m", machine.viscous_n_s_m, 3, 0.0, 1e6, 1.0),
+    K("dynamics", "coulomb_n", machine.coulomb_n, 3, 0.0, 1e5, 1.0),
+    K("dynamics", "coulomb_smooth_m_s", machine.coulomb_smooth_m_s, 1, 1e-6, 1.0, 1.0),
+    K("drive", "rated_force_n", machine.rated_force_n, 1, 1.0, 1e6, 1.0),
+    K("drive", "force_max_permille", machine.force_max_permille, 1, 1.0, 32767.0, 1.0),
+    K("drive", "encoder_inc_per_mm", machine.encoder_inc_per_m, 1, 1.0, 1e6, 1000.0),
+    K("servo", "period_us", machine.servo_period_s, 1, 100.0, 100000.0, 1e-6),
+    K("servo", "omega_rad_s", omega_rad_s, 1, 1.0, 2000.0, 1.0),
+    K("servo", "saturation_budget_s", sat_budget_s, 1, 0.0, 60.0, 1.0),
+    K("path.thesis_circle", "centre_m", circle.centre_m, 3, -10.0, 10.0, 1.0),
+    K("path.thesis_circle", "radius_m", circle.radius_m, 1, 1e-4, 10.0, 1.0),
+    K("path.thesis_circle", "angle0_deg", circle.angle0_rad, 1, -360.0, 360.0, OG_PI_D / 180),
+    K("path.thesis_circle", "sweep_deg", circle.sweep_rad, 1, -3600.0, 3600.0, OG_PI_D / 180),
+    K("path.thesis_circle", "duration_s", circle.t_f_s, 1, 0.0, 3600.0, 1.0),
+};
+
+#define NKEYS (sizeof(keys) / sizeof(keys[0]))
+
+size_t og_config_key_count(void)
+{
+    return NKEYS;
+}
+
+const char *og_config_key(size_t i, const char **section, int *count)
+{
+    if (i >= NKEYS) {
+        return NULL;
+    }
+    if (section != NULL) {
+        *section = keys[i].section;
+    }
+    if (count != NULL) {
+        *count = keys[i].count;
+    }
+    return keys[i].name;
+}
+
+void og_config_defaults(og_config *c)
+{
+    memset(c, 0, sizeof(*c));
+    og_machine_defaults(&c->machine);
+    og_thesis_circle_defaults(&c->circle);
+    c->omega_rad_s = 50;
+    c->sat_budget_s = 0.2;
+}
+
+/* Parser state: the copy being filled, the first error, the keys already seen. */
+struct parse {
+    og_config cfg;
+    char msg[256];
+    int failed;
+    unsigned char seen[NKEYS];
+};
+
+static int fail(struct parse *ps, const char *fmt, const char *section, const char *name,
+                const char *value, const char *reason)
+{
+    if (!ps->failed) {
+        snprintf(ps->msg, sizeof(ps->msg), fmt, section, name, value, reason);
+        ps->failed = 1;
+    }
+    return 0;
+}
+
+/* Parse one strict decimal number (whole token, finite). */
+static int parse_number(const char *s, double *out)
+{
+    char *end;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (end == s || errno == ERANGE || !isfinite(v)) {
+        return -1;
+    }
+    *out = v;
+    return (int)(end - s);
+}
+
+static int handler(void *user, const char *section, const char *name, const char *value)
+{
+    struct parse *ps = user;
+    const char *fmt = "[%s] %s = '%s': %s";
+
+    for (size_t k = 0; k < NKEYS; k++) {
+        const struct key *key = &keys[k];
+        if (strcmp(section, key->section) != 0 || strcmp(name, key->name) != 0) {
+            continue;
+        }
+        if (ps->seen[k]) {
+            return fail(ps, fmt, section, name, value, "duplicate key");
+        }
+        ps->seen[k] = 1;
+
+        double v[3];
+        int n = 0;
+        const char *s = value;
+        while (*s != '\0') {
+            while (*s == ' ' || *s == '\t' || *s == ',') {
+                s++;
+            }
+            if (*s == '\0') {
+                break;
+            }
+            if (n == 3) {
+                return fail(ps, fmt, section, name, value, "too many numbers");
+            }
+            int used = parse_number(s, &v[n]);
+            if (used < 0 || (s[used] != '\0' && s[used] != ' ' && s[used] != '\t' &&
+                             s[used] != ',')) {
+                return fail(ps, fmt, section, name, value, "not a number");
+            }
+            s += used;
+            n++;
+        }
+        if (n == 0) {
+            return fail(ps, fmt, section, name, value, "no value");
+        }
+        if (key->count == 1 && n != 1) {
+            return fail(ps, fmt, section, name, value, "expects one number");
+        }
+        if (key->count == 3 && n == 2) {
+            return fail(ps, fmt, section, name, value, "expects one or three numbers (x y z)");
+        }
+        for (int i = 0; i < n; i++) {
+            if (v[i] < key->min || v[i] > key->max) {
+                char reason[96];
+                snprintf(reason, sizeof(reason), "out of range [%g, %g]", key->min, key->max);
+                return fail(ps, fmt, section, name, value, reason);
+            }
+        }
+        og_real *dst = (og_real *)((char *)&ps->cfg + key->offset);
+        for (int i = 0; i < key->count; i++) {
+            dst[i] = (og_real)(v[n == 1 ? 0 : i] * key->scale);
+        }
+        return 1;
+    }
+
+    for (size_t k = 0; k < NKEYS; k++) {
+        if (strcmp(section, keys[k].section) == 0) {
+            return fail(ps, fmt, section, name, value, "unknown key");
+        }
+    }
+    return fail(ps, fmt, section, name, value, "unknown section");
+}
+
+int og_config_load(const char *path, og_config *c, char *err, size_t err_len)
+{
+    struct parse parse;
+    struct parse *ps = &parse;
+    memset(ps, 0, sizeof(*ps));
+    ps->cfg = *c;
+
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        int e = errno;
+        snprintf(err, err_len, "%s: cannot open: %s", path, strerror(e));
+        return -e;
+    }
+    int line = ini_parse_file(f, handler, ps);
+    fclose(f);
+
+    int rc = 0;
+    const char *field = NULL;
+    if (line != 0) {
+        snprintf(err, err_len, "%s:%d: %s", path, line, ps->failed ? ps->msg : "syntax error");
+        rc = -EINVAL;
+    } else if (og_machine_validate(&ps->cfg.machine, &field) != OG_OK) {
+        snprintf(err, err_len, "%s: machine field %s is inconsistent with the others", path,
+                 field);
+        rc = -EINVAL;
+    } else {
+        /* The thesis path must be a legal motion on this machine. */
+        og_traj t;
+        og_violation v;
+        int terr = og_traj_thesis_circle(&ps->cfg.machine, &ps->cfg.circle, &t, &v);
+        if (terr != OG_OK) {
+            snprintf(err, err_len,
+                     "%s: [path.thesis_circle] is not a legal motion: %s (%s, axis %d, value %g, "
+                     "limit %g, at t = %g s)",
+                     path, og_strerror(terr), og_constraint_name(v.constraint), v.axis,
+                     (double)v.value, (double)v.limit, (double)v.t_s);
+            rc = -EINVAL;
+        }
+    }
+    if (rc == 0) {
+        *c = ps->cfg;
+    }
+    return rc;
+}

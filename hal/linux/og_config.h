@@ -1,0 +1,35 @@
+/* og_config.h - controller configuration: the machine model, the servo and the thesis path,
+ * loaded from an INI file (config/orthoglide.ini) with inih. */
+#ifndef OG_CONFIG_H
+#define OG_CONFIG_H
+
+#include <stddef.h>
+
+#include "firmware/machine.h"
+#include "firmware/trajectory.h"
+
+typedef struct og_config {
+    og_machine machine;
+    og_thesis_circle circle;
+    og_real omega_rad_s;  /* computed-torque bandwidth (triple pole at -omega) */
+    og_real sat_budget_s; /* force saturation allowed before a fault, 0 = no limit */
+} og_config;
+
+/* Fill c with the built-in defaults (the same values as config/orthoglide.ini). */
+void og_config_defaults(og_config *c);
+
+/* Load the INI file path over the values already in c. Keys absent from the file keep their
+ * value. On error c is left unchanged and err (err_len bytes) holds
+ * "FILE:LINE: [section] key = value: reason".
+ * Returns 0, -ENOENT/-EACCES... (cannot open), -EINVAL (syntax, unknown section or key, bad
+ * number, out of range, duplicate key, inconsistent machine). */
+int og_config_load(const char *path, og_config *c, char *err, size_t err_len);
+
+/* Number of INI keys the loader knows. */
+size_t og_config_key_count(void);
+
+/* Name of key i (NULL past the end); *section (may be NULL) gets its section and *count (may be
+ * NULL) 1 for a scalar, 3 for a per-axis key. For documentation and tests. */
+const char *og_config_key(size_t i, const char **section, int *count);
+
+#endif
