@@ -41,22 +41,29 @@ CFLAGS := $(CFLAGS_WARN) $(CFLAGS_OPT) $(SANFLAGS) -MD -MP $(CPPFLAGS_REAL) -I.
 # The core must never promote to double silently in the float build.
 CFLAGS_FIRMWARE := $(if $(filter float,$(REAL)),-Wdouble-promotion)
 CFLAGS_HAL := -D_POSIX_C_SOURCE=200809L
+CXXFLAGS := -std=c++17 -Wall -Wextra -Werror -Wshadow $(CFLAGS_OPT) $(SANFLAGS) -MD -MP \
+	$(CPPFLAGS_REAL) -I. $(shell pkg-config --cflags eigen3 2>/dev/null || echo -I/usr/include/eigen3)
 LDFLAGS := $(SANFLAGS)
 INIH_LIBS = $(shell pkg-config --libs inih 2>/dev/null || echo -linih)
 
 STAMP := $(OUT)/.setup-done
+VENV := $(OUT)/venv
 
 FIRMWARE_SRC := $(wildcard firmware/*.c)
 HAL_SRC := $(filter-out hal/linux/cmd_%.c,$(wildcard hal/linux/*.c))
 PROGRAMS := og-kin og-bench
+PLANT_SRC := $(wildcard sim_plant/*.cpp)
 TEST_SRC := $(wildcard tests/firmware/test_*.c) $(wildcard tests/hal/test_*.c)
+TEST_CXX_SRC := $(wildcard tests/sim_plant/test_*.cpp)
 TEST_COMMON := tests/og_test.c
 
 FIRMWARE_OBJ := $(FIRMWARE_SRC:%.c=$(B)/%.o)
 HAL_OBJ := $(HAL_SRC:%.c=$(B)/%.o)
-TEST_BIN := $(TEST_SRC:%.c=$(B)/%)
+PLANT_OBJ := $(PLANT_SRC:%.cpp=$(B)/%.o)
+TEST_BIN := $(TEST_SRC:%.c=$(B)/%) $(TEST_CXX_SRC:%.cpp=$(B)/%)
 LIBCORE := $(B)/libogcore.a
 LIBHAL := $(B)/libog_linux.a
+LIBPLANT := $(B)/libogplant.a
 
 .PHONY: all setup test check demo bench clean format
 .SECONDARY:
@@ -65,9 +72,9 @@ all: $(PROGRAMS:%=$(BIN)/%)
 
 setup: $(STAMP)
 
-$(STAMP): tools/setup-deps tools/deps-apt.txt
+$(STAMP): tools/setup-deps tools/deps-apt.txt tools/pyproject.toml
 	@mkdir -p $(@D)
-	$(Q)./tools/setup-deps
+	$(Q)./tools/setup-deps $(OUT)
 	@touch $@
 
 $(B)/firmware/%.o: firmware/%.c | $(STAMP)
@@ -85,6 +92,19 @@ $(B)/tests/%.o: tests/%.c | $(STAMP)
 	@$(if $(Q),echo "  CC      $@")
 	$(Q)$(CC) $(CFLAGS) $(CFLAGS_HAL) -Itests -c $< -o $@
 
+$(B)/sim_plant/%.o: sim_plant/%.cpp | $(STAMP)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CXX     $@")
+	$(Q)$(CXX) $(CXXFLAGS) -c $< -o $@
+
+$(B)/tests/%.o: tests/%.cpp | $(STAMP)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CXX     $@")
+	$(Q)$(CXX) $(CXXFLAGS) -Itests -c $< -o $@
+
+$(LIBPLANT): $(PLANT_OBJ)
+	$(Q)rm -f $@ && ar rcs $@ $^
+
 $(LIBCORE): $(FIRMWARE_OBJ)
 	$(Q)rm -f $@ && ar rcs $@ $^
 
@@ -96,10 +116,20 @@ $(BIN)/og-%: $(B)/hal/linux/cmd_%.o $(LIBHAL) $(LIBCORE)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
 
-$(B)/tests/%: $(B)/tests/%.o $(B)/tests/og_test.o $(LIBHAL) $(LIBCORE)
+$(B)/tests/firmware/%: $(B)/tests/firmware/%.o $(B)/tests/og_test.o $(LIBCORE)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) $^ -lcmocka -lm -o $@
+
+$(B)/tests/hal/%: $(B)/tests/hal/%.o $(B)/tests/og_test.o $(LIBHAL) $(LIBCORE)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) $^ -lcmocka $(INIH_LIBS) -lm -o $@
+
+$(B)/tests/sim_plant/%: $(B)/tests/sim_plant/%.o $(B)/tests/og_test.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(LDFLAGS) $^ -lcmocka $(INIH_LIBS) -lm -o $@
 
 # Build and run this variant's tests; results are appended to $(OUT)/test-results.txt.
 check: $(TEST_BIN) $(PROGRAMS:%=$(BIN)/%)
@@ -109,6 +139,9 @@ test: $(STAMP)
 	@rm -f $(OUT)/test-results.txt
 	$(Q)$(MAKE) --no-print-directory REAL=double SAN=1 check
 	$(Q)$(MAKE) --no-print-directory REAL=float SAN=1 check
+	$(Q)$(VENV)/bin/ruff check --config tools/pyproject.toml tools tests/tools
+	$(Q)tests/run-tests --pytest $(OUT)/test-results.txt python \
+		$(VENV)/bin/python -m pytest -q -p no:cacheprovider tests/tools
 	$(Q)tests/run-tests --summary $(OUT)/test-results.txt
 
 demo: $(BIN)/og-kin

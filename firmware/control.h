@@ -21,6 +21,10 @@
 #include "machine.h"
 #include "og_error.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Controller parameters (constant during motion). */
 typedef struct og_ctl_params {
     og_real kp_s2;            /* K_p, 1/s^2 */
@@ -37,8 +41,8 @@ typedef struct og_ctl_state {
     og_real sat_time_s;      /* current continuous saturation time (any axis) */
     bool faulted;            /* latched fault */
     int fault_code;          /* OG_E* that latched the fault, OG_OK when none */
-    og_real hold_q_m[3];     /* safe stop: joint position held */
-    og_real last_q_m[3];     /* last finite measured position */
+    og_real hold_q_m[3];     /* safe stop: joint position held (NaN until a usable q is seen) */
+    og_real last_q_m[3];     /* last measured position that was finite and had an MGD and J */
     bool have_last_q;
     unsigned long steps;     /* steps taken */
 } og_ctl_state;
@@ -47,31 +51,42 @@ typedef struct og_ctl_state {
 typedef struct og_ctl_output {
     og_real force_n[3];      /* commanded force after saturation */
     og_real force_raw_n[3];  /* before saturation */
-    og_real error_m[3];      /* q_d - q */
+    og_real error_m[3];      /* q_d - q; in the fault state hold_q - q (0 without a usable q) */
     bool saturated[3];
 } og_ctl_output;
 
-/* Parameters from the triple-pole bandwidth omega_rad_s, the drive limit of m and a saturation
- * budget sat_budget_s. */
+/* Parameters from the triple-pole bandwidth omega_rad_s, the drive limit of m
+ * (og_machine_force_limit_n on every axis) and a saturation budget sat_budget_s; the safe-stop
+ * hold bandwidth is omega_rad_s / 2 (critically damped: K_p = omega^2 / 4, K_v = omega). */
 void og_ctl_params_from_omega(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
                               og_ctl_params *p);
 
 /* Reset s to a fresh, unfaulted controller with zero integral. */
 void og_ctl_init(og_ctl_state *s);
 
-/* Clear a latched fault and the integral (operator reset). */
+/* Clear a latched fault, the integral and the saturation time (operator reset). */
 void og_ctl_reset(og_ctl_state *s);
 
 /* One servo step of dt_s seconds: desired (q_d, qd_d, qdd_d), measured (q, qd) -> out.
  * Returns OG_OK; OG_EFAULT when the controller is (or just became) faulted, out then holds the
- * safe-stop force; s->fault_code says why (OG_EINVAL non-finite input or dt, OG_EFORCE saturation
- * budget exceeded, or a kinematic code when the measured q has no MGD). */
+ * safe-stop force; s->fault_code says why (OG_EINVAL non-finite input or dt <= 0, OG_EFORCE
+ * saturation budget exceeded, or a kinematic code when the measured q has no MGD or J:
+ * OG_EUNREACHABLE, OG_ESINGULAR, also OG_ESINGULAR when the computed force is not finite).
+ * Safe stop: hold law w = omega_h^2 (hold_q - q) - 2 omega_h qd, force = A w + Coriolis + gravity
+ * at the measured q (qd taken as 0 if not finite), saturated; when the measured q is unusable,
+ * the gravity force at the last usable q (at the isotropic pose if there never was one). */
 int og_ctl_step(const og_machine *m, const og_ctl_params *p, og_ctl_state *s,
                 const og_real q_d_m[3], const og_real qd_d_m_s[3], const og_real qdd_d_m_s2[3],
                 const og_real q_m[3], const og_real qd_m_s[3], og_real dt_s, og_ctl_output *out);
 
 /* Latch a fault from outside the control law (supervisor: heartbeat lost, following error...).
- * The next steps return OG_EFAULT with the safe-stop output. code is the reason (OG_E*). */
+ * The next steps return OG_EFAULT with the safe-stop output, holding the last usable measured q.
+ * code is the reason (OG_E*; OG_OK is recorded as OG_EFAULT); when already faulted, the first
+ * reason and hold are kept. */
 void og_ctl_fault(og_ctl_state *s, int code);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -12,6 +12,10 @@
 #include "machine.h"
 #include "og_error.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Configuration-dependent terms at one state, computed once and reused by the model functions. */
 typedef struct og_dyn_terms {
     og_real p_m[3];           /* platform point (MGD of q) */
@@ -30,10 +34,12 @@ int og_dyn_terms_eval(const og_machine *m, const og_real q_m[3], const og_real q
 int og_dyn_terms_eval_at(const og_machine *m, const og_real q_m[3], const og_real p_m[3],
                          const og_real qd_m_s[3], og_dyn_terms *t);
 
-/* Inertia matrix A(q) (kg) from J: (m_c + m_leg/3) I + (m_p + sum m_leg) J^T J + legs' cross terms. */
+/* Inertia matrix A(q) (kg) from J: diag(m_c,i + m_leg,i/3) + (m_p + sum m_leg/3) J^T J
+ * + sum_i (m_leg,i/6)(E_i J + J^T E_i), E_i = e_i e_i^T (each leg contributes m_leg/3 to J^T J). */
 void og_dyn_inertia(const og_machine *m, const og_real j[3][3], og_real a[3][3]);
 
-/* Gravity forces G(q) = dV/dq (N) from J. */
+/* Gravity forces G(q) = dV/dq (N) from J:
+ * G_i = -(m_c,i + m_leg,i/2) g_i - (m_p + sum m_leg/2) (J^T g)_i. */
 void og_dyn_gravity(const og_machine *m, const og_real j[3][3], og_real g_n[3]);
 
 /* Friction forces Fv qd + Fs s(v_sign) (N): the viscous part uses qd_m_s, the Coulomb part the
@@ -60,5 +66,9 @@ int og_dyn_direct(const og_machine *m, const og_real q_m[3], const og_real qd_m_
 /* Solve the symmetric positive definite system a x = b by Cholesky (3x3).
  * Returns OG_OK, OG_ESINGULAR (a not positive definite). */
 int og_dyn_solve_spd(const og_real a[3][3], const og_real b[3], og_real x[3]);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

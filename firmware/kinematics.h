@@ -11,6 +11,10 @@
 #include "machine.h"
 #include "og_error.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Inverse geometric model: joint positions q_m of the platform point p_m.
  * Returns OG_OK, OG_EINVAL (non-finite p_m), OG_EUNREACHABLE (L^2 - p_j^2 - p_k^2 < 0). */
 int og_kin_mgi(const og_machine *m, const og_real p_m[3], og_real q_m[3]);
@@ -61,5 +65,9 @@ int og_kin_check_pose(const og_machine *m, const og_real p_m[3], og_violation *v
 /* Check joint positions q_m: finite, in range, MGD exists, and the resulting pose is legal
  * (og_kin_check_pose). On failure fills v (may be NULL). Same return codes. */
 int og_kin_check_joints(const og_machine *m, const og_real q_m[3], og_violation *v);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -9,6 +9,10 @@
 
 #include "og_real.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct og_machine {
     /* geometry */
     og_real leg_length_m;       /* L, carriage joint to platform joint */
@@ -50,5 +54,9 @@ og_real og_machine_force_limit_n(const og_machine *m);
 /* Check cross-field consistency of m (ranges ordered, masses positive, cube reachable).
  * Returns OG_OK, or OG_EINVAL with *field (may be NULL) set to the name of the first bad field. */
 int og_machine_validate(const og_machine *m, const char **field);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

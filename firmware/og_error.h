@@ -9,6 +9,10 @@
 
 #include "og_real.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 enum og_err {
     OG_OK = 0,
     OG_EINVAL = -1,        /* argument not finite or outside its domain (negative time, zero length) */
@@ -63,5 +67,9 @@ const char *og_constraint_unit(enum og_constraint c);
 /* Fill v (may be NULL) with a violation and return the error code err. */
 int og_violation_set(og_violation *v, int err, enum og_constraint c, int axis, og_real value,
                      og_real limit);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

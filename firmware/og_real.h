@@ -9,6 +9,10 @@
 #include <float.h>
 #include <math.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #ifdef OG_REAL_FLOAT
 typedef float og_real;
 #define OG_REAL_EPS FLT_EPSILON
@@ -52,5 +56,9 @@ static inline int og_all_finite(const og_real *v, int n)
     }
     return 1;
 }
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

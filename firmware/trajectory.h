@@ -13,6 +13,10 @@
 #include "machine.h"
 #include "og_error.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Number of samples along a path used for the minimum-time law and the path checks. */
 #define OG_TRAJ_CHECK_SAMPLES 2001
 
@@ -61,38 +65,54 @@ typedef struct og_thesis_circle {
  * start angle 0, sweep 3 pi / 2, t_f = 1.5 s. */
 void og_thesis_circle_defaults(og_thesis_circle *c);
 
-/* Quintic law and its derivatives with respect to tau, tau clamped to [0, 1]. r, dr, ddr may be
- * NULL. */
+/* Quintic law and its derivatives with respect to tau, tau clamped to [0, 1] (derivatives 0
+ * outside; NaN gives NaN). r, dr, ddr may be NULL. */
 void og_traj_quintic(og_real tau, og_real *r, og_real *dr_dtau, og_real *ddr_dtau2);
 
-/* Minimum coordinated time (s) of a joint move by d_m (eq. 5.4) under the machine limits. */
+/* Minimum coordinated time (s) of a joint move by d_m (eq. 5.4) under the machine limits; NaN when
+ * d_m is not finite. */
 og_real og_traj_min_time_s(const og_machine *m, const og_real d_m[3]);
 
 /* Joint-space motion q0 -> q1. t_f_s = 0 asks for the minimum time; a given t_f_s shorter than the
- * minimum is refused. Start and end are checked with og_kin_check_joints and the straight joint
- * line sampled; fills v (may be NULL) on failure.
- * Returns OG_OK, OG_EINVAL, OG_EJOINTSPEED or OG_EJOINTACCEL (t_f too short), or a kinematic
- * check's code. */
+ * minimum is refused. Start and end are checked with og_kin_check_joints, then the straight joint
+ * line sampled (the earliest failing sample); fills v (may be NULL) on failure, v->t_s being the
+ * time of the failing point (or of the peak, for a refused t_f) under the chosen t_f. Path checks
+ * come before the time check. t is written only on success.
+ * A move of zero length gets t_f = 0 when t_f_s = 0 (it holds its end).
+ * Returns OG_OK, OG_EINVAL (non-finite input, t_f_s < 0), OG_EJOINTSPEED or OG_EJOINTACCEL
+ * (t_f too short, whichever sets the minimum time), or a kinematic check's code. */
 int og_traj_joint_init(const og_machine *m, const og_real q0_m[3], const og_real q1_m[3],
                        og_real t_f_s, og_traj *t, og_violation *v);
 
 /* Cartesian straight line p0 -> p1, same contract as og_traj_joint_init (poses checked with
- * og_kin_check_pose at OG_TRAJ_CHECK_SAMPLES points). */
+ * og_kin_check_pose at OG_TRAJ_CHECK_SAMPLES points, the earliest failure reported). The minimum
+ * time of a Cartesian path comes from its joint-rate peaks at t_f = 1: sampled at
+ * OG_TRAJ_CHECK_SAMPLES evenly spaced tau, each sampled local maximum near the largest refined by
+ * golden-section search, then raised by a relative 1e-9 (1e-5 in the float build) for rounding,
+ * so the planned peaks stay within the limits. When t_f_s = 0 and a pose fails, v->t_s is scaled
+ * by the minimum time of the sampled peaks. */
 int og_traj_line_init(const og_machine *m, const og_real p0_m[3], const og_real p1_m[3],
                       og_real t_f_s, og_traj *t, og_violation *v);
 
 /* Cartesian arc: p(angle) = centre + radius (cos angle u + sin angle v), angle from angle0_rad
- * to angle0_rad + sweep_rad. u and v are normalised and must be orthogonal. Same contract. */
+ * to angle0_rad + sweep_rad. u and v are normalised and must be orthogonal: |u.v| <= 1e-6 after
+ * normalisation (1e-4 in the float build), then v is made exactly orthogonal to u. OG_EINVAL also
+ * for a zero u or v, radius_m <= 0 or sweep_rad = 0. Same contract (viol as v above). */
 int og_traj_arc_init(const og_machine *m, const og_real centre_m[3], const og_real u[3],
                      const og_real v[3], og_real radius_m, og_real angle0_rad, og_real sweep_rad,
-                     og_real t_f_s, og_traj *t, og_violation *v);
+                     og_real t_f_s, og_traj *t, og_violation *viol);
 
 /* The thesis path as an arc in the xy-plane. Same contract. */
 int og_traj_thesis_circle(const og_machine *m, const og_thesis_circle *c, og_traj *t,
                           og_violation *v);
 
-/* Desired state at time t_s (clamped to [0, t_f]). Returns OG_OK, OG_EINVAL (t_s not finite), or
- * a kinematic error (cannot happen for a trajectory whose init succeeded). */
+/* Desired state at time t_s (clamped to [0, t_f]; a motion with t_f = 0 gives its end).
+ * Returns OG_OK, OG_EINVAL (t_s not finite, unknown kind), or a kinematic error (cannot happen
+ * for a trajectory whose init succeeded). */
 int og_traj_sample_at(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -13,6 +13,10 @@
 #include "firmware/machine.h"
 #include "firmware/og_real.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Tolerance for the double build d, for the float build f. */
 #ifdef OG_REAL_FLOAT
 #define OG_TOL(d, f) (f)
@@ -44,5 +48,9 @@ double og_rng_uniform(og_rng *r, double lo, double hi);
 
 /* A point uniformly drawn in the workspace cube of m, shrunk by margin_m on every side. */
 void og_test_random_pose(og_rng *r, const og_machine *m, double margin_m, og_real p_m[3]);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

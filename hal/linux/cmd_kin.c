@@ -270,8 +270,8 @@ int main(int argc, char **argv)
     for (size_t i = 0; i < sizeof(fixed) / sizeof(fixed[0]); i++) {
         if (strcmp(cmd, fixed[i].name) == 0) {
             if (nargs != fixed[i].nargs) {
-                fprintf(stderr, "og-kin: %s takes %d numbers, got %d\n%s", cmd, fixed[i].nargs,
-                        nargs, usage);
+                fprintf(stderr, "og-kin: %s takes %d numbers, got %d (og-kin --help)\n", cmd,
+                        fixed[i].nargs, nargs);
                 return 1;
             }
             return fixed[i].fn(&cfg.machine, args);
@@ -280,6 +280,6 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "path") == 0 || strcmp(cmd, "peaks") == 0) {
         return cmd_path(&cfg, nargs, args, strcmp(cmd, "peaks") == 0);
     }
-    fprintf(stderr, "og-kin: unknown command '%s'\n%s", cmd, usage);
+    fprintf(stderr, "og-kin: unknown command '%s' (og-kin --help)\n", cmd);
     return 1;
 }

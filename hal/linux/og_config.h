@@ -8,6 +8,10 @@
 #include "firmware/machine.h"
 #include "firmware/trajectory.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct og_config {
     og_machine machine;
     og_thesis_circle circle;
@@ -31,5 +35,9 @@ size_t og_config_key_count(void);
 /* Name of key i (NULL past the end); *section (may be NULL) gets its section and *count (may be
  * NULL) 1 for a scalar, 3 for a per-axis key. For documentation and tests. */
 const char *og_config_key(size_t i, const char **section, int *count);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
