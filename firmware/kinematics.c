@@ -293,6 +293,22 @@ int og_kin_singular_values(const og_real a[3][3], og_real sigma[3])
     return OG_OK;
 }
 
+/* Joint range check shared by the pose and joint checks. */
+static int check_joint_range(const og_machine *m, const og_real q_m[3], og_violation *v)
+{
+    for (int i = 0; i < 3; i++) {
+        if (q_m[i] < m->q_min_m[i]) {
+            return og_violation_set(v, OG_EJOINTRANGE, OG_CONSTRAINT_JOINT_MIN, i, q_m[i],
+                                    m->q_min_m[i]);
+        }
+        if (q_m[i] > m->q_max_m[i]) {
+            return og_violation_set(v, OG_EJOINTRANGE, OG_CONSTRAINT_JOINT_MAX, i, q_m[i],
+                                    m->q_max_m[i]);
+        }
+    }
+    return OG_OK;
+}
+
 int og_kin_check_pose(const og_machine *m, const og_real p_m[3], og_violation *v)
 {
     const og_real l2 = m->leg_length_m * m->leg_length_m;
@@ -324,15 +340,8 @@ int og_kin_check_pose(const og_machine *m, const og_real p_m[3], og_violation *v
     if ((err = og_kin_mgi(m, p_m, q)) != OG_OK) {
         return og_violation_set(v, err, OG_CONSTRAINT_ASSEMBLY, -1, 0, 0);
     }
-    for (int i = 0; i < 3; i++) {
-        if (q[i] < m->q_min_m[i]) {
-            return og_violation_set(v, OG_EJOINTRANGE, OG_CONSTRAINT_JOINT_MIN, i, q[i],
-                                    m->q_min_m[i]);
-        }
-        if (q[i] > m->q_max_m[i]) {
-            return og_violation_set(v, OG_EJOINTRANGE, OG_CONSTRAINT_JOINT_MAX, i, q[i],
-                                    m->q_max_m[i]);
-        }
+    if ((err = check_joint_range(m, q, v)) != OG_OK) {
+        return err;
     }
     if ((err = og_kin_jac(m, p_m, q, j)) != OG_OK) {
         return og_violation_set(v, err, OG_CONSTRAINT_SINGULAR, -1, 0, 0);
@@ -361,15 +370,8 @@ int og_kin_check_joints(const og_machine *m, const og_real q_m[3], og_violation 
             return og_violation_set(v, OG_EINVAL, OG_CONSTRAINT_FINITE, i, q_m[i], 0);
         }
     }
-    for (int i = 0; i < 3; i++) {
-        if (q_m[i] < m->q_min_m[i]) {
-            return og_violation_set(v, OG_EJOINTRANGE, OG_CONSTRAINT_JOINT_MIN, i, q_m[i],
-                                    m->q_min_m[i]);
-        }
-        if (q_m[i] > m->q_max_m[i]) {
-            return og_violation_set(v, OG_EJOINTRANGE, OG_CONSTRAINT_JOINT_MAX, i, q_m[i],
-                                    m->q_max_m[i]);
-        }
+    if ((err = check_joint_range(m, q_m, v)) != OG_OK) {
+        return err;
     }
     if ((err = og_kin_mgd(m, q_m, p)) != OG_OK) {
         return og_violation_set(v, err,

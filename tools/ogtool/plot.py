@@ -18,18 +18,18 @@ from ogtool.logcsv import Columns, read_log
 
 AXES = ("x", "y", "z")
 
-# (file stem, title, column prefix, unit suffix of the column, axis label, scale)
+# (file stem, title, column prefix, unit suffix of the column, axis label)
 QUANTITIES = (
-    ("joint_positions", "Joint positions", "q", "m", "q (m)", 1.0),
-    ("joint_velocities", "Joint velocities", "qd", "m_s", "q\u0307 (m/s)", 1.0),
-    ("joint_accelerations", "Joint accelerations", "qdd", "m_s2", "q\u0308 (m/s\u00b2)", 1.0),
+    ("joint_positions", "Joint positions", "q", "m", "q (m)"),
+    ("joint_velocities", "Joint velocities", "qd", "m_s", "q\u0307 (m/s)"),
+    ("joint_accelerations", "Joint accelerations", "qdd", "m_s2", "q\u0308 (m/s\u00b2)"),
 )
 
 
 def required_columns() -> list[str]:
     """The columns a log needs for every plot."""
     cols = ["t_s"]
-    for _, _, prefix, unit, _, _ in QUANTITIES:
+    for _, _, prefix, unit, _ in QUANTITIES:
         for i in (1, 2, 3):
             cols += [f"{prefix}{i}_d_{unit}", f"{prefix}{i}_{unit}"]
     cols += [f"force{i}_n" for i in (1, 2, 3)]
@@ -59,36 +59,28 @@ def _desired_vs_actual(
     return path
 
 
-def _tracking_error(log: Columns, out: Path) -> Path:
+def _per_axis_plot(
+    log: Columns,
+    out: Path,
+    stem: str,
+    title: str,
+    ylabel: str,
+    series: str,
+    column: str,
+    scale: float,
+) -> Path:
+    """One figure of a per-axis quantity; column is a format with {i} = 1..3."""
     t = log["t_s"]
     fig, ax = plt.subplots(figsize=(9, 4))
     for i, axis in enumerate(AXES, start=1):
-        err_um = (log[f"q{i}_d_m"] - log[f"q{i}_m"]) * 1e6
-        ax.plot(t, err_um, label=f"joint {axis}")
+        ax.plot(t, log[column.format(i=i)] * scale, label=f"{series} {axis}")
     ax.set_xlabel("t (s)")
-    ax.set_ylabel("q_d \u2212 q (\u00b5m)")
-    ax.set_title("Joint tracking error")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
     fig.tight_layout()
-    path = out / "tracking_error.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def _forces(log: Columns, out: Path) -> Path:
-    t = log["t_s"]
-    fig, ax = plt.subplots(figsize=(9, 4))
-    for i, axis in enumerate(AXES, start=1):
-        ax.plot(t, log[f"force{i}_n"], label=f"drive {axis}")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("force (N)")
-    ax.set_title("Drive forces (computed torque)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best")
-    fig.tight_layout()
-    path = out / "forces.png"
+    path = out / f"{stem}.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -107,8 +99,32 @@ def plot_log(log_path: Path, out_dir: Path) -> list[Path]:
         raise OgToolError(f"{out_dir}: cannot create the output folder: {e.strerror}") from e
     written = [
         _desired_vs_actual(log, out_dir, stem, title, prefix, unit, label)
-        for stem, title, prefix, unit, label, _ in QUANTITIES
+        for stem, title, prefix, unit, label in QUANTITIES
     ]
-    written.append(_tracking_error(log, out_dir))
-    written.append(_forces(log, out_dir))
+    for i in (1, 2, 3):
+        log[f"e{i}_m"] = log[f"q{i}_d_m"] - log[f"q{i}_m"]
+    written.append(
+        _per_axis_plot(
+            log,
+            out_dir,
+            "tracking_error",
+            "Joint tracking error",
+            "q_d \u2212 q (\u00b5m)",
+            "joint",
+            "e{i}_m",
+            1e6,
+        )
+    )
+    written.append(
+        _per_axis_plot(
+            log,
+            out_dir,
+            "forces",
+            "Drive forces (computed torque)",
+            "force (N)",
+            "drive",
+            "force{i}_n",
+            1.0,
+        )
+    )
     return written
