@@ -15,7 +15,7 @@ void og_machine_defaults(og_machine *m)
     m->transmission_min = OG_R(0.5);
     m->transmission_max = OG_R(2.0);
     m->platform_mass_kg = OG_R(20.0);
-    m->coulomb_smooth_m_s = OG_R(1e-3);
+    m->coulomb_smooth_m_s = OG_R(1e-4);
     m->rated_force_n = OG_R(1500.0);
     m->force_max_permille = OG_R(3000.0);
     m->encoder_inc_per_m = OG_R(960000.0);

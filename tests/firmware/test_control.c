@@ -186,7 +186,8 @@ static void test_force_is_computed_torque_with_desired_velocity_coulomb(void **s
         for (int i = 0; i < 3; i++) {
             f[i] = (double)t.a[i][0] * w[0] + (double)t.a[i][1] * w[1] +
                    (double)t.a[i][2] * w[2] + (double)t.coriolis_n[i] + (double)t.gravity_n[i] +
-                   40.0 * (double)qd[i] + 30.0 * tanh((double)qd_d[i] / 1e-3);
+                   40.0 * (double)qd[i] +
+                   30.0 * tanh((double)qd_d[i] / (double)m.coulomb_smooth_m_s);
             scale = fmax(scale, fabs(f[i]));
         }
         for (int i = 0; i < 3; i++) {
