@@ -51,8 +51,8 @@ VENV := $(OUT)/venv
 
 FIRMWARE_SRC := $(wildcard firmware/*.c)
 HAL_SRC := $(filter-out hal/linux/cmd_%.c,$(wildcard hal/linux/*.c))
-PROGRAMS := og-kin og-bench
-PLANT_SRC := $(wildcard sim_plant/*.cpp)
+PROGRAMS := og-kin og-bench og-sim
+PLANT_SRC := $(filter-out sim_plant/cmd_%.cpp,$(wildcard sim_plant/*.cpp))
 TEST_SRC := $(wildcard tests/firmware/test_*.c) $(wildcard tests/hal/test_*.c)
 TEST_CXX_SRC := $(wildcard tests/sim_plant/test_*.cpp)
 TEST_COMMON := tests/og_test.c
@@ -116,6 +116,16 @@ $(BIN)/og-%: $(B)/hal/linux/cmd_%.o $(LIBHAL) $(LIBCORE)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
 
+$(BIN)/og-bench: $(B)/hal/linux/cmd_bench.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
+
+$(BIN)/og-sim: $(B)/sim_plant/cmd_sim.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CXX) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
+
 $(B)/tests/firmware/%: $(B)/tests/firmware/%.o $(B)/tests/og_test.o $(LIBCORE)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  LD      $@")
@@ -144,11 +154,16 @@ test: $(STAMP)
 		$(VENV)/bin/python -m pytest -q -p no:cacheprovider tests/tools
 	$(Q)tests/run-tests --summary $(OUT)/test-results.txt
 
-demo: $(BIN)/og-kin
+demo: $(BIN)/og-kin $(BIN)/og-sim
 	@mkdir -p $(OUT)/demo
-	$(Q)$(BIN)/og-kin --config config/orthoglide.ini path thesis-circle > $(OUT)/demo/thesis_circle.csv
 	$(Q)$(BIN)/og-kin --config config/orthoglide.ini peaks thesis-circle
-	@echo "thesis path CSV: $(OUT)/demo/thesis_circle.csv ($$(($$(wc -l < $(OUT)/demo/thesis_circle.csv) - 1)) samples)"
+	$(Q)$(BIN)/og-kin --config config/orthoglide.ini path thesis-circle > $(OUT)/demo/thesis_path.csv
+	$(Q)$(BIN)/og-sim --config config/orthoglide.ini --plant config/plant.ini \
+		--path thesis-circle --duration 12 --log $(OUT)/demo/thesis_sim.csv \
+		--summary-json $(OUT)/demo/thesis_sim.json > /dev/null
+	$(Q)$(VENV)/bin/ogtool plot $(OUT)/demo/thesis_sim.csv -o $(OUT)/demo/plots > /dev/null
+	@echo "planned path: $(OUT)/demo/thesis_path.csv; closed loop: $(OUT)/demo/thesis_sim.csv," \
+		"$(OUT)/demo/thesis_sim.json; plots: $(OUT)/demo/plots/*.png"
 
 bench: $(BIN)/og-bench
 	$(Q)$(BIN)/og-bench --config config/orthoglide.ini | tee $(OUT)/bench.json

@@ -3,7 +3,9 @@
  * Each figure is the median over BATCHES batches of the mean time of one call in a batch of
  * CALLS calls, with inputs cycling through POINTS poses of the thesis path so no call can be
  * folded away. control_step_ns is one servo step: trajectory sample (MGI, J^-1, bias) + computed
- * torque (MGD, J, A, H, PID) for the three axes. */
+ * torque (MGD, J, A, H, PID) for the three axes. sim_realtime_factor is og-sim's: simulated time
+ * over wall time of the 12 s thesis run (plant with its default integration, no log), median of
+ * SIM_RUNS runs. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -16,10 +18,13 @@
 #include "firmware/kinematics.h"
 #include "firmware/trajectory.h"
 #include "hal/linux/og_config.h"
+#include "sim_plant/og_sim_c.h"
 
 #define POINTS 256
 #define CALLS 2000
 #define BATCHES 101
+#define SIM_RUNS 5
+#define SIM_DURATION_S 12.0
 
 static volatile double sink;
 
@@ -148,10 +153,25 @@ int main(int argc, char **argv)
     double ctl = median_ns(&d, run_control_step);
     double period_ns = (double)cfg.machine.servo_period_s * 1e9;
 
+    double sim_wall[SIM_RUNS], sim_err = 0;
+    for (int r = 0; r < SIM_RUNS; r++) {
+        char err[256];
+        double t0 = now_ns();
+        if (og_sim_thesis_run(&cfg, SIM_DURATION_S, &sim_err, err, sizeof(err)) != 0) {
+            fprintf(stderr, "og-bench: og-sim run failed: %s\n", err);
+            return 1;
+        }
+        sim_wall[r] = (now_ns() - t0) * 1e-9;
+    }
+    qsort(sim_wall, SIM_RUNS, sizeof(sim_wall[0]), cmp_double);
+    double sim_rt = SIM_DURATION_S / sim_wall[SIM_RUNS / 2];
+
     printf("{\"real\": \"%s\", \"batches\": %d, \"calls_per_batch\": %d, "
            "\"mgi_ns\": %.1f, \"mgd_ns\": %.1f, \"inverse_dynamics_ns\": %.1f, "
            "\"control_step_ns\": %.1f, \"servo_period_ns\": %.0f, "
-           "\"control_step_fraction_of_period\": %.6f}\n",
-           OG_REAL_NAME, BATCHES, CALLS, mgi, mgd, dyn, ctl, period_ns, ctl / period_ns);
+           "\"control_step_fraction_of_period\": %.6f, \"sim_realtime_factor\": %.1f, "
+           "\"sim_duration_s\": %.1f, \"sim_max_joint_error_m\": %.3e}\n",
+           OG_REAL_NAME, BATCHES, CALLS, mgi, mgd, dyn, ctl, period_ns, ctl / period_ns, sim_rt,
+           SIM_DURATION_S, sim_err);
     return 0;
 }

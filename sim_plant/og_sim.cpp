@@ -1,0 +1,219 @@
+// og_sim.cpp - the offline closed loop: firmware core + plant, one period of actuation delay.
+#include "sim_plant/og_sim.hpp"
+
+#include <array>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+extern "C" {
+#include "firmware/control.h"
+#include "firmware/drive.h"
+#include "firmware/dynamics.h"
+#include "firmware/kinematics.h"
+}
+#include "sim_plant/plant.hpp"
+
+namespace og::sim {
+
+void write_log_header(std::FILE *log)
+{
+    std::fputs("t_s,px_d_m,py_d_m,pz_d_m,px_m,py_m,pz_m,"
+               "q1_d_m,q2_d_m,q3_d_m,q1_m,q2_m,q3_m,"
+               "qd1_d_m_s,qd2_d_m_s,qd3_d_m_s,qd1_m_s,qd2_m_s,qd3_m_s,"
+               "qdd1_d_m_s2,qdd2_d_m_s2,qdd3_d_m_s2,qdd1_m_s2,qdd2_m_s2,qdd3_m_s2,"
+               "force1_n,force2_n,force3_n,cmd1_permille,cmd2_permille,cmd3_permille,fault\n",
+               log);
+}
+
+namespace {
+
+// Append x with a fixed number of decimals to *out: the log's hot path, about ten times faster
+// than printf("%.10g"). Values beyond 1e9 or non-finite are written with printf.
+char *put_fixed(char *out, double x, int decimals)
+{
+    static const double scale[] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10};
+    if (!std::isfinite(x) || std::fabs(x) >= 1e9) {
+        return out + std::sprintf(out, "%.10g", x);
+    }
+    if (x < 0) {
+        *out++ = '-';
+        x = -x;
+    }
+    const unsigned long long v = (unsigned long long)std::llround(x * scale[decimals]);
+    const unsigned long long p10 = (unsigned long long)scale[decimals];
+    unsigned long long ip = v / p10, fp = v % p10;
+    char tmp[24];
+    int n = 0;
+    do {
+        tmp[n++] = (char)('0' + ip % 10);
+        ip /= 10;
+    } while (ip != 0);
+    while (n > 0) {
+        *out++ = tmp[--n];
+    }
+    if (decimals > 0) {
+        *out++ = '.';
+        for (int k = decimals - 1; k >= 0; k--) {
+            out[k] = (char)('0' + fp % 10);
+            fp /= 10;
+        }
+        out += decimals;
+    }
+    return out;
+}
+
+char *put3(char *out, const double v[3], int decimals)
+{
+    for (int i = 0; i < 3; i++) {
+        *out++ = ',';
+        out = put_fixed(out, v[i], decimals);
+    }
+    return out;
+}
+
+// One CSV row at t_k: the state latched at t_k, the force the drives applied over
+// [t_{k-1}, t_k), and the command computed now (applied over [t_{k+1}, t_{k+2})).
+// Positions to 0.1 nm, velocities to 1 nm/s, accelerations to 1 um/s^2, forces to
+// 1 mN. qdd is the true mean acceleration over the last period (velocity difference).
+void write_row(std::FILE *log, double t, const og_traj_sample &d, const Eigen::Vector3d &p,
+               const Eigen::Vector3d &q, const Eigen::Vector3d &qd, const Eigen::Vector3d &qdd,
+               const Eigen::Vector3d &force, const std::array<int16_t, 3> &cmd, int fault)
+{
+    char line[1024];
+    char *o = put_fixed(line, t, 6);
+    const double pd[3] = {(double)d.p_m[0], (double)d.p_m[1], (double)d.p_m[2]};
+    const double qdes[3] = {(double)d.q_m[0], (double)d.q_m[1], (double)d.q_m[2]};
+    const double qd_des[3] = {(double)d.qd_m_s[0], (double)d.qd_m_s[1], (double)d.qd_m_s[2]};
+    const double qdd_des[3] = {(double)d.qdd_m_s2[0], (double)d.qdd_m_s2[1],
+                               (double)d.qdd_m_s2[2]};
+    o = put3(o, pd, 10);
+    o = put3(o, p.data(), 10);
+    o = put3(o, qdes, 10);
+    o = put3(o, q.data(), 10);
+    o = put3(o, qd_des, 9);
+    o = put3(o, qd.data(), 9);
+    o = put3(o, qdd_des, 6);
+    o = put3(o, qdd.data(), 6);
+    o = put3(o, force.data(), 3);
+    const double c[3] = {(double)cmd[0], (double)cmd[1], (double)cmd[2]};
+    o = put3(o, c, 0);
+    o += std::sprintf(o, ",%d\n", fault);
+    std::fwrite(line, 1, (size_t)(o - line), log);
+}
+
+} // namespace
+
+SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &plant_params,
+                           const og_traj &traj, const SimOptions &opt)
+{
+    const og_machine &m = cfg.machine;
+    const double period = (double)m.servo_period_s;
+    const long n = std::lround(opt.duration_s / period);
+    const long n_pre = std::lround(opt.hold_before_s / period);
+    og::plant::Plant plant(plant_params);
+
+    og_ctl_params ctl;
+    og_ctl_state st;
+    og_ctl_params_from_omega(&m, cfg.omega_rad_s, cfg.sat_budget_s, &ctl);
+    og_ctl_init(&st);
+
+    // Start at rest where the controller believes the motion starts.
+    og_traj_sample d;
+    if (og_traj_sample_at(&m, &traj, 0, &d) != OG_OK) {
+        throw std::runtime_error("og-sim: the trajectory cannot be sampled at t = 0");
+    }
+    Eigen::Vector3d q0((double)d.q_m[0], (double)d.q_m[1], (double)d.q_m[2]);
+    plant.reset_joints(q0 + plant_params.encoder_offset_m);
+
+    // Before t = 0 the machine was already held at rest by the loop: the drives start with the
+    // static force (gravity) in their command, not with zero.
+    og_real zero[3] = {0, 0, 0}, hold[3];
+    if (og_dyn_inverse(&m, d.q_m, zero, zero, hold) != OG_OK) {
+        throw std::runtime_error("og-sim: no static force at the start of the trajectory");
+    }
+    std::array<int16_t, 3> pending;
+    for (int i = 0; i < 3; i++) {
+        pending[i] = og_drive_force_to_permille(&m, hold[i], nullptr);
+    }
+    plant.set_force_permille(pending);
+
+    SimSummary sum;
+    double err2 = 0;
+    long err_n = 0;
+    Eigen::Vector3d qd_prev = plant.qd_m_s();
+    for (long k = -n_pre; k <= n; k++) {
+        const double t = (double)k * period;
+
+        // The drives latch position and velocity actual at the period start.
+        std::array<int32_t, 3> pos = plant.encoder_position_inc();
+        std::array<int32_t, 3> vel = plant.encoder_velocity_inc_s();
+        og_real q_meas[3], qd_meas[3];
+        for (int i = 0; i < 3; i++) {
+            q_meas[i] = og_drive_inc_to_m(&m, pos[i]);
+            qd_meas[i] = og_drive_inc_s_to_m_s(&m, vel[i]);
+        }
+
+        if (og_traj_sample_at(&m, &traj, (og_real)t, &d) != OG_OK) {
+            throw std::runtime_error("og-sim: the trajectory cannot be sampled at t = " +
+                                     std::to_string(t));
+        }
+        og_ctl_output out;
+        int rc = og_ctl_step(&m, &ctl, &st, d.q_m, d.qd_m_s, d.qdd_m_s2, q_meas, qd_meas,
+                             m.servo_period_s, &out);
+        if (rc != OG_OK && sum.fault_code == 0) {
+            sum.fault_code = st.fault_code;
+            sum.fault_time_s = t;
+        }
+        std::array<int16_t, 3> cmd;
+        bool any_sat = false;
+        for (int i = 0; i < 3; i++) {
+            bool sat = false;
+            cmd[i] = og_drive_force_to_permille(&m, out.force_n[i], &sat);
+            any_sat = any_sat || sat || out.saturated[i];
+        }
+        sum.saturated_cycles += any_sat ? 1 : 0;
+
+        // Figures and log of this period's state, from the motion's start on.
+        const Eigen::Vector3d q_true = plant.measured_q_m();
+        const Eigen::Vector3d qd_true = plant.qd_m_s();
+        const Eigen::Vector3d qdd_true = (qd_true - qd_prev) / period;
+        qd_prev = qd_true;
+        if (k >= 0 && t >= opt.settle_s) {
+            double pe2 = 0;
+            for (int i = 0; i < 3; i++) {
+                const double e = (double)d.q_m[i] - q_true[i];
+                sum.max_joint_error_m = std::fmax(sum.max_joint_error_m, std::fabs(e));
+                err2 += e * e;
+                err_n++;
+                const double pe = (double)d.p_m[i] - plant.p_m()[i];
+                pe2 += pe * pe;
+            }
+            sum.max_cartesian_error_m = std::fmax(sum.max_cartesian_error_m, std::sqrt(pe2));
+        }
+        const Eigen::Vector3d &applied = plant.applied_force_n();
+        sum.peak_force_n = std::fmax(sum.peak_force_n, applied.cwiseAbs().maxCoeff());
+        if (opt.log != nullptr && k >= 0) {
+            write_row(opt.log, t, d, plant.p_m(), q_true, qd_true, qdd_true, applied, cmd,
+                      st.faulted ? st.fault_code : 0);
+        }
+        if (k == n) {
+            break;
+        }
+
+        // The previous period's command reaches the drives at this SYNC; this one waits.
+        plant.set_force_permille(pending);
+        pending = cmd;
+        og::plant::KinStatus ks = plant.advance(period);
+        if (ks != og::plant::KinStatus::ok) {
+            throw std::runtime_error(std::string("og-sim: the plant failed at t = ") +
+                                     std::to_string(t) + " s: " + og::plant::to_string(ks));
+        }
+        sum.cycles += k >= 0 ? 1 : 0;
+    }
+    sum.duration_s = (double)sum.cycles * period;
+    sum.rms_joint_error_m = err_n > 0 ? std::sqrt(err2 / (double)err_n) : 0;
+    return sum;
+}
+
+} // namespace og::sim
