@@ -45,7 +45,7 @@ std::string summary_json(const og::sim::SimSummary &s, double wall_s, double per
                   "\"fault_time_s\": %.6g, \"wall_s\": %.6g, \"realtime_factor\": %.6g}",
                   s.cycles, s.duration_s, period_s, substeps, s.max_joint_error_m,
                   s.rms_joint_error_m, s.max_cartesian_error_m, s.peak_force_n,
-                  s.saturated_cycles, s.fault_code != 0 ? og_strerror(s.fault_code) : "",
+                  s.saturated_cycles, s.fault != OG_SERVO_OK ? og_servo_fault_name(s.fault) : "",
                   s.fault_time_s, wall_s, wall_s > 0 ? s.duration_s / wall_s : 0.0);
     return buf;
 }
@@ -176,11 +176,11 @@ int main(int argc, char **argv)
             rc = fail(std::string(summary_path) + ": write failed");
         }
     }
-    if (sum.fault_code != 0) {
+    if (sum.fault != OG_SERVO_OK) {
         char msg[64];
         std::snprintf(msg, sizeof(msg), "%.6g", sum.fault_time_s);
         rc = fail(std::string("the controller faulted at t = ") + msg + " s: " +
-                  og_strerror(sum.fault_code));
+                  og_servo_fault_name(sum.fault));
     }
     return rc;
 }

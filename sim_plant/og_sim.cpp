@@ -7,7 +7,7 @@
 #include <string>
 
 extern "C" {
-#include "firmware/control.h"
+#include "firmware/servo.h"
 #include "firmware/drive.h"
 #include "firmware/dynamics.h"
 #include "firmware/kinematics.h"
@@ -113,10 +113,10 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
     const long n_pre = std::lround(opt.hold_before_s / period);
     og::plant::Plant plant(plant_params);
 
-    og_ctl_params ctl;
-    og_ctl_state st;
-    og_ctl_params_from_omega(&m, cfg.omega_rad_s, cfg.sat_budget_s, &ctl);
-    og_ctl_init(&st);
+    og_servo_config servo_cfg;
+    og_servo_state st;
+    og_servo_config_defaults(&m, cfg.omega_rad_s, cfg.sat_budget_s, &servo_cfg);
+    og_servo_init(&st);
 
     // Start at rest where the controller believes the motion starts.
     og_traj_sample d;
@@ -146,31 +146,30 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
         const double t = (double)k * period;
 
         // The drives latch position and velocity actual at the period start.
-        std::array<int32_t, 3> pos = plant.encoder_position_inc();
-        std::array<int32_t, 3> vel = plant.encoder_velocity_inc_s();
-        og_real q_meas[3], qd_meas[3];
+        og_servo_feedback fb;
+        const std::array<int32_t, 3> pos = plant.encoder_position_inc();
+        const std::array<int32_t, 3> vel = plant.encoder_velocity_inc_s();
         for (int i = 0; i < 3; i++) {
-            q_meas[i] = og_drive_inc_to_m(&m, pos[i]);
-            qd_meas[i] = og_drive_inc_s_to_m_s(&m, vel[i]);
+            fb.position_inc[i] = pos[i];
+            fb.velocity_inc_s[i] = vel[i];
+            fb.fresh[i] = true;
         }
 
         if (og_traj_sample_at(&m, &traj, (og_real)t, &d) != OG_OK) {
             throw std::runtime_error("og-sim: the trajectory cannot be sampled at t = " +
                                      std::to_string(t));
         }
-        og_ctl_output out;
-        int rc = og_ctl_step(&m, &ctl, &st, d.q_m, d.qd_m_s, d.qdd_m_s2, q_meas, qd_meas,
-                             m.servo_period_s, &out);
-        if (rc != OG_OK && sum.fault_code == 0) {
-            sum.fault_code = st.fault_code;
+        og_servo_command out;
+        int rc = og_servo_cycle(&m, &servo_cfg, &st, &d, &fb, (og_real)t, m.servo_period_s, &out);
+        if (rc != OG_OK && sum.fault == OG_SERVO_OK) {
+            sum.fault = st.fault;
             sum.fault_time_s = t;
         }
         std::array<int16_t, 3> cmd;
         bool any_sat = false;
         for (int i = 0; i < 3; i++) {
-            bool sat = false;
-            cmd[i] = og_drive_force_to_permille(&m, out.force_n[i], &sat);
-            any_sat = any_sat || sat || out.saturated[i];
+            cmd[i] = out.torque_permille[i];
+            any_sat = any_sat || out.ctl.saturated[i];
         }
         sum.saturated_cycles += any_sat ? 1 : 0;
 
@@ -195,7 +194,7 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
         sum.peak_force_n = std::fmax(sum.peak_force_n, applied.cwiseAbs().maxCoeff());
         if (opt.log != nullptr && k >= 0) {
             write_row(opt.log, t, d, plant.p_m(), q_true, qd_true, qdd_true, applied, cmd,
-                      st.faulted ? st.fault_code : 0);
+                      (int)st.fault);
         }
         if (k == n) {
             break;

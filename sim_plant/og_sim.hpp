@@ -12,6 +12,7 @@
 #include <string>
 
 extern "C" {
+#include "firmware/servo.h"
 #include "firmware/trajectory.h"
 #include "hal/linux/og_config.h"
 }
@@ -37,7 +38,7 @@ struct SimSummary {
     double max_cartesian_error_m = 0; // max |p_d - p_true| after settle_s
     double peak_force_n = 0;          // max |applied force| over axes and the whole run
     long saturated_cycles = 0;        // periods with an axis at the drive limit
-    int fault_code = 0;               // OG_E* latched by the controller, 0 when none
+    og_servo_fault fault = OG_SERVO_OK; // latched by the servo supervision
     double fault_time_s = -1;         // when it latched, -1 when none
 };
 

@@ -58,7 +58,7 @@ void test_thesis_path_tracks_within_15_um_max_and_5_um_rms_when_plant_equals_mod
                 r.sum.max_joint_error_m, r.sum.rms_joint_error_m, r.sum.max_cartesian_error_m,
                 r.sum.peak_force_n);
     assert_int_equal(r.sum.cycles, 12000);
-    assert_int_equal(r.sum.fault_code, 0);
+    assert_int_equal(r.sum.fault, OG_SERVO_OK);
     assert_true(r.sum.max_joint_error_m <= 15e-6);
     assert_true(r.sum.rms_joint_error_m <= 5e-6);
     assert_true(r.sum.max_cartesian_error_m <= 20e-6);
@@ -81,7 +81,7 @@ void test_heavier_plant_with_more_friction_tracks_within_100_um(void **state)
     Run r = run(p, 12.0, false);
     std::printf("plant +10 %% mass, +20 %% friction: max %.3g m, rms %.3g m\n",
                 r.sum.max_joint_error_m, r.sum.rms_joint_error_m);
-    assert_int_equal(r.sum.fault_code, 0);
+    assert_int_equal(r.sum.fault, OG_SERVO_OK);
     assert_true(r.sum.max_joint_error_m <= 100e-6);
     assert_true(r.sum.rms_joint_error_m <= 10e-6);
     /* And it is worse than the matched plant: the mismatch is really simulated. */

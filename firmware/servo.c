@@ -1,0 +1,140 @@
+/* servo.c - one servo cycle: feedback -> computed torque -> commands, with supervision. */
+#include "servo.h"
+
+#include "drive.h"
+
+#include <stddef.h>
+
+void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
+                              og_servo_config *c)
+{
+    og_ctl_params_from_omega(m, omega_rad_s, sat_budget_s, &c->ctl);
+    c->following_error_max_m = OG_R(1e-3);
+    c->tpdo_missing_max = 3;
+}
+
+void og_servo_init(og_servo_state *s)
+{
+    og_ctl_init(&s->ctl);
+    for (int i = 0; i < 3; i++) {
+        s->tpdo_missing[i] = 0;
+        s->have_feedback[i] = false;
+        s->last_position_inc[i] = 0;
+        s->last_velocity_inc_s[i] = 0;
+    }
+    s->tpdo_lost = 0;
+    s->faulted = false;
+    s->fault = OG_SERVO_OK;
+    s->fault_axis = -1;
+    s->fault_time_s = 0;
+    s->fault_value = 0;
+    s->cycles = 0;
+    s->max_following_error_m = 0;
+}
+
+void og_servo_raise(og_servo_state *s, enum og_servo_fault f, int axis, og_real value,
+                    og_real t_s)
+{
+    if (s->faulted || f == OG_SERVO_OK) {
+        return;
+    }
+    s->faulted = true;
+    s->fault = f;
+    s->fault_axis = axis;
+    s->fault_value = value;
+    s->fault_time_s = t_s;
+    og_ctl_fault(&s->ctl, OG_EFAULT);
+}
+
+void og_servo_reset(og_servo_state *s)
+{
+    s->faulted = false;
+    s->fault = OG_SERVO_OK;
+    s->fault_axis = -1;
+    s->fault_value = 0;
+    for (int i = 0; i < 3; i++) {
+        s->tpdo_missing[i] = 0;
+    }
+    og_ctl_reset(&s->ctl);
+}
+
+int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
+                   const og_traj_sample *d, const og_servo_feedback *fb, og_real t_s,
+                   og_real dt_s, og_servo_command *cmd)
+{
+    s->cycles++;
+
+    /* Feedback: a missing TPDO reuses the last values and counts toward the fault. */
+    for (int i = 0; i < 3; i++) {
+        if (fb->fresh[i]) {
+            s->last_position_inc[i] = fb->position_inc[i];
+            s->last_velocity_inc_s[i] = fb->velocity_inc_s[i];
+            s->have_feedback[i] = true;
+            s->tpdo_missing[i] = 0;
+        } else {
+            s->tpdo_missing[i]++;
+            s->tpdo_lost++;
+            if (s->tpdo_missing[i] >= c->tpdo_missing_max || !s->have_feedback[i]) {
+                og_servo_raise(s, OG_SERVO_TPDO_MISSING, i, (og_real)s->tpdo_missing[i], t_s);
+            }
+        }
+        cmd->q_m[i] = og_drive_inc_to_m(m, s->last_position_inc[i]);
+        cmd->qd_m_s[i] = og_drive_inc_s_to_m_s(m, s->last_velocity_inc_s[i]);
+    }
+
+    /* Following error, before the law so that a runaway cannot push on. */
+    if (!s->faulted) {
+        for (int i = 0; i < 3; i++) {
+            og_real e = og_fabs(d->q_m[i] - cmd->q_m[i]);
+            if (e > s->max_following_error_m) {
+                s->max_following_error_m = e;
+            }
+            if (e > c->following_error_max_m) {
+                og_servo_raise(s, OG_SERVO_FOLLOWING_ERROR, i, e, t_s);
+                break;
+            }
+        }
+    }
+
+    int rc = og_ctl_step(m, &c->ctl, &s->ctl, d->q_m, d->qd_m_s, d->qdd_m_s2, cmd->q_m, cmd->qd_m_s,
+                         dt_s, &cmd->ctl);
+    if (rc != OG_OK && !s->faulted) {
+        og_servo_raise(s, s->ctl.fault_code == OG_EFORCE ? OG_SERVO_FORCE : OG_SERVO_CONTROL, -1,
+                       (og_real)s->ctl.fault_code, t_s);
+    }
+    for (int i = 0; i < 3; i++) {
+        cmd->torque_permille[i] = og_drive_force_to_permille(m, cmd->ctl.force_n[i], NULL);
+    }
+    cmd->quick_stop = s->faulted;
+    return s->faulted ? OG_EFAULT : OG_OK;
+}
+
+const char *og_servo_fault_name(enum og_servo_fault f)
+{
+    switch (f) {
+    case OG_SERVO_OK:
+        return "none";
+    case OG_SERVO_HEARTBEAT_LOST:
+        return "drive heartbeat lost";
+    case OG_SERVO_TPDO_MISSING:
+        return "drive feedback (TPDO) missing";
+    case OG_SERVO_EMCY:
+        return "drive emergency";
+    case OG_SERVO_STATUSWORD:
+        return "drive left Operation enabled";
+    case OG_SERVO_FOLLOWING_ERROR:
+        return "following error over limit";
+    case OG_SERVO_FORCE:
+        return "force saturated beyond its budget";
+    case OG_SERVO_CONTROL:
+        return "control law refused its input";
+    case OG_SERVO_OVERRUN:
+        return "servo overrun";
+    case OG_SERVO_BUS:
+        return "CAN bus-off or error-passive";
+    case OG_SERVO_STOP_REQUEST:
+        return "stop requested";
+    default:
+        return "unknown fault";
+    }
+}

@@ -1,0 +1,112 @@
+/* servo.h - one servo cycle of the machine controller and its supervision (DESIGN.md §8).
+ *
+ * Feedback in drive units (TPDO1: position and velocity actual) -> computed torque -> torque
+ * commands in drive units (RPDO1), with the checks that belong to the cycle: a drive whose TPDO
+ * is missing for tpdo_missing_max cycles, a following error over its limit, the controller's
+ * own faults (force saturation beyond its budget, non-finite input). Faults found outside the
+ * cycle (heartbeat lost, EMCY, statusword leaving Operation enabled, overrun, bus-off, a stop
+ * signal) are raised with og_servo_raise. Any fault latches: from then on every cycle asks all
+ * drives for a quick stop and outputs the controller's safe-stop torque, until og_servo_reset.
+ * og-firmware and og-sim share this cycle.
+ */
+#ifndef OG_SERVO_H
+#define OG_SERVO_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "control.h"
+#include "machine.h"
+#include "trajectory.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Why the servo stopped (DESIGN.md §8). */
+enum og_servo_fault {
+    OG_SERVO_OK = 0,
+    OG_SERVO_HEARTBEAT_LOST,  /* a drive's heartbeat missing (raised by the caller) */
+    OG_SERVO_TPDO_MISSING,    /* no position feedback from a drive for tpdo_missing_max cycles */
+    OG_SERVO_EMCY,            /* a drive sent an emergency (raised by the caller) */
+    OG_SERVO_STATUSWORD,      /* a drive left Operation enabled (raised by the caller) */
+    OG_SERVO_FOLLOWING_ERROR, /* |q_d - q| above following_error_max_m */
+    OG_SERVO_FORCE,           /* force saturated beyond the controller's budget */
+    OG_SERVO_CONTROL,         /* the control law refused its input (non-finite, no MGD) */
+    OG_SERVO_OVERRUN,         /* the cycle missed its deadline (raised by the caller) */
+    OG_SERVO_BUS,             /* bus-off or error-passive (raised by the caller) */
+    OG_SERVO_STOP_REQUEST,    /* SIGINT/SIGTERM or an operator stop (raised by the caller) */
+};
+
+/* Constant supervision and control parameters. */
+typedef struct og_servo_config {
+    og_ctl_params ctl;
+    og_real following_error_max_m; /* per-axis joint following error limit */
+    unsigned tpdo_missing_max;     /* consecutive cycles without feedback before a fault */
+} og_servo_config;
+
+/* Feedback of one cycle, in drive units. fresh[i] is false when drive i's TPDO1 did not arrive
+ * this cycle (its last values are then reused). */
+typedef struct og_servo_feedback {
+    int32_t position_inc[3];
+    int32_t velocity_inc_s[3];
+    bool fresh[3];
+} og_servo_feedback;
+
+/* Output of one cycle. */
+typedef struct og_servo_command {
+    int16_t torque_permille[3]; /* target torque, RPDO1 */
+    bool quick_stop;            /* true once faulted: send quick stop to every drive */
+    og_real q_m[3];             /* measured joint position used (m) */
+    og_real qd_m_s[3];          /* measured joint velocity used (m/s) */
+    og_ctl_output ctl;          /* the control law's output (forces, errors, saturation) */
+} og_servo_command;
+
+/* Mutable state. Initialise with og_servo_init. */
+typedef struct og_servo_state {
+    og_ctl_state ctl;
+    unsigned tpdo_missing[3];  /* consecutive cycles without feedback, per drive */
+    unsigned long tpdo_lost;   /* total cycles with a drive's feedback missing */
+    bool have_feedback[3];
+    int32_t last_position_inc[3];
+    int32_t last_velocity_inc_s[3];
+    bool faulted;
+    enum og_servo_fault fault;
+    int fault_axis;            /* 0..2, or -1 when not axis-specific */
+    og_real fault_time_s;
+    og_real fault_value;       /* e.g. the following error (m) that tripped */
+    unsigned long cycles;
+    og_real max_following_error_m;
+} og_servo_state;
+
+/* Defaults: control gains from omega_rad_s and m's drive limit, saturation budget sat_budget_s,
+ * following error limit 1 mm, 3 missing TPDOs. */
+void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
+                              og_servo_config *c);
+
+/* Reset s: no fault, no feedback yet, zero integral. */
+void og_servo_init(og_servo_state *s);
+
+/* One cycle at time t_s (s, for the fault record) of period dt_s: desired state d, feedback fb
+ * -> cmd. Returns OG_OK, or OG_EFAULT when faulted (now or before): cmd->quick_stop is then
+ * true and the torque is the safe-stop output. */
+int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
+                   const og_traj_sample *d, const og_servo_feedback *fb, og_real t_s,
+                   og_real dt_s, og_servo_command *cmd);
+
+/* Latch fault f (axis 0..2 or -1, value for the record) found outside the cycle at t_s. The
+ * first fault is kept; later ones are ignored. */
+void og_servo_raise(og_servo_state *s, enum og_servo_fault f, int axis, og_real value,
+                    og_real t_s);
+
+/* Clear a latched fault (operator reset after the cause is gone). */
+void og_servo_reset(og_servo_state *s);
+
+/* Short English name of a fault ("heartbeat lost", ...); never NULL. */
+const char *og_servo_fault_name(enum og_servo_fault f);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

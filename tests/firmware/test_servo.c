@@ -1,0 +1,187 @@
+/* test_servo.c - the servo cycle's supervision: missing feedback, following error, faults raised
+ * from outside, the latched quick stop and the reset; torque in drive units. */
+#include "og_test.h"
+
+#include "firmware/drive.h"
+#include "firmware/kinematics.h"
+#include "firmware/servo.h"
+
+static og_machine m;
+static og_servo_config cfg;
+
+static void setup_machine(void)
+{
+    og_machine_defaults(&m);
+    og_servo_config_defaults(&m, OG_R(50.0), OG_R(0.2), &cfg);
+}
+
+/* Desired state at rest at the isotropic pose. */
+static og_traj_sample rest(void)
+{
+    og_traj_sample d = {0};
+    og_real p[3] = {0, 0, 0};
+    og_kin_mgi(&m, p, d.q_m);
+    return d;
+}
+
+/* Feedback at joint positions q (m), at rest, all fresh. */
+static og_servo_feedback feedback(const og_real q[3])
+{
+    og_servo_feedback fb;
+    for (int i = 0; i < 3; i++) {
+        fb.position_inc[i] = og_drive_m_to_inc(&m, q[i], NULL);
+        fb.velocity_inc_s[i] = 0;
+        fb.fresh[i] = true;
+    }
+    return fb;
+}
+
+static void test_cycle_at_rest_commands_the_weight_in_permille(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d = rest();
+    og_servo_feedback fb = feedback(d.q_m);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    assert_false(cmd.quick_stop);
+    /* 421.83 N on z (43 kg x 9.81) is 281 permille of 1500 N. */
+    assert_int_equal(cmd.torque_permille[2], 281);
+    assert_int_equal(cmd.torque_permille[0], 0);
+    for (int i = 0; i < 3; i++) {
+        assert_int_equal(cmd.torque_permille[i],
+                         og_drive_force_to_permille(&m, cmd.ctl.force_n[i], NULL));
+    }
+}
+
+static void test_feedback_missing_for_three_cycles_latches_a_quick_stop(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d = rest();
+    og_servo_feedback fb = feedback(d.q_m);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    /* Two missing cycles then fresh again: no fault, the count restarts. */
+    fb.fresh[1] = false;
+    for (int k = 0; k < 2; k++) {
+        assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    }
+    fb.fresh[1] = true;
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    /* Three in a row: the third latches, on axis y. */
+    fb.fresh[1] = false;
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0.010, m.servo_period_s, &cmd), OG_OK);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0.011, m.servo_period_s, &cmd), OG_OK);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0.012, m.servo_period_s, &cmd),
+                     OG_EFAULT);
+    assert_true(cmd.quick_stop);
+    assert_int_equal(s.fault, OG_SERVO_TPDO_MISSING);
+    assert_int_equal(s.fault_axis, 1);
+    assert_near(s.fault_time_s, 0.012, OG_TOL(1e-15, 1e-7));
+    assert_int_equal(s.tpdo_lost, 5);
+}
+
+static void test_no_feedback_before_the_first_cycle_is_a_fault_at_once(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d = rest();
+    og_servo_feedback fb = feedback(d.q_m);
+    fb.fresh[2] = false;
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_EFAULT);
+    assert_int_equal(s.fault, OG_SERVO_TPDO_MISSING);
+    assert_int_equal(s.fault_axis, 2);
+}
+
+static void test_following_error_over_the_limit_latches_naming_axis_and_value(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d = rest();
+    og_real q[3] = {d.q_m[0], d.q_m[1], d.q_m[2] - OG_R(0.9e-3)};
+    og_servo_feedback fb = feedback(q);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    q[2] = d.q_m[2] - OG_R(1.5e-3);
+    fb = feedback(q);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0.001, m.servo_period_s, &cmd),
+                     OG_EFAULT);
+    assert_int_equal(s.fault, OG_SERVO_FOLLOWING_ERROR);
+    assert_int_equal(s.fault_axis, 2);
+    /* Quantized to the 1.04 um increment. */
+    assert_near(s.fault_value, 1.5e-3, 1.1e-6);
+    assert_near(s.max_following_error_m, 1.5e-3, 1.1e-6);
+}
+
+static void test_fault_raised_outside_keeps_the_first_and_reset_clears_it(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d = rest();
+    og_servo_feedback fb = feedback(d.q_m);
+    og_servo_raise(&s, OG_SERVO_HEARTBEAT_LOST, 0, 0, 1.0);
+    og_servo_raise(&s, OG_SERVO_EMCY, 1, 0, 2.0);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 3.0, m.servo_period_s, &cmd),
+                     OG_EFAULT);
+    assert_true(cmd.quick_stop);
+    assert_int_equal(s.fault, OG_SERVO_HEARTBEAT_LOST);
+    assert_int_equal(s.fault_axis, 0);
+    assert_near(s.fault_time_s, 1.0, 0);
+    /* The safe stop still carries the weight of the z axis. */
+    assert_true(cmd.torque_permille[2] > 250);
+    assert_string_equal(og_servo_fault_name(s.fault), "drive heartbeat lost");
+    og_servo_reset(&s);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 3.001, m.servo_period_s, &cmd), OG_OK);
+    assert_false(cmd.quick_stop);
+}
+
+static void test_saturation_beyond_its_budget_latches_a_force_fault(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_servo_config tight = cfg;
+    tight.following_error_max_m = 1; /* let the error grow: the force check must trip */
+    for (int i = 0; i < 3; i++) {
+        tight.ctl.force_limit_n[i] = 100; /* below the weight on z */
+    }
+    tight.ctl.sat_budget_s = OG_R(0.005);
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d = rest();
+    og_servo_feedback fb = feedback(d.q_m);
+    int rc = OG_OK, k = 0;
+    for (; k < 20 && rc == OG_OK; k++) {
+        rc = og_servo_cycle(&m, &tight, &s, &d, &fb, (og_real)k * m.servo_period_s,
+                            m.servo_period_s, &cmd);
+    }
+    assert_int_equal(rc, OG_EFAULT);
+    assert_int_equal(s.fault, OG_SERVO_FORCE);
+    assert_true(k >= 5 && k <= 7);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_cycle_at_rest_commands_the_weight_in_permille),
+        cmocka_unit_test(test_feedback_missing_for_three_cycles_latches_a_quick_stop),
+        cmocka_unit_test(test_no_feedback_before_the_first_cycle_is_a_fault_at_once),
+        cmocka_unit_test(test_following_error_over_the_limit_latches_naming_axis_and_value),
+        cmocka_unit_test(test_fault_raised_outside_keeps_the_first_and_reset_clears_it),
+        cmocka_unit_test(test_saturation_beyond_its_budget_latches_a_force_fault),
+    };
+    return cmocka_run_group_tests_name("servo", tests, NULL, NULL);
+}
