@@ -24,7 +24,7 @@ $(error REAL must be double or float, not '$(REAL)')
 endif
 
 # Build directory of this variant; the plain double build's programs go to $(OUT)/bin.
-B := $(OUT)/$(REAL)$(if $(SAN),-san)
+B := $(OUT)/$(REAL)$(if $(filter ub,$(SAN)),-ubsan,$(if $(SAN),-san))
 ifeq ($(REAL)$(SAN),double)
 BIN := $(OUT)/bin
 else
@@ -36,7 +36,10 @@ CFLAGS_WARN := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmis
 CFLAGS_OPT ?= -O2 -g
 CPPFLAGS_REAL := $(if $(filter float,$(REAL)),-DOG_REAL_FLOAT)
 SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
-SANFLAGS := $(if $(SAN),$(SANITIZE))
+# AddressSanitizer cannot run inside User-Mode Linux (no room for its shadow memory): the HIL
+# runs use SAN=ub, UndefinedBehaviorSanitizer alone.
+SANITIZE_UB := -fsanitize=undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+SANFLAGS := $(if $(filter ub,$(SAN)),$(SANITIZE_UB),$(if $(SAN),$(SANITIZE)))
 CFLAGS := $(CFLAGS_WARN) $(CFLAGS_OPT) $(SANFLAGS) -MD -MP $(CPPFLAGS_REAL) -I.
 # The core must never promote to double silently in the float build.
 CFLAGS_FIRMWARE := $(if $(filter float,$(REAL)),-Wdouble-promotion)
@@ -51,7 +54,7 @@ VENV := $(OUT)/venv
 
 FIRMWARE_SRC := $(wildcard firmware/*.c)
 HAL_SRC := $(filter-out hal/linux/cmd_%.c,$(wildcard hal/linux/*.c))
-PROGRAMS := og-kin og-bench og-sim
+PROGRAMS := og-kin og-bench og-sim og-firmware
 PLANT_SRC := $(filter-out sim_plant/cmd_%.cpp,$(wildcard sim_plant/*.cpp))
 TEST_SRC := $(wildcard tests/firmware/test_*.c) $(wildcard tests/hal/test_*.c)
 TEST_CXX_SRC := $(wildcard tests/sim_plant/test_*.cpp)
@@ -65,7 +68,7 @@ LIBCORE := $(B)/libogcore.a
 LIBHAL := $(B)/libog_linux.a
 LIBPLANT := $(B)/libogplant.a
 
-.PHONY: all setup test check demo bench clean format
+.PHONY: all setup test check hil demo bench clean format
 .SECONDARY:
 
 all: $(PROGRAMS:%=$(BIN)/%)
@@ -145,10 +148,18 @@ $(B)/tests/sim_plant/%: $(B)/tests/sim_plant/%.o $(B)/tests/og_test.o $(LIBPLANT
 check: $(TEST_BIN) $(PROGRAMS:%=$(BIN)/%)
 	$(Q)OG_BIN=$(BIN) tests/run-tests $(OUT)/test-results.txt "$(REAL)$(if $(SAN),-san)" $(TEST_BIN)
 
+# Hardware-in-the-loop: the tests that need vcan0, through tools/vcan-run (natively, or inside
+# User-Mode Linux where the kernel has no SocketCAN: docs/hil.md).
+HIL_TESTS := $(B)/tests/hal/test_can_socket $(B)/tests/hal/test_periodic
+hil: $(HIL_TESTS) $(PROGRAMS:%=$(BIN)/%)
+	$(Q)OG_BIN=$(BIN) tools/vcan-run tests/run-tests $(OUT)/test-results.txt \
+		"$(REAL)-$(SAN)-hil" $(HIL_TESTS)
+
 test: $(STAMP)
 	@rm -f $(OUT)/test-results.txt
 	$(Q)$(MAKE) --no-print-directory REAL=double SAN=1 check
 	$(Q)$(MAKE) --no-print-directory REAL=float SAN=1 check
+	$(Q)$(MAKE) --no-print-directory REAL=double SAN=ub hil
 	$(Q)$(VENV)/bin/ruff check --config tools/pyproject.toml tools tests/tools
 	$(Q)tests/run-tests --pytest $(OUT)/test-results.txt python \
 		$(VENV)/bin/python -m pytest -q -p no:cacheprovider tests/tools

@@ -1,0 +1,619 @@
+/* og-firmware - the machine controller: CANopen master of three CiA 402 drives in cyclic
+ * synchronous torque over SocketCAN, running the computed-torque servo loop at the SYNC period.
+ *
+ *   og-firmware --can IFACE [--config F] [--path thesis-circle] [--duration S] [--log FILE.csv]
+ *               [--summary-json FILE] [--boot-timeout S] [--rt PRIORITY]
+ *
+ * Boot (NMT reset communication, boot-ups awaited), configuration of every drive by SDO, NMT
+ * start, CiA 402 enable, then the motion: hold the current pose, a joint-space approach to the
+ * path's start, hold, the path, hold until the duration is over; then a controlled stop (quick
+ * stop, drives disabled: the z axis is held by its brake). Every cycle: SYNC -> TPDO1 of the three
+ * drives -> servo cycle -> RPDO1 (torque) and RPDO2 (controlword, on change). Faults (DESIGN.md
+ * §8) latch a quick stop of every drive; SIGINT/SIGTERM stop the same controlled way.
+ * Exit status: 0 when the run completed, 1 on a fault or an error, 2 on usage errors.
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "firmware/canopen.h"
+#include "firmware/cia402.h"
+#include "firmware/drive.h"
+#include "firmware/kinematics.h"
+#include "firmware/servo.h"
+#include "firmware/trajectory.h"
+#include "hal/linux/can_socket.h"
+#include "hal/linux/og_config.h"
+#include "hal/linux/og_report.h"
+#include "hal/linux/periodic.h"
+
+#define N_AXES 3
+#define HOLD_S 0.5         /* hold before and after the approach move */
+#define SETTLE_S 0.05      /* error figures skip the first 50 ms of the path, as og-sim */
+#define STOP_S 0.3         /* quick stop, then disable */
+#define OVERRUN_MAX 3      /* a wake-up skipping this many deadlines is a servo overrun fault */
+#define TPDO_WAIT_FRAC 0.6 /* wait for the TPDOs at most this fraction of a period */
+
+static const char usage[] =
+    "usage: og-firmware --can IFACE [--config F] [--path thesis-circle] [--duration S]\n"
+    "                   [--log FILE.csv] [--summary-json FILE] [--boot-timeout S] [--rt PRIO]\n";
+
+enum phase { PH_HOLD0, PH_APPROACH, PH_HOLD1, PH_PATH, PH_STOP, PH_DONE };
+
+struct fw {
+    og_config cfg;
+    og_co_cfg co;
+    og_co_master m;
+    og_co_tx tx;
+    og_cia402_cfg c4cfg;
+    og_cia402 c4[N_AXES];
+    uint16_t controlword[N_AXES];
+    og_servo_config scfg;
+    og_servo_state ss;
+    hal_can can;
+    hal_periodic clk;
+    int tpdo1_slot;
+    int tx_errors;
+    const char *ifname;
+};
+
+/* Figures of the run (the og-sim summary keys plus the bus and timing ones). */
+struct figures {
+    long cycles;
+    long late_cycles;
+    long path_cycles;
+    double max_err, err2, max_cart, peak_force;
+    long err_n;
+    double compute_max_us, compute_sum_us;
+    double boot_s;
+    double bus_load;
+};
+
+static uint32_t now_us(void)
+{
+    return (uint32_t)(hal_periodic_now_ns() / 1000);
+}
+
+static int die(const char *fmt, const char *a)
+{
+    fprintf(stderr, "og-firmware: ");
+    fprintf(stderr, fmt, a);
+    fputc('\n', stderr);
+    return 1;
+}
+
+/* Send every frame the master queued. */
+static void flush_tx(struct fw *f)
+{
+    for (int i = 0; i < f->tx.n; i++) {
+        if (hal_can_send(&f->can, &f->tx.frame[i]) < 0) {
+            f->tx_errors++;
+        }
+    }
+    og_co_tx_clear(&f->tx);
+}
+
+/* Receive and dispatch frames for up to timeout_us (0: only what is queued). Returns once
+ * done() is true (when given) or the time is up. */
+static void pump(struct fw *f, int timeout_us, bool (*done)(const struct fw *))
+{
+    const int64_t end_ns = hal_periodic_now_ns() + (int64_t)timeout_us * 1000;
+    for (;;) {
+        if (done != NULL && done(f)) {
+            return;
+        }
+        int64_t left_ns = end_ns - hal_periodic_now_ns();
+        og_co_frame fr;
+        int r = hal_can_recv(&f->can, &fr, left_ns > 0 ? (int)(left_ns / 1000) : 0, NULL);
+        if (r <= 0) {
+            return;
+        }
+        if (fr.flags & OG_CO_FLAG_ERR) {
+            continue; /* decoded into f->can.status by the HAL */
+        }
+        og_co_rx(&f->co, &f->m, &fr, now_us(), &f->tx);
+        flush_tx(f);
+    }
+}
+
+static bool all_tpdo1(const struct fw *f)
+{
+    for (int i = 0; i < N_AXES; i++) {
+        if (!(f->m.node[i].sync_rx_mask & (1u << f->tpdo1_slot))) {
+            return false;
+        }
+    }
+    return true;
+}
+
+static bool all_booted(const struct fw *f)
+{
+    for (int i = 0; i < N_AXES; i++) {
+        if (!f->m.node[i].hb.bootup_seen) {
+            return false;
+        }
+    }
+    return true;
+}
+
+static bool all_configured(const struct fw *f)
+{
+    for (int i = 0; i < N_AXES; i++) {
+        if (f->m.node[i].script.status == OG_CO_SCRIPT_RUNNING) {
+            return false;
+        }
+    }
+    return true;
+}
+
+/* Names of the nodes for which pred is false, "1, 3". */
+static const char *missing_nodes(const struct fw *f, bool (*ok)(const struct fw *, int), char *buf,
+                                 size_t n)
+{
+    buf[0] = '\0';
+    for (int i = 0; i < N_AXES; i++) {
+        if (!ok(f, i)) {
+            size_t len = strlen(buf);
+            snprintf(buf + len, n - len, "%s%d (%c)", len ? ", " : "", f->co.node_id[i],
+                     og_report_axis(i));
+        }
+    }
+    return buf;
+}
+
+static bool booted(const struct fw *f, int i)
+{
+    return f->m.node[i].hb.bootup_seen;
+}
+
+/* Boot: NMT reset communication to all, boot-ups awaited; then every drive configured by SDO. */
+static int boot_and_configure(struct fw *f, double boot_timeout_s)
+{
+    og_co_master_init(&f->co, &f->m, now_us());
+    og_co_nmt(&f->co, &f->m, OG_CO_NMT_RESET_COMM, 0, &f->tx);
+    flush_tx(f);
+    pump(f, (int)(boot_timeout_s * 1e6), all_booted);
+    if (!all_booted(f)) {
+        char buf[64];
+        return die("no boot-up from drive node %s: check the bus and the drive's power",
+                   missing_nodes(f, booted, buf, sizeof(buf)));
+    }
+    for (int i = 0; i < N_AXES; i++) {
+        if (og_co_configure(&f->co, &f->m, i, now_us(), &f->tx) != OG_OK) {
+            return die("cannot start the configuration of drive %s", "");
+        }
+    }
+    flush_tx(f);
+    const int64_t end_ns = hal_periodic_now_ns() + 5000000000LL;
+    while (!all_configured(f) && hal_periodic_now_ns() < end_ns && !hal_periodic_stop_requested()) {
+        pump(f, 2000, all_configured);
+        og_co_tick(&f->co, &f->m, now_us(), &f->tx);
+        flush_tx(f);
+    }
+    for (int i = 0; i < N_AXES; i++) {
+        if (f->m.node[i].script.status != OG_CO_SCRIPT_DONE) {
+            char rep[160], msg[200];
+            og_co_script_report(&f->m.node[i].script, rep, sizeof(rep));
+            snprintf(msg, sizeof(msg), "drive node %d (%c): configuration %s", f->co.node_id[i],
+                     og_report_axis(i), rep);
+            return die("%s", msg);
+        }
+    }
+    og_co_nmt(&f->co, &f->m, OG_CO_NMT_START, 0, &f->tx);
+    flush_tx(f);
+    return 0;
+}
+
+/* Faults the master and the drive state machines found, raised into the servo. */
+static void supervise(struct fw *f, const og_cia402_out out[N_AXES], int skipped, og_real t)
+{
+    for (int i = 0; i < N_AXES; i++) {
+        const og_co_node *n = &f->m.node[i];
+        if (n->hb.lost || n->rebooted) {
+            og_servo_raise(&f->ss, OG_SERVO_HEARTBEAT_LOST, i, 0, t);
+        } else if (n->emcy.fault) {
+            og_servo_raise(&f->ss, OG_SERVO_EMCY, i, (og_real)n->emcy.fault_emcy.code, t);
+        } else if (n->tpdo_missing) {
+            og_servo_raise(&f->ss, OG_SERVO_TPDO_MISSING, i, (og_real)n->tpdo_missed, t);
+        } else if (out[i].events & (OG_CIA402_EV_LEFT_OE | OG_CIA402_EV_FAULT | OG_CIA402_EV_MODE)) {
+            og_servo_raise(&f->ss, OG_SERVO_STATUSWORD, i, (og_real)n->statusword, t);
+        }
+    }
+    if (skipped >= OVERRUN_MAX) {
+        og_servo_raise(&f->ss, OG_SERVO_OVERRUN, -1, (og_real)skipped, t);
+    }
+    if (f->can.status.state == HAL_CAN_BUS_OFF || f->can.status.state == HAL_CAN_ERROR_PASSIVE) {
+        og_servo_raise(&f->ss, OG_SERVO_BUS, -1, (og_real)f->can.status.state, t);
+    }
+    if (hal_periodic_stop_requested()) {
+        og_servo_raise(&f->ss, OG_SERVO_STOP_REQUEST, -1, (og_real)hal_periodic_stop_signal(), t);
+    }
+}
+
+static void log_header(FILE *log)
+{
+    fputs("t_s,phase,px_d_m,py_d_m,pz_d_m,px_m,py_m,pz_m,q1_d_m,q2_d_m,q3_d_m,q1_m,q2_m,q3_m,"
+          "qd1_d_m_s,qd2_d_m_s,qd3_d_m_s,qd1_m_s,qd2_m_s,qd3_m_s,"
+          "qdd1_d_m_s2,qdd2_d_m_s2,qdd3_d_m_s2,qdd1_m_s2,qdd2_m_s2,qdd3_m_s2,"
+          "force1_n,force2_n,force3_n,cmd1_permille,cmd2_permille,cmd3_permille,"
+          "fault,compute_us,lateness_us\n",
+          log);
+}
+
+static void log_row(FILE *log, double t, int phase, const og_traj_sample *d, const og_real p[3],
+                    const og_servo_command *c, const double qdd[3], double compute_us,
+                    double late_us, int fault)
+{
+    fprintf(log, "%.6f,%d", t, phase);
+    const og_real *v[] = {d->p_m, p, d->q_m, c->q_m, d->qd_m_s, c->qd_m_s, d->qdd_m_s2};
+    for (size_t k = 0; k < sizeof(v) / sizeof(v[0]); k++) {
+        fprintf(log, ",%.10g,%.10g,%.10g", (double)v[k][0], (double)v[k][1], (double)v[k][2]);
+    }
+    fprintf(log, ",%.8g,%.8g,%.8g", qdd[0], qdd[1], qdd[2]);
+    fprintf(log, ",%.6g,%.6g,%.6g,%d,%d,%d,%d,%.2f,%.1f\n", (double)c->ctl.force_n[0],
+            (double)c->ctl.force_n[1], (double)c->ctl.force_n[2], c->torque_permille[0],
+            c->torque_permille[1], c->torque_permille[2], fault, compute_us, late_us);
+}
+
+int main(int argc, char **argv)
+{
+    static struct fw f;
+    struct figures fig;
+    const char *config_path = NULL, *log_path = NULL, *summary_path = NULL;
+    const char *path_name = "thesis-circle";
+    double duration_s = 12.0, boot_timeout_s = 5.0;
+    int rt_prio = 0;
+
+    memset(&fig, 0, sizeof(fig));
+    for (int a = 1; a < argc; a++) {
+        if (strcmp(argv[a], "--help") == 0 || strcmp(argv[a], "-h") == 0) {
+            fputs(usage, stdout);
+            return 0;
+        }
+        if (a + 1 >= argc) {
+            fprintf(stderr, "og-firmware: %s needs a value\n%s", argv[a], usage);
+            return 2;
+        }
+        const char *opt = argv[a], *val = argv[++a];
+        char *end = NULL;
+        if (strcmp(opt, "--can") == 0) {
+            f.ifname = val;
+        } else if (strcmp(opt, "--config") == 0) {
+            config_path = val;
+        } else if (strcmp(opt, "--path") == 0) {
+            path_name = val;
+        } else if (strcmp(opt, "--log") == 0) {
+            log_path = val;
+        } else if (strcmp(opt, "--summary-json") == 0) {
+            summary_path = val;
+        } else if (strcmp(opt, "--duration") == 0) {
+            duration_s = strtod(val, &end);
+            if (end == val || *end != '\0' || !(duration_s > 0 && duration_s <= 3600)) {
+                return die("--duration '%s' must be a number in (0, 3600] s", val);
+            }
+        } else if (strcmp(opt, "--boot-timeout") == 0) {
+            boot_timeout_s = strtod(val, &end);
+            if (end == val || *end != '\0' || !(boot_timeout_s > 0 && boot_timeout_s <= 60)) {
+                return die("--boot-timeout '%s' must be a number in (0, 60] s", val);
+            }
+        } else if (strcmp(opt, "--rt") == 0) {
+            rt_prio = (int)strtol(val, &end, 10);
+            if (end == val || *end != '\0' || rt_prio < 0 || rt_prio > 99) {
+                return die("--rt '%s' must be a priority 0..99", val);
+            }
+        } else {
+            fprintf(stderr, "og-firmware: unknown option '%s'\n%s", opt, usage);
+            return 2;
+        }
+    }
+    if (f.ifname == NULL) {
+        fprintf(stderr, "og-firmware: --can IFACE is required\n%s", usage);
+        return 2;
+    }
+    if (strcmp(path_name, "thesis-circle") != 0) {
+        return die("--path '%s': unknown path (known: thesis-circle)", path_name);
+    }
+
+    /* Configuration, the bus budget and the path: all checked before anything is sent. */
+    og_config_defaults(&f.cfg);
+    if (config_path != NULL) {
+        char err[512];
+        if (og_config_load(config_path, &f.cfg, err, sizeof(err)) != 0) {
+            return die("%s", err);
+        }
+    }
+    const og_machine *mach = &f.cfg.machine;
+    const double period = (double)mach->servo_period_s;
+    og_co_cfg_defaults(&f.co);
+    f.co.sync_period_us = (uint32_t)lround((double)mach->servo_period_s * 1e6);
+    f.co.max_torque_permille = (uint16_t)mach->force_max_permille;
+    if (og_co_cfg_validate(&f.co) != OG_OK) {
+        return die("%s", "the CANopen configuration is invalid");
+    }
+    og_co_budget budget;
+    int brc = og_co_budget_compute(&f.co, &budget);
+    fig.bus_load = (double)budget.cyclic_load;
+    if (brc == OG_CO_EBUSLOAD) {
+        char msg[128];
+        snprintf(msg, sizeof(msg), "%.1f %% of %u bit/s at a %u us period", 100 * fig.bus_load,
+                 f.co.bit_rate, f.co.sync_period_us);
+        return die("bus budget refused: cyclic traffic needs %s (> 100 %%)", msg);
+    }
+    if (budget.warn) {
+        fprintf(stderr, "og-firmware: warning: cyclic bus load %.1f %% (> 80 %%)\n",
+                100 * fig.bus_load);
+    }
+    f.tpdo1_slot = -1;
+    for (int k = 0; k < f.co.n_pdos; k++) {
+        if (f.co.pdo[k] == &og_co_tpdo1_pos_vel) {
+            f.tpdo1_slot = k;
+        }
+    }
+    og_traj path;
+    og_violation viol;
+    int terr = og_traj_thesis_circle(mach, &f.cfg.circle, &path, &viol);
+    if (terr != OG_OK) {
+        char msg[256];
+        return die("thesis-circle: %s", og_report_violation(msg, sizeof(msg), terr, &viol));
+    }
+
+    FILE *log = NULL, *sj = NULL;
+    if (log_path != NULL && (log = fopen(log_path, "w")) == NULL) {
+        return die("%s: cannot write the log", log_path);
+    }
+    if (summary_path != NULL && (sj = fopen(summary_path, "w")) == NULL) {
+        if (log) {
+            fclose(log);
+        }
+        return die("%s: cannot write the summary", summary_path);
+    }
+    if (log) {
+        log_header(log);
+    }
+
+    int rc = hal_can_open(&f.can, f.ifname);
+    if (rc < 0) {
+        if (log) {
+            fclose(log);
+        }
+        if (sj) {
+            fclose(sj);
+        }
+        char msg[128];
+        snprintf(msg, sizeof(msg), "%s: %s", f.ifname, strerror(-rc));
+        return die("cannot open the CAN interface %s", msg);
+    }
+    hal_periodic_catch_signals();
+    hal_periodic_rt_info rt;
+    hal_periodic_rt(rt_prio, rt_prio > 0, &rt);
+
+    int exit_code = 0;
+    const int64_t t_boot0 = hal_periodic_now_ns();
+    if (boot_and_configure(&f, boot_timeout_s) != 0) {
+        exit_code = 1;
+        goto out;
+    }
+
+    /* The servo loop, from enable to the end of the stop. */
+    og_servo_config_defaults(mach, f.cfg.omega_rad_s, f.cfg.sat_budget_s, &f.scfg);
+    og_servo_init(&f.ss);
+    og_cia402_cfg_defaults(&f.c4cfg);
+    for (int i = 0; i < N_AXES; i++) {
+        og_cia402_init(&f.c4[i], now_us());
+    }
+    hal_periodic_init(&f.clk, (int64_t)llround(period * 1e9));
+    enum phase ph = PH_HOLD0;
+    double t_phase = 0, t_enabled = -1;
+    og_real hold_q[3] = {0, 0, 0};
+    bool have_hold = false;
+    og_traj approach;
+    double qd_prev[3] = {0, 0, 0};
+    og_servo_command cmd;
+    memset(&cmd, 0, sizeof(cmd));
+
+    while (ph != PH_DONE) {
+        int skipped = hal_periodic_wait(&f.clk);
+        if (skipped == -EINTR) {
+            skipped = 0;
+        }
+        const double late_us = (double)f.clk.stats.last_lateness_ns / 1e3;
+        if (f.clk.stats.last_lateness_ns * 2 > f.clk.period_ns) {
+            fig.late_cycles++;
+        }
+        /* SYNC, then the drives' TPDO1 (and whatever else arrives). */
+        og_co_tick(&f.co, &f.m, now_us(), &f.tx);
+        flush_tx(&f);
+        pump(&f, (int)(period * 1e6 * TPDO_WAIT_FRAC), all_tpdo1);
+        const int64_t t_c1 = hal_periodic_now_ns();
+
+        og_servo_feedback fb;
+        bool all_ready = true;
+        og_cia402_out c4out[N_AXES];
+        for (int i = 0; i < N_AXES; i++) {
+            const og_co_node *n = &f.m.node[i];
+            fb.position_inc[i] = n->position_inc;
+            fb.velocity_inc_s[i] = n->velocity_inc_s;
+            fb.fresh[i] = (n->sync_rx_mask & (1u << f.tpdo1_slot)) != 0;
+        }
+        /* Where the machine is: the first feedback is the pose held before the approach. */
+        if (!have_hold && fb.fresh[0] && fb.fresh[1] && fb.fresh[2]) {
+            for (int i = 0; i < N_AXES; i++) {
+                hold_q[i] = og_drive_inc_to_m(mach, fb.position_inc[i]);
+            }
+            have_hold = true;
+            og_real q0[3];
+            og_traj_sample s0;
+            og_traj_sample_at(mach, &path, 0, &s0);
+            for (int i = 0; i < N_AXES; i++) {
+                q0[i] = s0.q_m[i];
+            }
+            int aerr = og_traj_joint_init(mach, hold_q, q0, 0, &approach, &viol);
+            if (aerr != OG_OK) {
+                char msg[256];
+                die("the approach to the path's start is not legal: %s",
+                    og_report_violation(msg, sizeof(msg), aerr, &viol));
+                og_servo_raise(&f.ss, OG_SERVO_CONTROL, -1, (og_real)aerr, 0);
+            }
+        }
+
+        /* Drive state machines: enable, or quick stop / disable once stopping. */
+        enum og_cia402_request req = OG_CIA402_REQ_ENABLE;
+        if (ph == PH_STOP) {
+            req = t_phase < STOP_S ? OG_CIA402_REQ_QUICK_STOP : OG_CIA402_REQ_DISABLE;
+        } else if (f.ss.faulted) {
+            req = OG_CIA402_REQ_QUICK_STOP;
+        }
+        for (int i = 0; i < N_AXES; i++) {
+            const og_co_node *n = &f.m.node[i];
+            f.controlword[i] = og_cia402_step(&f.c4cfg, &f.c4[i], n->statusword,
+                                              n->mode_display, req, now_us(), &c4out[i]);
+            all_ready = all_ready && c4out[i].ready;
+        }
+        const og_real t_now = (og_real)((double)fig.cycles * period);
+        if (ph != PH_STOP && t_enabled >= 0) {
+            supervise(&f, c4out, skipped, t_now);
+        }
+
+        /* Desired state of the current phase. */
+        og_traj_sample d;
+        memset(&d, 0, sizeof(d));
+        if (ph == PH_HOLD0 || !have_hold) {
+            for (int i = 0; i < N_AXES; i++) {
+                d.q_m[i] = hold_q[i];
+            }
+            og_kin_mgd(mach, d.q_m, d.p_m);
+        } else if (ph == PH_APPROACH || ph == PH_HOLD1) {
+            og_traj_sample_at(mach, &approach, (og_real)(ph == PH_APPROACH ? t_phase : 1e9), &d);
+        } else {
+            og_traj_sample_at(mach, &path, (og_real)t_phase, &d);
+        }
+
+        /* The servo cycle: torque only once every drive is in Operation enabled. */
+        int src = og_servo_cycle(mach, &f.scfg, &f.ss, &d, &fb, t_now, (og_real)period, &cmd);
+        int16_t torque[N_AXES];
+        for (int i = 0; i < N_AXES; i++) {
+            torque[i] = (all_ready || f.ss.faulted || ph == PH_STOP) ? cmd.torque_permille[i] : 0;
+        }
+        if (!all_ready && ph != PH_STOP) {
+            og_servo_init(&f.ss); /* no integral wind-up, no fault, while enabling */
+        } else if (t_enabled < 0) {
+            t_enabled = (double)(hal_periodic_now_ns() - t_boot0) * 1e-9;
+            fig.boot_s = t_enabled;
+        }
+        og_co_send_rpdos(&f.co, &f.m, now_us(), torque, f.controlword, &f.tx);
+        flush_tx(&f);
+        const int64_t t_c2 = hal_periodic_now_ns();
+        const double compute_us = (double)(t_c2 - t_c1) / 1e3;
+        fig.compute_max_us = fmax(fig.compute_max_us, compute_us);
+        fig.compute_sum_us += compute_us;
+
+        /* Figures and log. */
+        og_real p_meas[3] = {0, 0, 0};
+        og_kin_mgd(mach, cmd.q_m, p_meas);
+        double qdd_meas[3];
+        for (int i = 0; i < N_AXES; i++) {
+            qdd_meas[i] = ((double)cmd.qd_m_s[i] - qd_prev[i]) / period;
+            qd_prev[i] = (double)cmd.qd_m_s[i];
+            fig.peak_force = fmax(fig.peak_force, fabs((double)cmd.ctl.force_n[i]));
+        }
+        if (ph == PH_PATH && t_phase >= SETTLE_S && !f.ss.faulted) {
+            double pe2 = 0;
+            for (int i = 0; i < N_AXES; i++) {
+                double e = (double)(d.q_m[i] - cmd.q_m[i]);
+                fig.max_err = fmax(fig.max_err, fabs(e));
+                fig.err2 += e * e;
+                fig.err_n++;
+                double pe = (double)(d.p_m[i] - p_meas[i]);
+                pe2 += pe * pe;
+            }
+            fig.max_cart = fmax(fig.max_cart, sqrt(pe2));
+        }
+        if (log && all_ready) {
+            log_row(log, ph == PH_PATH ? t_phase : -1.0, (int)ph, &d, p_meas, &cmd, qdd_meas,
+                    compute_us, late_us, (int)f.ss.fault);
+        }
+        fig.cycles++;
+        fig.path_cycles += ph == PH_PATH;
+        (void)src;
+
+        /* Phase sequencing. */
+        t_phase += period;
+        if (f.ss.faulted && ph != PH_STOP) {
+            ph = PH_STOP;
+            t_phase = 0;
+        } else if (ph == PH_HOLD0 && all_ready && have_hold && t_phase >= HOLD_S) {
+            ph = PH_APPROACH;
+            t_phase = 0;
+        } else if (ph == PH_APPROACH && t_phase >= (double)approach.t_f_s) {
+            ph = PH_HOLD1;
+            t_phase = 0;
+        } else if (ph == PH_HOLD1 && t_phase >= HOLD_S) {
+            ph = PH_PATH;
+            t_phase = 0;
+        } else if (ph == PH_PATH && t_phase >= duration_s - 0.5 * period) {
+            ph = PH_STOP;
+            t_phase = 0;
+        } else if (ph == PH_STOP && t_phase >= 2 * STOP_S) {
+            ph = PH_DONE;
+        } else if (ph == PH_HOLD0 && !all_ready && t_phase > boot_timeout_s) {
+            char buf[128] = "";
+            for (int i = 0; i < N_AXES; i++) {
+                if (!c4out[i].ready) {
+                    size_t len = strlen(buf);
+                    snprintf(buf + len, sizeof(buf) - len, "%snode %d: %s", len ? ", " : "",
+                             f.co.node_id[i], og_cia402_state_name(c4out[i].state));
+                }
+            }
+            die("drives not in Operation enabled: %s", buf);
+            exit_code = 1;
+            ph = PH_STOP;
+            t_phase = 0;
+        }
+    }
+    if (f.ss.faulted && f.ss.fault != OG_SERVO_STOP_REQUEST) {
+        char msg[160];
+        snprintf(msg, sizeof(msg), "%s (axis %c, value %g) at t = %.3f s",
+                 og_servo_fault_name(f.ss.fault), og_report_axis(f.ss.fault_axis),
+                 (double)f.ss.fault_value, (double)f.ss.fault_time_s);
+        die("fault: %s; every drive quick-stopped, then disabled", msg);
+        exit_code = 1;
+    }
+
+out:
+    og_co_nmt(&f.co, &f.m, OG_CO_NMT_PREOP, 0, &f.tx);
+    flush_tx(&f);
+    hal_can_status st;
+    hal_can_get_status(&f.can, &st);
+    hal_can_close(&f.can);
+    unsigned long lost = (unsigned long)(st.rx_dropped + st.tx_dropped) + f.ss.tpdo_lost +
+                         (unsigned long)f.tx_errors;
+    char json[1024];
+    snprintf(json, sizeof(json),
+             "{\"cycles\": %ld, \"path_cycles\": %ld, \"duration_s\": %.6g, "
+             "\"max_joint_error_m\": %.6e, \"rms_joint_error_m\": %.6e, "
+             "\"max_cartesian_error_m\": %.6e, \"peak_force_n\": %.6g, \"late_cycles\": %ld, "
+             "\"overruns\": %llu, \"lost_frames\": %lu, \"tpdo_missing_cycles\": %lu, "
+             "\"bus_load_worst\": %.4f, \"boot_to_enabled_s\": %.3f, "
+             "\"cycle_compute_max_us\": %.1f, \"cycle_compute_mean_us\": %.2f, "
+             "\"lateness_mean_us\": %.1f, \"lateness_max_us\": %.1f, \"fault\": \"%s\", "
+             "\"sched_fifo\": %s}",
+             fig.cycles, fig.path_cycles, (double)fig.path_cycles * period, fig.max_err,
+             fig.err_n ? sqrt(fig.err2 / (double)fig.err_n) : 0.0, fig.max_cart, fig.peak_force,
+             fig.late_cycles, (unsigned long long)f.clk.stats.overruns, lost, f.ss.tpdo_lost,
+             fig.bus_load, fig.boot_s, fig.compute_max_us,
+             fig.cycles ? fig.compute_sum_us / (double)fig.cycles : 0.0,
+             hal_periodic_mean_lateness_ns(&f.clk.stats) / 1e3,
+             (double)f.clk.stats.lateness_max_ns / 1e3,
+             f.ss.faulted ? og_servo_fault_name(f.ss.fault) : "", rt.fifo ? "true" : "false");
+    printf("%s\n", json);
+    if (sj) {
+        fprintf(sj, "%s\n", json);
+        fclose(sj);
+    }
+    if (log) {
+        fclose(log);
+    }
+    return exit_code;
+}
