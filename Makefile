@@ -54,7 +54,7 @@ VENV := $(OUT)/venv
 
 FIRMWARE_SRC := $(wildcard firmware/*.c)
 HAL_SRC := $(filter-out hal/linux/cmd_%.c,$(wildcard hal/linux/*.c))
-PROGRAMS := og-kin og-bench og-sim og-firmware
+PROGRAMS := og-kin og-bench og-sim og-firmware og-plant
 PLANT_SRC := $(filter-out sim_plant/cmd_%.cpp,$(wildcard sim_plant/*.cpp))
 TEST_SRC := $(wildcard tests/firmware/test_*.c) $(wildcard tests/hal/test_*.c)
 TEST_CXX_SRC := $(wildcard tests/sim_plant/test_*.cpp)
@@ -68,7 +68,7 @@ LIBCORE := $(B)/libogcore.a
 LIBHAL := $(B)/libog_linux.a
 LIBPLANT := $(B)/libogplant.a
 
-.PHONY: all setup test check hil demo bench clean format
+.PHONY: all setup test check hil hil-system demo bench clean format
 .SECONDARY:
 
 all: $(PROGRAMS:%=$(BIN)/%)
@@ -124,7 +124,7 @@ $(BIN)/og-bench: $(B)/hal/linux/cmd_bench.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CXX) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
 
-$(BIN)/og-sim: $(B)/sim_plant/cmd_sim.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
+$(BIN)/og-sim $(BIN)/og-plant: $(BIN)/og-%: $(B)/sim_plant/cmd_%.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CXX) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
@@ -155,12 +155,19 @@ hil: $(HIL_TESTS) $(PROGRAMS:%=$(BIN)/%)
 	$(Q)OG_BIN=$(BIN) tools/vcan-run tests/run-tests $(OUT)/test-results.txt \
 		"$(REAL)-$(SAN)-hil" $(HIL_TESTS)
 
+# The system HIL tests (tests/hil: og-firmware + og-plant on vcan0, python canopen, candump).
+# Not in make test yet: inside User-Mode Linux on this host they run at 4 ms (1 ms does not fit)
+# and one of them still fails now and then (issue 4's note); run them with make hil-system.
+hil-system: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
+	$(Q)OG_BIN=$(BIN) tools/vcan-run $(VENV)/bin/python -m pytest -q -p no:cacheprovider -s tests/hil
+
 test: $(STAMP)
 	@rm -f $(OUT)/test-results.txt
 	$(Q)$(MAKE) --no-print-directory REAL=double SAN=1 check
 	$(Q)$(MAKE) --no-print-directory REAL=float SAN=1 check
 	$(Q)$(MAKE) --no-print-directory REAL=double SAN=ub hil
-	$(Q)$(VENV)/bin/ruff check --config tools/pyproject.toml tools tests/tools
+	$(Q)$(MAKE) --no-print-directory REAL=double fuzz-run
+	$(Q)$(VENV)/bin/ruff check --config tools/pyproject.toml tools tests/tools tests/hil
 	$(Q)tests/run-tests --pytest $(OUT)/test-results.txt python \
 		$(VENV)/bin/python -m pytest -q -p no:cacheprovider tests/tools
 	$(Q)tests/run-tests --summary $(OUT)/test-results.txt
@@ -178,6 +185,34 @@ demo: $(BIN)/og-kin $(BIN)/og-sim
 
 bench: $(BIN)/og-bench
 	$(Q)$(BIN)/og-bench --config config/orthoglide.ini | tee $(OUT)/bench.json
+
+# ----- fuzzing (clang + libFuzzer) -----
+#   make fuzz        build $(B)/fuzz/fuzz_gcode (G-code interpreter, planner and pre-check)
+#   make fuzz-run    run it FUZZ_TIME seconds from examples/ and record the result (make test: 20 s)
+FUZZ_CC ?= clang
+FUZZ_TIME ?= 20
+FUZZ_BIN := $(B)/fuzz/fuzz_gcode
+FUZZ_CFLAGS := $(CFLAGS_WARN) -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+	-fno-omit-frame-pointer $(CPPFLAGS_REAL) $(CFLAGS_FIRMWARE) -I.
+
+.PHONY: fuzz fuzz-run
+
+fuzz: $(FUZZ_BIN)
+
+$(FUZZ_BIN): tests/fuzz/fuzz_gcode.c $(FIRMWARE_SRC) $(wildcard firmware/*.h) | $(STAMP)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  FUZZ    $@")
+	$(Q)$(FUZZ_CC) $(FUZZ_CFLAGS) tests/fuzz/fuzz_gcode.c $(FIRMWARE_SRC) -lm -o $@
+
+# New inputs go to $(OUT)/fuzz-corpus, crashes to $(OUT)/fuzz-artifacts; the log to $(OUT)/fuzz.log.
+fuzz-run: $(FUZZ_BIN)
+	@mkdir -p $(OUT)/fuzz-corpus $(OUT)/fuzz-artifacts
+	$(Q)if $(FUZZ_BIN) -max_total_time=$(FUZZ_TIME) -max_len=2048 -dict=tests/fuzz/gcode.dict \
+		-artifact_prefix=$(OUT)/fuzz-artifacts/ -print_final_stats=1 \
+		$(OUT)/fuzz-corpus examples > $(OUT)/fuzz.log 2>&1; then r="1 0"; \
+	else r="0 1"; tail -n 40 $(OUT)/fuzz.log; fi; \
+	echo "$(REAL)-fuzz fuzz_gcode $$r" >> $(OUT)/test-results.txt; \
+	grep -E '^Done|number_of_executed_units|peak_rss' $(OUT)/fuzz.log | sed 's/^/[fuzz] /'
 
 format:
 	clang-format -i firmware/*.[ch] hal/linux/*.[ch] tests/*.[ch] tests/*/*.c

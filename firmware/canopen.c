@@ -1407,6 +1407,9 @@ int og_co_drive_script(const og_co_cfg *cfg, uint8_t node, og_co_sdo_write *out,
     ok = ok && add_write(out, cap, &k, 0x6007, 0, 2, (uint16_t)cfg->abort_option);
     ok = ok && add_write(out, cap, &k, 0x6060, 0, 1, (uint8_t)cfg->op_mode);
     ok = ok && add_write(out, cap, &k, 0x6072, 0, 2, cfg->max_torque_permille);
+    /* The cycle period: drives in cyclic synchronous modes time their SYNC watchdog with it
+     * (and og-plant advances its physics by it per SYNC). */
+    ok = ok && add_write(out, cap, &k, 0x1006, 0, 4, cfg->sync_period_us);
     if (!ok) {
         return OG_CO_ENOSPACE;
     }

@@ -521,7 +521,7 @@ int og_co_nmt(const og_co_cfg *cfg, og_co_master *m, uint8_t cmd, uint8_t node, 
 
 /* Build the drive configuration script for node id node (DESIGN §5, docs/canopen.md):
  * 0x1017 producer heartbeat, 0x1016:01 consumer of the master, every PDO of cfg, 0x6007,
- * 0x6060, 0x6072. Appends to out[*n..cap-1]. Returns OG_OK, OG_EINVAL or OG_CO_ENOSPACE. */
+ * 0x6060, 0x6072, 0x1006 (the SYNC period). Appends to out[*n..cap-1]. Returns OG_OK, OG_EINVAL or OG_CO_ENOSPACE. */
 int og_co_drive_script(const og_co_cfg *cfg, uint8_t node, og_co_sdo_write *out, size_t cap,
                        size_t *n);
 

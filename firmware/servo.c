@@ -80,6 +80,11 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
         }
         cmd->q_m[i] = og_drive_inc_to_m(m, s->last_position_inc[i]);
         cmd->qd_m_s[i] = og_drive_inc_s_to_m_s(m, s->last_velocity_inc_s[i]);
+        /* Missing feedback: dead-reckon from the last velocity rather than use a stale position
+         * (1.2 m/s for one 1 ms period is 1.2 mm). */
+        if (!fb->fresh[i]) {
+            cmd->q_m[i] += cmd->qd_m_s[i] * (og_real)s->tpdo_missing[i] * dt_s;
+        }
     }
 
     /* Following error, before the law so that a runaway cannot push on. */

@@ -46,7 +46,7 @@ typedef struct og_servo_config {
 } og_servo_config;
 
 /* Feedback of one cycle, in drive units. fresh[i] is false when drive i's TPDO1 did not arrive
- * this cycle (its last values are then reused). */
+ * this cycle: its last position is then extrapolated with its last velocity. */
 typedef struct og_servo_feedback {
     int32_t position_inc[3];
     int32_t velocity_inc_s[3];

@@ -33,8 +33,8 @@
 #define HOLD_S 0.5         /* hold before and after the approach move */
 #define SETTLE_S 0.05      /* error figures skip the first 50 ms of the path, as og-sim */
 #define STOP_S 0.3         /* quick stop, then disable */
-#define OVERRUN_MAX 3      /* a wake-up skipping this many deadlines is a servo overrun fault */
-#define TPDO_WAIT_FRAC 0.6 /* wait for the TPDOs at most this fraction of a period */
+#define TPDO_WAIT_FRAC 0.85 /* wait for the TPDOs at most this fraction of a period */
+#define APPROACH_SLOWDOWN 2.0 /* the approach takes this many times its minimum time */
 
 static const char usage[] =
     "usage: og-firmware --can IFACE [--config F] [--path thesis-circle] [--duration S]\n"
@@ -63,6 +63,7 @@ struct fw {
 struct figures {
     long cycles;
     long late_cycles;
+    long skipped_syncs;
     long path_cycles;
     double max_err, err2, max_cart, peak_force;
     long err_n;
@@ -221,7 +222,7 @@ static void supervise(struct fw *f, const og_cia402_out out[N_AXES], int skipped
             og_servo_raise(&f->ss, OG_SERVO_STATUSWORD, i, (og_real)n->statusword, t);
         }
     }
-    if (skipped >= OVERRUN_MAX) {
+    if (skipped >= f->cfg.overrun_fault_periods) {
         og_servo_raise(&f->ss, OG_SERVO_OVERRUN, -1, (og_real)skipped, t);
     }
     if (f->can.status.state == HAL_CAN_BUS_OFF || f->can.status.state == HAL_CAN_ERROR_PASSIVE) {
@@ -329,6 +330,7 @@ int main(int argc, char **argv)
     og_co_cfg_defaults(&f.co);
     f.co.sync_period_us = (uint32_t)lround((double)mach->servo_period_s * 1e6);
     f.co.max_torque_permille = (uint16_t)mach->force_max_permille;
+    f.co.tpdo_miss_max = (uint16_t)f.cfg.tpdo_missing_max;
     if (og_co_cfg_validate(&f.co) != OG_OK) {
         return die("%s", "the CANopen configuration is invalid");
     }
@@ -398,6 +400,8 @@ int main(int argc, char **argv)
 
     /* The servo loop, from enable to the end of the stop. */
     og_servo_config_defaults(mach, f.cfg.omega_rad_s, f.cfg.sat_budget_s, &f.scfg);
+    f.scfg.following_error_max_m = f.cfg.following_error_max_m;
+    f.scfg.tpdo_missing_max = (unsigned)f.cfg.tpdo_missing_max;
     og_servo_init(&f.ss);
     og_cia402_cfg_defaults(&f.c4cfg);
     for (int i = 0; i < N_AXES; i++) {
@@ -412,19 +416,35 @@ int main(int argc, char **argv)
     double qd_prev[3] = {0, 0, 0};
     og_servo_command cmd;
     memset(&cmd, 0, sizeof(cmd));
+    og_traj_sample last_d;
+    memset(&last_d, 0, sizeof(last_d));
 
     while (ph != PH_DONE) {
-        int skipped = hal_periodic_wait(&f.clk);
-        if (skipped == -EINTR) {
-            skipped = 0;
+        /* Sleep to the master's next SYNC deadline. A late wake-up (host stall, overrun) sends
+         * one SYNC and drops the periods that passed (og_co_tick): they are counted (overruns,
+         * late_cycles) and a lag of overrun_fault_periods is a servo fault. */
+        const uint32_t due_us = f.m.t_sync_us;
+        const int64_t t_ns = hal_periodic_now_ns();
+        f.clk.next_ns = t_ns + (int64_t)(int32_t)(due_us - (uint32_t)(t_ns / 1000)) * 1000 + 1000;
+        if (hal_periodic_wait(&f.clk) == -EINTR) {
+            continue;
         }
-        const double late_us = (double)f.clk.stats.last_lateness_ns / 1e3;
-        if (f.clk.stats.last_lateness_ns * 2 > f.clk.period_ns) {
+        const int32_t lag_us = (int32_t)(now_us() - due_us);
+        const int skipped = lag_us > 0 ? (int)(lag_us / (int32_t)f.co.sync_period_us) : 0;
+        const double late_us = lag_us > 0 ? (double)lag_us : 0.0;
+        if (2 * (double)lag_us > period * 1e6) {
             fig.late_cycles++;
         }
+        fig.skipped_syncs += skipped;
         /* SYNC, then the drives' TPDO1 (and whatever else arrives). */
+        /* One cycle per SYNC sent: the lockstep drives advance one period per SYNC, so the
+         * motion's time must too (a wake-up before the deadline sends none: sleep again). */
+        const uint32_t syncs = f.m.sync_count;
         og_co_tick(&f.co, &f.m, now_us(), &f.tx);
         flush_tx(&f);
+        if (f.m.sync_count == syncs) {
+            continue;
+        }
         pump(&f, (int)(period * 1e6 * TPDO_WAIT_FRAC), all_tpdo1);
         const int64_t t_c1 = hal_periodic_now_ns();
 
@@ -450,6 +470,11 @@ int main(int argc, char **argv)
                 q0[i] = s0.q_m[i];
             }
             int aerr = og_traj_joint_init(mach, hold_q, q0, 0, &approach, &viol);
+            if (aerr == OG_OK && approach.t_f_s > 0) {
+                aerr = og_traj_joint_init(mach, hold_q, q0,
+                                          approach.t_f_s * (og_real)APPROACH_SLOWDOWN, &approach,
+                                          &viol);
+            }
             if (aerr != OG_OK) {
                 char msg[256];
                 die("the approach to the path's start is not legal: %s",
@@ -479,7 +504,14 @@ int main(int argc, char **argv)
         /* Desired state of the current phase. */
         og_traj_sample d;
         memset(&d, 0, sizeof(d));
-        if (ph == PH_HOLD0 || !have_hold) {
+        if (ph == PH_STOP) {
+            /* Stopping: hold where the motion was, at rest (the drives quick-stop anyway). */
+            d = last_d;
+            for (int i = 0; i < N_AXES; i++) {
+                d.qd_m_s[i] = d.qdd_m_s2[i] = 0;
+                d.pd_m_s[i] = d.pdd_m_s2[i] = 0;
+            }
+        } else if (ph == PH_HOLD0 || !have_hold) {
             for (int i = 0; i < N_AXES; i++) {
                 d.q_m[i] = hold_q[i];
             }
@@ -490,14 +522,15 @@ int main(int argc, char **argv)
             og_traj_sample_at(mach, &path, (og_real)t_phase, &d);
         }
 
-        /* The servo cycle: torque only once every drive is in Operation enabled. */
-        int src = og_servo_cycle(mach, &f.scfg, &f.ss, &d, &fb, t_now, (og_real)period, &cmd);
-        int16_t torque[N_AXES];
-        for (int i = 0; i < N_AXES; i++) {
-            torque[i] = (all_ready || f.ss.faulted || ph == PH_STOP) ? cmd.torque_permille[i] : 0;
+        /* The servo cycle. Its torque goes out from the start: a drive applies it only in
+         * Operation enabled, so the z axis is held from the moment its brake opens. */
+        last_d = d;
+        if (have_hold) {
+            og_servo_cycle(mach, &f.scfg, &f.ss, &d, &fb, t_now, (og_real)period, &cmd);
         }
-        if (!all_ready && ph != PH_STOP) {
-            og_servo_init(&f.ss); /* no integral wind-up, no fault, while enabling */
+        const int16_t *torque = cmd.torque_permille;
+        if (!all_ready && ph != PH_STOP && !f.ss.faulted) {
+            og_ctl_init(&f.ss.ctl); /* no integral wind-up while enabling */
         } else if (t_enabled < 0) {
             t_enabled = (double)(hal_periodic_now_ns() - t_boot0) * 1e-9;
             fig.boot_s = t_enabled;
@@ -536,7 +569,6 @@ int main(int argc, char **argv)
         }
         fig.cycles++;
         fig.path_cycles += ph == PH_PATH;
-        (void)src;
 
         /* Phase sequencing. */
         t_phase += period;
@@ -553,6 +585,10 @@ int main(int argc, char **argv)
             ph = PH_PATH;
             t_phase = 0;
         } else if (ph == PH_PATH && t_phase >= duration_s - 0.5 * period) {
+            /* Cut short while moving: stop as on an operator's stop request. */
+            if (t_phase < (double)path.t_f_s) {
+                og_servo_raise(&f.ss, OG_SERVO_STOP_REQUEST, -1, 0, t_now);
+            }
             ph = PH_STOP;
             t_phase = 0;
         } else if (ph == PH_STOP && t_phase >= 2 * STOP_S) {
@@ -594,14 +630,14 @@ out:
              "{\"cycles\": %ld, \"path_cycles\": %ld, \"duration_s\": %.6g, "
              "\"max_joint_error_m\": %.6e, \"rms_joint_error_m\": %.6e, "
              "\"max_cartesian_error_m\": %.6e, \"peak_force_n\": %.6g, \"late_cycles\": %ld, "
-             "\"overruns\": %llu, \"lost_frames\": %lu, \"tpdo_missing_cycles\": %lu, "
+             "\"skipped_syncs\": %ld, \"lost_frames\": %lu, \"tpdo_missing_cycles\": %lu, "
              "\"bus_load_worst\": %.4f, \"boot_to_enabled_s\": %.3f, "
              "\"cycle_compute_max_us\": %.1f, \"cycle_compute_mean_us\": %.2f, "
              "\"lateness_mean_us\": %.1f, \"lateness_max_us\": %.1f, \"fault\": \"%s\", "
              "\"sched_fifo\": %s}",
              fig.cycles, fig.path_cycles, (double)fig.path_cycles * period, fig.max_err,
              fig.err_n ? sqrt(fig.err2 / (double)fig.err_n) : 0.0, fig.max_cart, fig.peak_force,
-             fig.late_cycles, (unsigned long long)f.clk.stats.overruns, lost, f.ss.tpdo_lost,
+             fig.late_cycles, fig.skipped_syncs, lost, f.ss.tpdo_lost,
              fig.bus_load, fig.boot_s, fig.compute_max_us,
              fig.cycles ? fig.compute_sum_us / (double)fig.cycles : 0.0,
              hal_periodic_mean_lateness_ns(&f.clk.stats) / 1e3,

@@ -20,9 +20,12 @@ struct key {
     int count;     /* 1 scalar, 3 per-axis vector (one value is copied to all three) */
     double min, max;
     double scale; /* stored = value * scale (unit conversion) */
+    int integer;  /* 1: an int field, whole numbers only */
 };
 
-#define K(sec, name, field, n, lo, hi, sc) {sec, name, offsetof(og_config, field), n, lo, hi, sc}
+#define K(sec, name, field, n, lo, hi, sc) {sec, name, offsetof(og_config, field), n, lo, hi, sc, 0}
+/* An integer key (whole numbers only). */
+#define KI(sec, name, field, lo, hi) {sec, name, offsetof(og_config, field), 1, lo, hi, 1.0, 1}
 
 static const struct key keys[] = {
     K("geometry", "leg_length_m", machine.leg_length_m, 1, 0.05, 10.0, 1.0),
@@ -47,6 +50,9 @@ static const struct key keys[] = {
     K("servo", "period_us", machine.servo_period_s, 1, 100.0, 100000.0, 1e-6),
     K("servo", "omega_rad_s", omega_rad_s, 1, 1.0, 2000.0, 1.0),
     K("servo", "saturation_budget_s", sat_budget_s, 1, 0.0, 60.0, 1.0),
+    K("servo", "following_error_max_m", following_error_max_m, 1, 1e-6, 0.1, 1.0),
+    KI("servo", "tpdo_missing_max", tpdo_missing_max, 1, 1000),
+    KI("servo", "overrun_fault_periods", overrun_fault_periods, 1, 100000),
     K("path.thesis_circle", "centre_m", circle.centre_m, 3, -10.0, 10.0, 1.0),
     K("path.thesis_circle", "radius_m", circle.radius_m, 1, 1e-4, 10.0, 1.0),
     K("path.thesis_circle", "angle0_deg", circle.angle0_rad, 1, -360.0, 360.0, OG_PI_D / 180),
@@ -82,6 +88,9 @@ void og_config_defaults(og_config *c)
     og_thesis_circle_defaults(&c->circle);
     c->omega_rad_s = 50;
     c->sat_budget_s = 0.2;
+    c->following_error_max_m = 1e-3;
+    c->tpdo_missing_max = 3;
+    c->overrun_fault_periods = 3;
 }
 
 /* Parser state: the copy being filled, the first error, the keys already seen. */
@@ -166,6 +175,13 @@ static int handler(void *user, const char *section, const char *name, const char
                 snprintf(reason, sizeof(reason), "out of range [%g, %g]", key->min, key->max);
                 return fail(ps, fmt, section, name, value, reason);
             }
+        }
+        if (key->integer) {
+            if (v[0] != floor(v[0])) {
+                return fail(ps, fmt, section, name, value, "expects a whole number");
+            }
+            *(int *)((char *)&ps->cfg + key->offset) = (int)v[0];
+            return 1;
         }
         og_real *dst = (og_real *)((char *)&ps->cfg + key->offset);
         for (int i = 0; i < key->count; i++) {

@@ -17,6 +17,9 @@ typedef struct og_config {
     og_thesis_circle circle;
     og_real omega_rad_s;  /* computed-torque bandwidth (triple pole at -omega) */
     og_real sat_budget_s; /* force saturation allowed before a fault, 0 = no limit */
+    og_real following_error_max_m; /* servo fault above this joint following error */
+    int tpdo_missing_max;          /* consecutive cycles without a drive's TPDO1: fault */
+    int overrun_fault_periods;     /* a cycle this many periods late: servo overrun fault */
 } og_config;
 
 /* Fill c with the built-in defaults (the same values as config/orthoglide.ini). */

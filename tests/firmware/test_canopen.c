@@ -834,10 +834,11 @@ static const og_co_sdo_write design_script_node1[] = {
     {0x6007, 0, 2, 3},
     {0x6060, 0, 1, 10},
     {0x6072, 0, 2, 3000},
+    {0x1006, 0, 4, 1000},
 };
 #define DESIGN_SCRIPT_LEN (sizeof(design_script_node1) / sizeof(design_script_node1[0]))
 
-static void test_drive_script_is_the_design_sequence_of_33_writes(void **state)
+static void test_drive_script_is_the_design_sequence_of_34_writes(void **state)
 {
     (void)state;
     og_co_cfg c = defaults();
@@ -870,7 +871,7 @@ static void test_configuration_script_runs_against_a_fake_server_to_the_end(void
     expect_writes(fs.log, fs.n, design_script_node1, DESIGN_SCRIPT_LEN);
     char text[80];
     og_co_script_report(&m.node[0].script, text, sizeof(text));
-    assert_string_equal(text, "done: 33 writes");
+    assert_string_equal(text, "done: 34 writes");
 }
 
 static void test_configuration_script_stops_at_the_first_abort_and_names_index_sub(void **state)
@@ -892,7 +893,7 @@ static void test_configuration_script_stops_at_the_first_abort_and_names_index_s
     expect_writes(fs.log, fs.n, design_script_node1, 18);
     char text[96];
     og_co_script_report(r, text, sizeof(text));
-    assert_string_equal(text, "failed at write 18/33 0x1A00:02: abort 0x06040041 object cannot be "
+    assert_string_equal(text, "failed at write 18/34 0x1A00:02: abort 0x06040041 object cannot be "
                               "mapped to the PDO");
     /* A short buffer truncates and stays terminated. */
     assert_int_equal(og_co_script_report(r, text, 10), 9);
@@ -913,7 +914,7 @@ static void test_configuration_script_reports_a_silent_drive_as_a_timeout(void *
     assert_int_equal(r->failed_index, 0x6060);
     char text[96];
     og_co_script_report(r, text, sizeof(text));
-    assert_string_equal(text, "failed at write 32/33 0x6060:00: abort 0x05040000 SDO protocol "
+    assert_string_equal(text, "failed at write 32/34 0x6060:00: abort 0x05040000 SDO protocol "
                               "timed out");
 }
 
@@ -1367,7 +1368,7 @@ int main(void)
         cmocka_unit_test(test_sdo_upload_larger_than_the_buffer_or_than_indicated_aborts),
         cmocka_unit_test(test_sdo_is_one_transfer_at_a_time_and_ignores_other_frames),
         cmocka_unit_test(test_abort_codes_have_their_cia301_names),
-        cmocka_unit_test(test_drive_script_is_the_design_sequence_of_33_writes),
+        cmocka_unit_test(test_drive_script_is_the_design_sequence_of_34_writes),
         cmocka_unit_test(test_configuration_script_runs_against_a_fake_server_to_the_end),
         cmocka_unit_test(test_configuration_script_stops_at_the_first_abort_and_names_index_sub),
         cmocka_unit_test(test_configuration_script_reports_a_silent_drive_as_a_timeout),

@@ -1,0 +1,125 @@
+/* gcode.h - RS274/NGC (G-code) subset interpreter: program text -> canonical motion blocks.
+ *
+ * Pure: no OS, no allocation, no clock. The program text is given as (const char *, size_t) and
+ * need not be NUL-terminated. Two entry points:
+ *   og_gcode_parse  a whole program into a caller-provided array of blocks (all or nothing);
+ *   og_gcode_line   one line at a time against a persistent og_gcode_state (MDI, streaming).
+ *
+ * Program coordinates are millimetres (G21, default) or inches (G20) in the base frame, with the
+ * origin at the isotropic pose (p = 0); blocks are in SI units (m, m/s, s, rad), absolute.
+ *
+ * Supported (docs/gcode.md has the full rules): G0 G1 G2 G3 (I J K or R; planes G17 G18 G19),
+ * G4 P (s), G17 G18 G19, G20 G21, G28 (rapid straight line to p = 0), G90 G91, M0, M2, M30,
+ * F (units/min), N, comments ( ) and ;, '%' delimiters. Words are case-insensitive; spaces may
+ * separate words and a letter from its number, never split a number. Anything else is an error
+ * with its line, column and reason, and nothing of the program is returned.
+ */
+#ifndef OG_GCODE_H
+#define OG_GCODE_H
+
+#include "og_error.h"
+#include "og_real.h"
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Size of og_gcode_error.detail, NUL included. */
+#define OG_GCODE_DETAIL_LEN 64
+/* Most blocks one line can produce: a dwell (G4), a motion (G28 or G0..G3), a stop (M0 M2 M30). */
+#define OG_GCODE_MAX_PER_LINE 3
+/* Longest program text accepted (bytes), so lines and columns fit an int. */
+#define OG_GCODE_MAX_TEXT ((size_t)1 << 30)
+
+/* Where and why a program was refused. reason is a static string naming the rule broken (the
+ * same for every instance: "unknown G code", "duplicate word", ...; NULL when there is no error);
+ * detail is the specific message ("unknown G code G5", "duplicate word X"). line is 1-based;
+ * column is the 1-based byte offset in the line of the word or character at fault (a tab counts
+ * one), 0 when the error concerns no particular place. */
+typedef struct og_gcode_error {
+    int line;
+    int column;
+    const char *reason;
+    char detail[OG_GCODE_DETAIL_LEN];
+} og_gcode_error;
+
+/* What a block does. */
+enum og_gcode_kind {
+    OG_GCODE_RAPID = 1, /* G0 or G28: straight line, only the joint limits bound its time */
+    OG_GCODE_LINE = 2,  /* G1: straight line at the feed rate */
+    OG_GCODE_ARC = 3,   /* G2 (clockwise) or G3 (counter-clockwise): circular arc at the feed */
+    OG_GCODE_DWELL = 4, /* G4 P: stay still for dwell_s */
+    OG_GCODE_PAUSE = 5, /* M0: program stop until the operator resumes */
+    OG_GCODE_END = 6,   /* M2 or M30: end of program */
+};
+
+/* One canonical command, absolute, SI units. */
+typedef struct og_gcode_block {
+    enum og_gcode_kind kind;
+    int line;     /* source line (1-based) */
+    int column;   /* column of the word that caused it (motion code, first axis word, G4, M) */
+    long n_word;  /* the line's N number, -1 when it has none */
+    char word[8]; /* the code that caused it: "G0", "G1", "G2", "G3", "G28", "G4", "M0", ... */
+    og_real start_m[3]; /* position before the block (m) */
+    og_real end_m[3];   /* position after the block (m); = start_m for DWELL, PAUSE, END */
+    og_real feed_m_s;   /* LINE, ARC: F converted to m/s; 0 otherwise */
+    /* ARC only: p(a) = centre + radius (cos a u + sin a v), a from 0 to sweep_rad.
+     * u = (start - centre) / radius, v = n x u with n the plane normal (G17: +z, G18: +y,
+     * G19: +x), so sweep_rad > 0 is counter-clockwise about n (G3), < 0 clockwise (G2);
+     * |sweep_rad| = 2 pi for a full circle. end_m is the arc's end on that circle. */
+    og_real centre_m[3];
+    og_real u[3];
+    og_real v[3];
+    og_real radius_m;
+    og_real sweep_rad;
+    int plane;       /* 17, 18 or 19: the plane in effect (every block) */
+    og_real dwell_s; /* DWELL: P in seconds; 0 otherwise */
+} og_gcode_block;
+
+/* Modal state of the interpreter between lines. Fields are read-only for callers. */
+typedef struct og_gcode_state {
+    og_real pos_m[3]; /* current programmed position (m) */
+    int motion;       /* active motion mode 0, 1, 2, 3 (G0..G3), -1 none yet */
+    int plane;        /* 17, 18 or 19 */
+    int inches;       /* 1 after G20, 0 after G21 */
+    int incremental;  /* 1 after G91, 0 after G90 */
+    og_real feed;     /* last F as written (program units per minute), 0 = none yet */
+    int ended;        /* 0, or 2 / 30 once M2 / M30 ran: nothing may follow */
+} og_gcode_state;
+
+/* Initial state: position start_m (m; NULL = the isotropic pose p = 0), no motion mode, G17,
+ * G21 (mm), G90 (absolute), no feed rate. */
+void og_gcode_init(og_gcode_state *s, const og_real start_m[3]);
+
+/* Interpret one line of len bytes (no '\n' needed; '\r' and '\n' are whitespace), numbered
+ * line_no for the error reports. On success writes 0..OG_GCODE_MAX_PER_LINE blocks to out, in
+ * execution order (dwell, G28 or motion, stop), sets *n_out and updates s. On error s and out
+ * are untouched, *n_out = 0 and err (may be NULL) says where and why. A line holding only '%'
+ * is an error here: og_gcode_parse handles the delimiters.
+ * Returns OG_OK, or OG_EINVAL (program error, described in err; or a NULL argument). */
+int og_gcode_line(og_gcode_state *s, const char *text, size_t len, int line_no,
+                  og_gcode_block out[OG_GCODE_MAX_PER_LINE], int *n_out, og_gcode_error *err);
+
+/* Interpret a whole program of len bytes, lines separated by '\n' ("\r\n" works), starting at
+ * start_m (m; NULL = p = 0). When the first non-blank line is "%", the program runs to the next
+ * "%" line and anything after it is ignored; a "%" anywhere else, or an unclosed one, is an
+ * error. Nothing may follow M2 / M30 but blank and comment lines. Blocks go to
+ * blocks[0..max_blocks-1]; *n_blocks is their count (0 on error: nothing runs).
+ * Returns OG_OK, or OG_EINVAL (program error or more than max_blocks blocks, described in err
+ * (may be NULL); or a NULL argument, text longer than OG_GCODE_MAX_TEXT, a start_m component
+ * not finite or beyond 1000 m: err->line = 0 then). */
+int og_gcode_parse(const char *text, size_t len, const og_real start_m[3], og_gcode_block *blocks,
+                   size_t max_blocks, size_t *n_blocks, og_gcode_error *err);
+
+/* Write "line 7, column 12: unknown G code G5" (or "line 7: ..." when column is 0, or only the
+ * message when line is 0) into buf of size n, always NUL-terminated when n > 0, truncated if
+ * needed. Returns the length the full message has (excluding the NUL), as snprintf does. */
+size_t og_gcode_error_format(const og_gcode_error *e, char *buf, size_t n);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

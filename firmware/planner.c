@@ -1,0 +1,677 @@
+/* planner.c - blocks -> quintic segments, dwells and stops; the whole-program pre-check.
+ * See planner.h for the contract and docs/gcode.md for the rules. */
+#include "planner.h"
+
+#include "dynamics.h"
+#include "kinematics.h"
+
+#include <stdint.h>
+#include <string.h>
+
+/* Relative slack of the pre-check's sampled joint-rate check over the limits: og_traj keeps the
+ * planned peaks within 1e-9 (double) / 1e-5 (float) of them, sampling adds rounding only. */
+#ifdef OG_REAL_FLOAT
+#define RATE_SLACK OG_R(1e-4)
+#else
+#define RATE_SLACK OG_R(1e-6)
+#endif
+
+/* ----- a bounded string builder ----- */
+
+typedef struct sbuf {
+    char *p;
+    size_t n;
+    size_t len;
+} sbuf;
+
+static void sb_init(sbuf *b, char *p, size_t n)
+{
+    b->p = p;
+    b->n = n;
+    b->len = 0;
+    if (n > 0) {
+        p[0] = '\0';
+    }
+}
+
+static void sb_putc(sbuf *b, char c)
+{
+    if (b->len + 1 < b->n) {
+        b->p[b->len] = c;
+        b->p[b->len + 1] = '\0';
+    }
+    b->len++;
+}
+
+static void sb_puts(sbuf *b, const char *s)
+{
+    while (*s != '\0') {
+        sb_putc(b, *s++);
+    }
+}
+
+static void sb_putu(sbuf *b, uint64_t v)
+{
+    char d[24];
+    int k = 0;
+    do {
+        d[k++] = (char)('0' + (int)(v % 10));
+        v /= 10;
+    } while (v > 0 && k < (int)sizeof d);
+    while (k > 0) {
+        sb_putc(b, d[--k]);
+    }
+}
+
+/* x with about 5 significant digits, trailing zeros removed ("0.18267", "812.3", "1.2"). */
+static void sb_putr(sbuf *b, og_real x)
+{
+    if (x != x) {
+        sb_puts(b, "nan");
+        return;
+    }
+    if (x < 0) {
+        sb_putc(b, '-');
+        x = -x;
+    }
+    if (!(x < OG_R(1e15))) {
+        sb_puts(b, x > OG_R(1e15) && !isfinite(x) ? "inf" : ">1e15");
+        return;
+    }
+    int dec = x >= 1000 ? 1 : x >= 100 ? 2 : x >= 10 ? 3 : x >= 1 ? 4 : x >= OG_R(0.001) ? 5 : 8;
+    uint64_t scale = 1;
+    for (int k = 0; k < dec; k++) {
+        scale *= 10;
+    }
+    og_real xs = x * (og_real)scale + OG_R(0.5);
+    uint64_t v = xs < OG_R(1.8e19) ? (uint64_t)xs : UINT64_MAX;
+    uint64_t ip = v / scale, fp = v % scale;
+    sb_putu(b, ip);
+    if (fp != 0) {
+        char d[24];
+        int k;
+        for (k = dec - 1; k >= 0; k--) {
+            d[k] = (char)('0' + (int)(fp % 10));
+            fp /= 10;
+        }
+        k = dec;
+        while (k > 0 && d[k - 1] == '0') {
+            k--;
+        }
+        sb_putc(b, '.');
+        for (int i = 0; i < k; i++) {
+            sb_putc(b, d[i]);
+        }
+    }
+}
+
+/* ----- report ----- */
+
+void og_check_options_defaults(og_check_options *o)
+{
+    if (o == NULL) {
+        return;
+    }
+    o->bus_load = 0;
+    o->sample_period_s = 0;
+    o->max_samples_per_entry = OG_CHECK_DEFAULT_MAX_SAMPLES;
+}
+
+void og_check_report_init(og_check_report *r)
+{
+    if (r == NULL) {
+        return;
+    }
+    memset(r, 0, sizeof *r);
+}
+
+static void report_add(og_check_report *rep, enum og_check_kind kind, int err, int line,
+                       const og_violation *v)
+{
+    if (rep == NULL) {
+        return;
+    }
+    if (rep->n_violations >= OG_CHECK_MAX_VIOLATIONS) {
+        rep->n_dropped++;
+        return;
+    }
+    og_check_violation *cv = &rep->violations[rep->n_violations++];
+    cv->kind = kind;
+    cv->err = err;
+    cv->line = line;
+    cv->v = *v;
+}
+
+/* Stable insertion sort by line (the bus, line 0, first). */
+static void report_sort(og_check_report *rep)
+{
+    for (int i = 1; i < rep->n_violations; i++) {
+        og_check_violation x = rep->violations[i];
+        int j = i;
+        while (j > 0 && rep->violations[j - 1].line > x.line) {
+            rep->violations[j] = rep->violations[j - 1];
+            j--;
+        }
+        rep->violations[j] = x;
+    }
+}
+
+static void peak_update(og_check_peak *pk, og_real value, og_real t_s, int line)
+{
+    og_real a = og_fabs(value);
+    if (a > pk->value) {
+        pk->value = a;
+        pk->t_s = t_s;
+        pk->line = line;
+    }
+}
+
+/* ----- planning ----- */
+
+void og_plan_init(og_plan *plan, og_plan_entry *storage, size_t capacity)
+{
+    if (plan == NULL) {
+        return;
+    }
+    plan->entries = storage;
+    plan->capacity = storage != NULL ? capacity : 0;
+    plan->count = 0;
+    plan->duration_s = 0;
+    plan->err = OG_OK;
+}
+
+static og_real dist3(const og_real a[3], const og_real b[3])
+{
+    og_real d0 = b[0] - a[0], d1 = b[1] - a[1], d2 = b[2] - a[2];
+    return og_sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+}
+
+static int block_finite(const og_gcode_block *b)
+{
+    return og_all_finite(b->start_m, 3) && og_all_finite(b->end_m, 3) &&
+           og_all_finite(b->centre_m, 3) && og_all_finite(b->u, 3) && og_all_finite(b->v, 3) &&
+           isfinite(b->radius_m) && isfinite(b->sweep_rad) && isfinite(b->feed_m_s) &&
+           isfinite(b->dwell_s) && b->feed_m_s >= 0 && b->dwell_s >= 0;
+}
+
+/* The segment of a motion block from cur (lines) or its own geometry (arcs), minimum time
+ * = og_traj with t_f = 0. */
+static int traj_init(const og_machine *m, const og_gcode_block *b, const og_real cur[3],
+                     og_real t_f_s, og_traj *t, og_violation *v)
+{
+    if (b->kind == OG_GCODE_ARC) {
+        return og_traj_arc_init(m, b->centre_m, b->u, b->v, b->radius_m, 0, b->sweep_rad, t_f_s, t,
+                                v);
+    }
+    return og_traj_line_init(m, cur, b->end_m, t_f_s, t, v);
+}
+
+/* Plan one motion block into e; cur is the actual end of the previous motion, updated.
+ * *from_failed says cur is the programmed end of a segment that could not be planned. */
+static void plan_motion(const og_machine *m, const og_gcode_block *b, og_real cur[3],
+                        int *from_failed, og_plan_entry *e, og_plan *plan, og_check_report *rep)
+{
+    og_violation v;
+    og_traj t;
+    int err;
+
+    e->kind = OG_PLAN_MOTION;
+    e->length_m =
+        b->kind == OG_GCODE_ARC ? og_fabs(b->radius_m * b->sweep_rad) : dist3(cur, b->end_m);
+    e->t_feed_s = 0;
+    if (b->kind != OG_GCODE_RAPID && b->feed_m_s > 0) {
+        e->t_feed_s = OG_R(15.0) * e->length_m / (OG_R(8.0) * b->feed_m_s);
+    }
+    memset(&v, 0, sizeof v);
+    err = traj_init(m, b, cur, 0, &t, &v);
+    if (err == OG_OK) {
+        og_traj_sample s;
+        e->t_joint_s = t.t_f_s;
+        if (e->t_feed_s > t.t_f_s) {
+            t.t_f_s = e->t_feed_s;
+            e->limit = OG_PLAN_LIMIT_FEED;
+        } else {
+            e->limit = t.t_f_s > 0 ? OG_PLAN_LIMIT_JOINT : OG_PLAN_LIMIT_NONE;
+        }
+        e->traj = t;
+        e->duration_s = t.t_f_s;
+        if (og_traj_sample_at(m, &t, t.t_f_s, &s) == OG_OK) {
+            for (int i = 0; i < 3; i++) {
+                cur[i] = s.p_m[i];
+            }
+        } else {
+            for (int i = 0; i < 3; i++) {
+                cur[i] = b->end_m[i];
+            }
+        }
+        for (int i = 0; i < 3; i++) {
+            e->hold_m[i] = cur[i];
+        }
+        *from_failed = 0;
+        return;
+    }
+    /* Not plannable. og_traj reports the failure's time under its sampled minimum time; when
+     * the feed would make the segment slower, the time under t_feed is the later of the two. */
+    if (e->t_feed_s > 0) {
+        og_violation v2;
+        memset(&v2, 0, sizeof v2);
+        if (traj_init(m, b, cur, e->t_feed_s, &t, &v2) == err && v2.t_s > v.t_s) {
+            v.t_s = v2.t_s;
+        }
+    }
+    /* A segment that fails at its very start after a failed one starts where that one would
+     * have ended: a consequence, not a violation of its own. */
+    if (!(*from_failed && v.t_s == 0)) {
+        v.t_s += e->start_s;
+        report_add(rep, OG_CHECK_PATH, err, b->line, &v);
+    }
+    *from_failed = 1;
+    e->err = err;
+    e->duration_s = 0;
+    e->limit = OG_PLAN_LIMIT_NONE;
+    if (plan->err == OG_OK) {
+        plan->err = err;
+    }
+    for (int i = 0; i < 3; i++) {
+        cur[i] = b->end_m[i];
+        e->hold_m[i] = cur[i];
+    }
+}
+
+int og_plan_build(const og_machine *m, const og_gcode_block *blocks, size_t n_blocks, og_plan *plan,
+                  og_check_report *rep)
+{
+    og_real cur[3] = {0, 0, 0};
+    og_real t = 0;
+    int last_line = 0, from_failed = 0;
+
+    if (plan == NULL) {
+        return OG_EINVAL;
+    }
+    plan->count = 0;
+    plan->duration_s = 0;
+    plan->err = OG_OK;
+    if (m == NULL || (blocks == NULL && n_blocks > 0) || plan->entries == NULL ||
+        plan->capacity < n_blocks + 1 || n_blocks + 1 == 0) {
+        return OG_EINVAL;
+    }
+    for (size_t k = 0; k < n_blocks; k++) {
+        if (!block_finite(&blocks[k]) || blocks[k].kind < OG_GCODE_RAPID ||
+            blocks[k].kind > OG_GCODE_END) {
+            return OG_EINVAL;
+        }
+    }
+    if (n_blocks > 0) {
+        for (int i = 0; i < 3; i++) {
+            cur[i] = blocks[0].start_m[i];
+        }
+    }
+    for (size_t k = 0; k < n_blocks; k++) {
+        const og_gcode_block *b = &blocks[k];
+        og_plan_entry *e = &plan->entries[plan->count++];
+        memset(e, 0, sizeof *e);
+        e->source = b->kind;
+        e->start_s = t;
+        e->line = b->line;
+        e->column = b->column;
+        e->err = OG_OK;
+        last_line = b->line;
+        switch (b->kind) {
+        case OG_GCODE_RAPID:
+        case OG_GCODE_LINE:
+        case OG_GCODE_ARC:
+            plan_motion(m, b, cur, &from_failed, e, plan, rep);
+            break;
+        case OG_GCODE_DWELL:
+            e->kind = OG_PLAN_DWELL;
+            e->duration_s = b->dwell_s;
+            break;
+        case OG_GCODE_PAUSE:
+            e->kind = OG_PLAN_PAUSE;
+            break;
+        case OG_GCODE_END:
+            e->kind = OG_PLAN_END;
+            break;
+        }
+        if (e->kind != OG_PLAN_MOTION) {
+            for (int i = 0; i < 3; i++) {
+                e->hold_m[i] = cur[i];
+            }
+        }
+        t += e->duration_s;
+        if (e->kind == OG_PLAN_END) {
+            break;
+        }
+    }
+    if (plan->count == 0 || plan->entries[plan->count - 1].kind != OG_PLAN_END) {
+        og_plan_entry *e = &plan->entries[plan->count++];
+        memset(e, 0, sizeof *e);
+        e->kind = OG_PLAN_END;
+        e->source = OG_GCODE_END;
+        e->start_s = t;
+        e->line = last_line;
+        e->err = OG_OK;
+        for (int i = 0; i < 3; i++) {
+            e->hold_m[i] = cur[i];
+        }
+    }
+    plan->duration_s = t;
+    return plan->err;
+}
+
+int og_plan_entry_at(const og_plan *plan, og_real t_s, size_t *index)
+{
+    size_t lo, hi;
+
+    if (plan == NULL || index == NULL || plan->entries == NULL || plan->count == 0 ||
+        !isfinite(t_s)) {
+        return OG_EINVAL;
+    }
+    /* Last entry with start_s <= t_s: invariant start[lo] <= t_s (or lo = 0), start[hi] > t_s. */
+    lo = 0;
+    hi = plan->count;
+    while (hi - lo > 1) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (plan->entries[mid].start_s <= t_s) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    *index = lo;
+    return OG_OK;
+}
+
+/* At rest at p. */
+static int rest_sample(const og_machine *m, const og_real p[3], og_traj_sample *s)
+{
+    const og_real zero[3] = {0, 0, 0};
+    for (int i = 0; i < 3; i++) {
+        s->p_m[i] = p[i];
+        s->pd_m_s[i] = 0;
+        s->pdd_m_s2[i] = 0;
+    }
+    return og_kin_cart_to_joint(m, p, zero, zero, s->q_m, s->qd_m_s, s->qdd_m_s2);
+}
+
+int og_plan_sample_at(const og_machine *m, const og_plan *plan, og_real t_s, og_traj_sample *s,
+                      size_t *index)
+{
+    size_t k;
+    int err;
+
+    if (m == NULL || s == NULL) {
+        return OG_EINVAL;
+    }
+    if ((err = og_plan_entry_at(plan, t_s, &k)) != OG_OK) {
+        return err;
+    }
+    if (plan->err != OG_OK) {
+        return plan->err;
+    }
+    if (index != NULL) {
+        *index = k;
+    }
+    const og_plan_entry *e = &plan->entries[k];
+    if (e->err != OG_OK) {
+        return e->err;
+    }
+    if (e->kind == OG_PLAN_MOTION) {
+        return og_traj_sample_at(m, &e->traj, t_s - e->start_s, s);
+    }
+    return rest_sample(m, e->hold_m, s);
+}
+
+/* ----- pre-check ----- */
+
+/* Worst excess of one quantity over one entry, per axis. */
+typedef struct worst {
+    int found[3];
+    og_real value[3];
+    og_real t_s[3];
+} worst;
+
+static void worst_update(worst *w, int axis, og_real value, og_real limit, og_real t_s)
+{
+    og_real a = og_fabs(value);
+    if (a > limit && (!w->found[axis] || a > w->value[axis])) {
+        w->found[axis] = 1;
+        w->value[axis] = a;
+        w->t_s[axis] = t_s;
+    }
+}
+
+static void worst_report(const worst *w, og_check_report *rep, enum og_check_kind kind, int err,
+                         enum og_constraint c, const og_real limit[3], int line)
+{
+    for (int i = 0; i < 3; i++) {
+        if (w->found[i]) {
+            og_violation v;
+            og_violation_set(&v, err, c, i, w->value[i], limit[i]);
+            v.t_s = w->t_s[i];
+            report_add(rep, kind, err, line, &v);
+        }
+    }
+}
+
+/* Check one state at program time t_s: peaks and the three worst trackers. */
+static int check_state(const og_machine *m, const og_traj_sample *s, og_real t_s, int line,
+                       og_real f_lim, og_check_report *rep, worst *wv, worst *wa, worst *wf)
+{
+    og_real f[3];
+    int err = og_dyn_inverse(m, s->q_m, s->qd_m_s, s->qdd_m_s2, f);
+    og_real pd = og_sqrt(s->pd_m_s[0] * s->pd_m_s[0] + s->pd_m_s[1] * s->pd_m_s[1] +
+                         s->pd_m_s[2] * s->pd_m_s[2]);
+
+    rep->n_samples++;
+    peak_update(&rep->path_speed_m_s, pd, t_s, line);
+    for (int i = 0; i < 3; i++) {
+        peak_update(&rep->qd_m_s[i], s->qd_m_s[i], t_s, line);
+        peak_update(&rep->qdd_m_s2[i], s->qdd_m_s2[i], t_s, line);
+        worst_update(wv, i, s->qd_m_s[i], m->qd_max_m_s[i] * (1 + RATE_SLACK), t_s);
+        worst_update(wa, i, s->qdd_m_s2[i], m->qdd_max_m_s2[i] * (1 + RATE_SLACK), t_s);
+        if (err == OG_OK) {
+            peak_update(&rep->force_n[i], f[i], t_s, line);
+            worst_update(wf, i, f[i], f_lim, t_s);
+        }
+    }
+    return err;
+}
+
+int og_plan_check(const og_machine *m, const og_plan *plan, const og_check_options *opt,
+                  og_check_report *rep)
+{
+    og_check_options o;
+    og_real f_lim, period;
+    og_real f_lims[3];
+    int any_failed = 0;
+
+    if (opt != NULL) {
+        o = *opt;
+    } else {
+        og_check_options_defaults(&o);
+    }
+    if (m == NULL || plan == NULL || rep == NULL || plan->entries == NULL || !(o.bus_load >= 0) ||
+        !isfinite(o.bus_load) || !(o.sample_period_s >= 0) || !isfinite(o.sample_period_s)) {
+        return OG_EINVAL;
+    }
+    if (o.max_samples_per_entry <= 0) {
+        o.max_samples_per_entry = OG_CHECK_DEFAULT_MAX_SAMPLES;
+    }
+    if (o.max_samples_per_entry < OG_CHECK_MIN_SAMPLES) {
+        o.max_samples_per_entry = OG_CHECK_MIN_SAMPLES;
+    }
+    period = o.sample_period_s > 0 ? o.sample_period_s : m->servo_period_s;
+    f_lim = og_machine_force_limit_n(m);
+    for (int i = 0; i < 3; i++) {
+        f_lims[i] = f_lim;
+    }
+    rep->duration_s = plan->duration_s;
+    rep->force_limit_n = f_lim;
+    rep->bus_load = o.bus_load;
+    if (o.bus_load > 1) {
+        og_violation v;
+        og_violation_set(&v, OG_EINVAL, OG_CONSTRAINT_NONE, -1, o.bus_load, 1);
+        report_add(rep, OG_CHECK_BUS_LOAD, OG_EINVAL, 0, &v);
+    }
+    for (size_t k = 0; k < plan->count; k++) {
+        const og_plan_entry *e = &plan->entries[k];
+        worst wv, wa, wf;
+        og_traj_sample s;
+        memset(&wv, 0, sizeof wv);
+        memset(&wa, 0, sizeof wa);
+        memset(&wf, 0, sizeof wf);
+        if (e->err != OG_OK) {
+            any_failed = 1;
+            continue;
+        }
+        if (e->kind == OG_PLAN_MOTION && e->duration_s > 0) {
+            og_real tf = e->duration_s;
+            og_real nr = tf / period;
+            long n = nr < (og_real)o.max_samples_per_entry ? (long)nr : o.max_samples_per_entry;
+            if ((og_real)n < nr && n < o.max_samples_per_entry) {
+                n++; /* ceil */
+            }
+            if (n < OG_CHECK_MIN_SAMPLES) {
+                n = OG_CHECK_MIN_SAMPLES;
+            }
+            int bad = OG_OK;
+            for (long j = 0; j <= n; j++) {
+                og_real ts = j == n ? tf : tf * (og_real)j / (og_real)n;
+                int err = og_traj_sample_at(m, &e->traj, ts, &s);
+                if (err == OG_OK) {
+                    err = check_state(m, &s, e->start_s + ts, e->line, f_lim, rep, &wv, &wa, &wf);
+                }
+                if (err != OG_OK && bad == OG_OK) {
+                    og_violation v;
+                    bad = err;
+                    og_violation_set(&v, err, OG_CONSTRAINT_SINGULAR, -1, 0, 0);
+                    v.t_s = e->start_s + ts;
+                    report_add(rep, OG_CHECK_PATH, err, e->line, &v);
+                }
+            }
+        } else {
+            og_violation v;
+            int err = og_kin_check_pose(m, e->hold_m, &v);
+            if (err == OG_OK) {
+                err = rest_sample(m, e->hold_m, &s);
+            }
+            if (err == OG_OK) {
+                err = check_state(m, &s, e->start_s, e->line, f_lim, rep, &wv, &wa, &wf);
+            }
+            if (err != OG_OK) {
+                /* Only an illegal start position can get here unreported: the end of a failed
+                 * segment already has its violation. */
+                if (!any_failed) {
+                    v.t_s = e->start_s;
+                    report_add(rep, OG_CHECK_PATH, err, e->line, &v);
+                    any_failed = 1;
+                }
+                continue;
+            }
+        }
+        worst_report(&wv, rep, OG_CHECK_JOINT_SPEED, OG_EJOINTSPEED, OG_CONSTRAINT_JOINT_SPEED,
+                     m->qd_max_m_s, e->line);
+        worst_report(&wa, rep, OG_CHECK_JOINT_ACCEL, OG_EJOINTACCEL, OG_CONSTRAINT_JOINT_ACCEL,
+                     m->qdd_max_m_s2, e->line);
+        worst_report(&wf, rep, OG_CHECK_DRIVE_FORCE, OG_EFORCE, OG_CONSTRAINT_NONE, f_lims,
+                     e->line);
+    }
+    report_sort(rep);
+    if (rep->n_violations > 0) {
+        return rep->violations[0].err;
+    }
+    return rep->n_dropped > 0 ? OG_EINVAL : OG_OK;
+}
+
+int og_program_check(const og_machine *m, const og_gcode_block *blocks, size_t n_blocks,
+                     const og_check_options *opt, og_plan *plan, og_check_report *rep)
+{
+    int err;
+
+    if (rep == NULL) {
+        return OG_EINVAL;
+    }
+    og_check_report_init(rep);
+    err = og_plan_build(m, blocks, n_blocks, plan, rep);
+    if (err == OG_EINVAL && rep->n_violations == 0) {
+        return OG_EINVAL;
+    }
+    return og_plan_check(m, plan, opt, rep);
+}
+
+const char *og_check_kind_name(enum og_check_kind k)
+{
+    switch (k) {
+    case OG_CHECK_PATH:
+        return "path";
+    case OG_CHECK_JOINT_SPEED:
+        return "joint speed";
+    case OG_CHECK_JOINT_ACCEL:
+        return "joint acceleration";
+    case OG_CHECK_DRIVE_FORCE:
+        return "drive force";
+    case OG_CHECK_BUS_LOAD:
+        return "bus load";
+    default:
+        return "unknown check";
+    }
+}
+
+size_t og_check_violation_format(const og_check_violation *cv, char *buf, size_t n)
+{
+    static const char axes[3] = {'x', 'y', 'z'};
+    sbuf b;
+    const char *unit;
+
+    sb_init(&b, buf, buf != NULL ? n : 0);
+    if (cv == NULL) {
+        return 0;
+    }
+    if (cv->kind == OG_CHECK_BUS_LOAD) {
+        sb_puts(&b, "bus load ");
+        sb_putr(&b, cv->v.value);
+        sb_puts(&b, " > ");
+        sb_putr(&b, cv->v.limit);
+        return b.len;
+    }
+    sb_puts(&b, "line ");
+    sb_putu(&b, (uint64_t)(cv->line > 0 ? cv->line : 0));
+    sb_puts(&b, ": ");
+    if (cv->kind == OG_CHECK_PATH) {
+        if (cv->v.constraint != OG_CONSTRAINT_NONE && cv->v.constraint != OG_CONSTRAINT_SINGULAR) {
+            sb_puts(&b, og_constraint_name(cv->v.constraint));
+        } else {
+            sb_puts(&b, og_strerror(cv->err));
+        }
+        unit = og_constraint_unit(cv->v.constraint);
+    } else {
+        sb_puts(&b, og_check_kind_name(cv->kind));
+        unit = cv->kind == OG_CHECK_DRIVE_FORCE ? "N" : og_constraint_unit(cv->v.constraint);
+    }
+    if (cv->v.axis >= 0 && cv->v.axis < 3) {
+        sb_puts(&b, ", axis ");
+        sb_putc(&b, axes[cv->v.axis]);
+    }
+    if (cv->v.constraint != OG_CONSTRAINT_NONE || cv->kind != OG_CHECK_PATH) {
+        if (cv->v.constraint != OG_CONSTRAINT_SINGULAR &&
+            cv->v.constraint != OG_CONSTRAINT_FINITE) {
+            sb_puts(&b, ": ");
+            sb_putr(&b, cv->v.value);
+            if (unit[0] != '\0') {
+                sb_putc(&b, ' ');
+                sb_puts(&b, unit);
+            }
+            sb_puts(&b, cv->v.value < cv->v.limit ? " < " : " > ");
+            sb_putr(&b, cv->v.limit);
+            if (unit[0] != '\0') {
+                sb_putc(&b, ' ');
+                sb_puts(&b, unit);
+            }
+        }
+    }
+    sb_puts(&b, " at t = ");
+    sb_putr(&b, cv->v.t_s);
+    sb_puts(&b, " s");
+    return b.len;
+}

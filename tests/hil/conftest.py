@@ -1,0 +1,153 @@
+"""Hardware-in-the-loop fixtures: og-plant and og-firmware on vcan0, a bus recorder.
+
+Run through tools/vcan-run (make hil): vcan0 is up, natively or inside User-Mode Linux.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import can
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("OG_BIN", ROOT / "build" / "bin"))
+IFACE = os.environ.get("OG_CAN_IFACE", "vcan0")
+HIL_INI = ROOT / "tests" / "hil" / "hil.ini"
+PERIOD_S = 4e-3  # tests/hil/hil.ini: the servo period of HIL runs inside User-Mode Linux
+
+
+@dataclass
+class Frame:
+    t: float
+    id: int
+    data: bytes
+
+
+@dataclass
+class Recorder:
+    """Every frame on the bus, with its receive timestamp, from a python-can socket."""
+
+    frames: list[Frame] = field(default_factory=list)
+    _stop: threading.Event = field(default_factory=threading.Event)
+    _thread: threading.Thread | None = None
+
+    def start(self) -> None:
+        self._bus = can.Bus(interface="socketcan", channel=IFACE, receive_own_messages=False)
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            msg = self._bus.recv(timeout=0.05)
+            if msg is not None and not msg.is_error_frame:
+                self.frames.append(Frame(msg.timestamp, msg.arbitration_id, bytes(msg.data)))
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        self._bus.shutdown()
+
+    def of(self, cob_id: int) -> list[Frame]:
+        return [f for f in list(self.frames) if f.id == cob_id]
+
+
+def statusword(f: Frame) -> int:
+    return int.from_bytes(f.data[0:2], "little")
+
+
+def is_operation_enabled(sw: int) -> bool:
+    return sw & 0x6F == 0x27
+
+
+def is_quick_stop_active(sw: int) -> bool:
+    return sw & 0x6F == 0x07
+
+
+def is_switch_on_disabled(sw: int) -> bool:
+    return sw & 0x4F == 0x40
+
+
+@pytest.fixture
+def recorder() -> Iterator[Recorder]:
+    r = Recorder()
+    r.start()
+    yield r
+    r.stop()
+
+
+def _start_plant(tmp_path: Path, sync_loss_periods: int) -> subprocess.Popen[bytes]:
+    err = tmp_path / "og-plant.err"
+    p = subprocess.Popen(
+        [
+            str(BIN / "og-plant"),
+            "--can",
+            IFACE,
+            "--plant",
+            str(ROOT / "config" / "plant.ini"),
+            "--rt",
+            "60",
+            "--sync-loss-periods",
+            str(sync_loss_periods),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=err.open("wb"),
+        cwd=ROOT,
+    )
+    time.sleep(0.3)
+    assert p.poll() is None, err.read_text()
+    return p
+
+
+def _stop_plant(p: subprocess.Popen[bytes]) -> None:
+    p.send_signal(signal.SIGTERM)
+    try:
+        p.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.wait()
+
+
+@pytest.fixture
+def plant(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
+    """og-plant as the three drives, fresh for each test. Its SYNC watchdog waits 25 periods
+    (100 ms) here: inside UML the host stalls og-firmware now and then for more than 3 periods
+    (docs/hil.md), which is the host's doing, not a lost controller."""
+    p = _start_plant(tmp_path, 25)
+    yield p
+    _stop_plant(p)
+
+
+@pytest.fixture
+def plant_strict(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
+    """og-plant with the drives' own 3-period SYNC watchdog, as on the machine."""
+    p = _start_plant(tmp_path, 3)
+    yield p
+    _stop_plant(p)
+
+
+def firmware_cmd(*args: str) -> list[str]:
+    """og-firmware on the HIL bus with the HIL configuration, real-time priority, more args."""
+    return [str(BIN / "og-firmware"), "--can", IFACE, "--config", str(HIL_INI), "--rt", "50", *args]
+
+
+def run_firmware(tmp_path: Path, *args: str, timeout: float = 120) -> tuple[int, dict, str]:
+    """Run og-firmware to its end; return its exit status, summary and stderr."""
+    summary = tmp_path / "summary.json"
+    proc = subprocess.run(
+        firmware_cmd("--summary-json", str(summary), *args),
+        capture_output=True,
+        timeout=timeout,
+        cwd=ROOT,
+    )
+    data = json.loads(summary.read_text()) if summary.exists() else {}
+    return proc.returncode, data, proc.stderr.decode()
