@@ -8,6 +8,8 @@
  */
 #include "gcode.h"
 
+#include "og_text.h"
+
 #include <stdint.h>
 #include <string.h>
 
@@ -80,70 +82,6 @@ static const char *const reason_text_long = "program text too long";
 static const char *const reason_null = "missing argument";
 static const char *const reason_start = "start position not finite or out of range";
 
-/* ----- a bounded string builder for the error messages ----- */
-
-typedef struct sbuf {
-    char *p;
-    size_t n;   /* capacity, NUL included */
-    size_t len; /* length the full text has */
-} sbuf;
-
-static void sb_init(sbuf *b, char *p, size_t n)
-{
-    b->p = p;
-    b->n = n;
-    b->len = 0;
-    if (n > 0) {
-        p[0] = '\0';
-    }
-}
-
-static void sb_putc(sbuf *b, char c)
-{
-    if (b->len + 1 < b->n) {
-        b->p[b->len] = c;
-        b->p[b->len + 1] = '\0';
-    }
-    b->len++;
-}
-
-static void sb_puts(sbuf *b, const char *s)
-{
-    while (*s != '\0') {
-        sb_putc(b, *s++);
-    }
-}
-
-static void sb_putn(sbuf *b, const char *s, size_t n)
-{
-    for (size_t i = 0; i < n; i++) {
-        sb_putc(b, s[i]);
-    }
-}
-
-static void sb_putu(sbuf *b, unsigned long v)
-{
-    char d[24];
-    int k = 0;
-    do {
-        d[k++] = (char)('0' + (int)(v % 10));
-        v /= 10;
-    } while (v > 0 && k < (int)sizeof d);
-    while (k > 0) {
-        sb_putc(b, d[--k]);
-    }
-}
-
-static void sb_puti(sbuf *b, long v)
-{
-    if (v < 0) {
-        sb_putc(b, '-');
-        sb_putu(b, (unsigned long)(-(v + 1)) + 1UL);
-    } else {
-        sb_putu(b, (unsigned long)v);
-    }
-}
-
 /* ----- characters ----- */
 
 static int is_space(char c)
@@ -170,14 +108,14 @@ static char to_upper(char c)
 
 /* Start an error: location and reason, detail = reason; returns a builder on the detail so the
  * caller can replace it with a specific message (sb_init then sb_puts...). */
-static sbuf err_set(og_gcode_error *e, int line, int col, const char *reason)
+static og_sbuf err_set(og_gcode_error *e, int line, int col, const char *reason)
 {
-    sbuf b;
+    og_sbuf b;
     e->line = line;
     e->column = col;
     e->reason = reason;
-    sb_init(&b, e->detail, sizeof e->detail);
-    sb_puts(&b, reason);
+    og_sb_init(&b, e->detail, sizeof e->detail);
+    og_sb_puts(&b, reason);
     return b;
 }
 
@@ -188,10 +126,10 @@ static int fail(og_gcode_error *e, int line, int col, const char *reason)
 }
 
 /* As err_set with an empty detail: the caller writes the specific message. */
-static sbuf err_detail(og_gcode_error *e, int line, int col, const char *reason)
+static og_sbuf err_detail(og_gcode_error *e, int line, int col, const char *reason)
 {
-    sbuf b = err_set(e, line, col, reason);
-    sb_init(&b, e->detail, sizeof e->detail);
+    og_sbuf b = err_set(e, line, col, reason);
+    og_sb_init(&b, e->detail, sizeof e->detail);
     return b;
 }
 
@@ -346,11 +284,11 @@ static int g_group(int code10)
 }
 
 /* The word as written, at most 20 characters. */
-static void sb_word(sbuf *b, const word *w)
+static void sb_word(og_sbuf *b, const word *w)
 {
     size_t n = w->text_len < 20 ? w->text_len : 20;
-    sb_putc(b, w->letter);
-    sb_putn(b, w->text + 1, n - 1);
+    og_sb_putc(b, w->letter);
+    og_sb_putn(b, w->text + 1, n - 1);
 }
 
 static int letter_supported(char u)
@@ -363,7 +301,7 @@ static int letter_supported(char u)
 static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
 {
     og_real val = w->num.value;
-    sbuf b;
+    og_sbuf b;
 
     if (pl->n_words == 0) {
         pl->first_col = w->col;
@@ -388,16 +326,16 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
         w->group = w->code10 < 0 ? -1 : g_group(w->code10);
         if (w->group < 0) {
             b = err_detail(e, line, w->col, reason_unknown_g);
-            sb_puts(&b, "unknown G code ");
+            og_sb_puts(&b, "unknown G code ");
             sb_word(&b, w);
             return OG_EINVAL;
         }
         if (pl->group[w->group] >= 0) {
             b = err_detail(e, line, w->col, reason_modal);
             sb_word(&b, w);
-            sb_puts(&b, " conflicts with ");
+            og_sb_puts(&b, " conflicts with ");
             sb_word(&b, &pl->g[pl->group[w->group]]);
-            sb_puts(&b, " (same modal group)");
+            og_sb_puts(&b, " (same modal group)");
             return OG_EINVAL;
         }
         pl->group[w->group] = pl->n_g;
@@ -407,16 +345,16 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
         w->code10 = code_times_ten(&w->num);
         if (w->code10 != 0 && w->code10 != 20 && w->code10 != 300) {
             b = err_detail(e, line, w->col, reason_unknown_m);
-            sb_puts(&b, "unknown M code ");
+            og_sb_puts(&b, "unknown M code ");
             sb_word(&b, w);
             return OG_EINVAL;
         }
         if (pl->has_m) {
             b = err_detail(e, line, w->col, reason_modal);
             sb_word(&b, w);
-            sb_puts(&b, " conflicts with ");
+            og_sb_puts(&b, " conflicts with ");
             sb_word(&b, &pl->m);
-            sb_puts(&b, " (same modal group)");
+            og_sb_puts(&b, " (same modal group)");
             return OG_EINVAL;
         }
         pl->has_m = 1;
@@ -426,8 +364,8 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
         int k = w->letter - 'A';
         if (pl->has[k]) {
             b = err_detail(e, line, w->col, reason_duplicate);
-            sb_puts(&b, "duplicate word ");
-            sb_putc(&b, w->letter);
+            og_sb_puts(&b, "duplicate word ");
+            og_sb_putc(&b, w->letter);
             return OG_EINVAL;
         }
         if (w->letter == 'F') {
@@ -465,7 +403,7 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
     size_t i = 0;
     int after_number = 0; /* the last token was a word's number (whitespace may follow) */
     int spaced = 0;       /* whitespace since that number */
-    sbuf b;
+    og_sbuf b;
 
     memset(pl, 0, sizeof *pl);
     for (int g = 0; g < N_GROUPS; g++) {
@@ -507,8 +445,8 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
             w.text = t + i;
             if (!letter_supported(w.letter)) {
                 b = err_detail(e, line, col, reason_unsupported_word);
-                sb_puts(&b, "unsupported word ");
-                sb_putc(&b, w.letter);
+                og_sb_puts(&b, "unsupported word ");
+                og_sb_putc(&b, w.letter);
                 return OG_EINVAL;
             }
             while (k < len && (t[k] == ' ' || t[k] == '\t')) {
@@ -527,10 +465,10 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
                 w.text_len = end - i;
                 b = err_detail(e, line, col, reason_malformed);
                 if (!digits) {
-                    sb_putc(&b, w.letter);
-                    sb_puts(&b, " needs a number");
+                    og_sb_putc(&b, w.letter);
+                    og_sb_puts(&b, " needs a number");
                 } else {
-                    sb_puts(&b, "malformed number ");
+                    og_sb_puts(&b, "malformed number ");
                     sb_word(&b, &w);
                 }
                 return OG_EINVAL;
@@ -538,7 +476,7 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
             w.text_len = k - i;
             if (r == 2) {
                 b = err_detail(e, line, col, reason_range);
-                sb_puts(&b, "value out of range: ");
+                og_sb_puts(&b, "value out of range: ");
                 sb_word(&b, &w);
                 return OG_EINVAL;
             }
@@ -565,26 +503,26 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
             (void)err_set(e, line, col, reason_percent);
             return OG_EINVAL;
         case '#':
-            sb_puts(&b, "parameters (#) are not supported");
+            og_sb_puts(&b, "parameters (#) are not supported");
             break;
         case '[':
         case ']':
-            sb_puts(&b, "expressions ([ ]) are not supported");
+            og_sb_puts(&b, "expressions ([ ]) are not supported");
             break;
         case '/':
-            sb_puts(&b, "block delete (/) is not supported");
+            og_sb_puts(&b, "block delete (/) is not supported");
             break;
         default:
             if (c > ' ' && c < 127) {
-                sb_puts(&b, "unexpected character '");
-                sb_putc(&b, c);
-                sb_putc(&b, '\'');
+                og_sb_puts(&b, "unexpected character '");
+                og_sb_putc(&b, c);
+                og_sb_putc(&b, '\'');
             } else {
                 static const char hex[] = "0123456789abcdef";
                 unsigned char u = (unsigned char)c;
-                sb_puts(&b, "unexpected byte 0x");
-                sb_putc(&b, hex[u >> 4]);
-                sb_putc(&b, hex[u & 15]);
+                og_sb_puts(&b, "unexpected byte 0x");
+                og_sb_putc(&b, hex[u >> 4]);
+                og_sb_putc(&b, hex[u & 15]);
             }
             break;
         }
@@ -705,15 +643,15 @@ static int arc_block(const og_gcode_state *st, const parsed_line *pl, int ccw, c
     og_real c[3], u[3] = {0, 0, 0}, v[3] = {0, 0, 0};
     int has_off, has_r;
     int off_col;
-    sbuf sb;
+    og_sbuf sb;
 
     plane_axes(st->plane, &a, &bb, &n);
     if (has_letter(pl, offset_letter[n])) {
         const word *w = get_letter(pl, offset_letter[n]);
         sb = err_detail(e, line, w->col, reason_offset_normal);
-        sb_putc(&sb, offset_letter[n]);
-        sb_puts(&sb, " word not allowed with G");
-        sb_puti(&sb, st->plane);
+        og_sb_putc(&sb, offset_letter[n]);
+        og_sb_puts(&sb, " word not allowed with G");
+        og_sb_puti(&sb, st->plane);
         return OG_EINVAL;
     }
     has_off = has_letter(pl, offset_letter[a]) || has_letter(pl, offset_letter[bb]);
@@ -723,13 +661,13 @@ static int arc_block(const og_gcode_state *st, const parsed_line *pl, int ccw, c
     }
     if (!has_r && !has_off) {
         sb = err_detail(e, line, mcol, reason_arc_needs);
-        sb_puts(&sb, ccw ? "G3 needs " : "G2 needs ");
-        sb_putc(&sb, offset_letter[a < bb ? a : bb]);
-        sb_puts(&sb, ", ");
-        sb_putc(&sb, offset_letter[a < bb ? bb : a]);
-        sb_puts(&sb, " (G");
-        sb_puti(&sb, st->plane);
-        sb_puts(&sb, ") or R");
+        og_sb_puts(&sb, ccw ? "G3 needs " : "G2 needs ");
+        og_sb_putc(&sb, offset_letter[a < bb ? a : bb]);
+        og_sb_puts(&sb, ", ");
+        og_sb_putc(&sb, offset_letter[a < bb ? bb : a]);
+        og_sb_puts(&sb, " (G");
+        og_sb_puti(&sb, st->plane);
+        og_sb_puts(&sb, ") or R");
         return OG_EINVAL;
     }
     if (og_fabs(end[n] - s[n]) > POS_EPS_M) {
@@ -831,11 +769,11 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line,
     int g0 = pl->group[0] >= 0 ? pl->g[pl->group[0]].code10 : -1;
     int g0col = pl->group[0] >= 0 ? pl->g[pl->group[0]].col : 0;
     int has_axis = 0, axis_col = 0, arc_done = 0;
-    sbuf sb;
+    og_sbuf sb;
 
     if (st.ended && pl->n_words > 0) {
         sb = err_detail(e, line, pl->first_col, reason_last);
-        sb_puts(&sb, st.ended == 30 ? "M30 must be last" : "M2 must be last");
+        og_sb_puts(&sb, st.ended == 30 ? "M30 must be last" : "M2 must be last");
         return OG_EINVAL;
     }
     for (int i = 0; i < 3; i++) {
@@ -893,7 +831,7 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line,
         og_real end[3];
         if (st.motion < 0) {
             sb = err_detail(e, line, axis_col, reason_no_motion);
-            sb_puts(&sb, "axis words without a motion mode (G0 G1 G2 G3)");
+            og_sb_puts(&sb, "axis words without a motion mode (G0 G1 G2 G3)");
             return OG_EINVAL;
         }
         for (int i = 0; i < 3; i++) {
@@ -904,16 +842,16 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line,
                 end[i] = st.incremental ? st.pos_m[i] + d : d;
                 if (!(og_fabs(end[i]) <= MAX_POS_M)) {
                     sb = err_detail(e, line, w->col, reason_range);
-                    sb_puts(&sb, "position out of range on ");
-                    sb_putc(&sb, axis_letter[i]);
+                    og_sb_puts(&sb, "position out of range on ");
+                    og_sb_putc(&sb, axis_letter[i]);
                     return OG_EINVAL;
                 }
             }
         }
         if (st.motion >= 1 && !(st.feed > 0)) {
             sb = err_detail(e, line, mcol, reason_no_feed);
-            sb_puts(&sb, motion_name[st.motion]);
-            sb_puts(&sb, " needs a feed rate F");
+            og_sb_puts(&sb, motion_name[st.motion]);
+            og_sb_puts(&sb, " needs a feed rate F");
             return OG_EINVAL;
         }
         static const enum og_gcode_kind kinds[4] = {OG_GCODE_RAPID, OG_GCODE_LINE, OG_GCODE_ARC,
@@ -952,8 +890,8 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line,
         }
         if (first != NULL) {
             sb = err_detail(e, line, first->col, reason_offset_unused);
-            sb_putc(&sb, first->letter);
-            sb_puts(&sb, " word without a G2/G3 move");
+            og_sb_putc(&sb, first->letter);
+            og_sb_puts(&sb, " word without a G2/G3 move");
             return OG_EINVAL;
         }
     }
@@ -1083,10 +1021,10 @@ int og_gcode_parse(const char *text, size_t len, const og_real start_m[3], og_gc
         }
         for (int k = 0; k < n_out; k++) {
             if (nb >= max_blocks) {
-                sbuf sb = err_detail(e, line, out[k].column, reason_too_long);
-                sb_puts(&sb, "program too long: more than ");
-                sb_putu(&sb, (unsigned long)max_blocks);
-                sb_puts(&sb, " blocks");
+                og_sbuf sb = err_detail(e, line, out[k].column, reason_too_long);
+                og_sb_puts(&sb, "program too long: more than ");
+                og_sb_putu(&sb, (unsigned long)max_blocks);
+                og_sb_puts(&sb, " blocks");
                 return OG_EINVAL;
             }
             blocks[nb++] = out[k];
@@ -1102,29 +1040,29 @@ int og_gcode_parse(const char *text, size_t len, const og_real start_m[3], og_gc
 
 size_t og_gcode_error_format(const og_gcode_error *e, char *buf, size_t n)
 {
-    sbuf b;
-    sb_init(&b, buf, buf != NULL ? n : 0);
+    og_sbuf b;
+    og_sb_init(&b, buf, buf != NULL ? n : 0);
     if (e == NULL) {
         return 0;
     }
     if (e->line > 0) {
-        sb_puts(&b, "line ");
-        sb_puti(&b, e->line);
+        og_sb_puts(&b, "line ");
+        og_sb_puti(&b, e->line);
         if (e->column > 0) {
-            sb_puts(&b, ", column ");
-            sb_puti(&b, e->column);
+            og_sb_puts(&b, ", column ");
+            og_sb_puti(&b, e->column);
         }
-        sb_puts(&b, ": ");
+        og_sb_puts(&b, ": ");
     }
     if (e->detail[0] != '\0') {
         size_t k = 0;
         while (k < sizeof e->detail && e->detail[k] != '\0') {
-            sb_putc(&b, e->detail[k++]);
+            og_sb_putc(&b, e->detail[k++]);
         }
     } else if (e->reason != NULL) {
-        sb_puts(&b, e->reason);
+        og_sb_puts(&b, e->reason);
     } else {
-        sb_puts(&b, "no error");
+        og_sb_puts(&b, "no error");
     }
     return b.len;
 }

@@ -2,6 +2,8 @@
  * See planner.h for the contract and docs/gcode.md for the rules. */
 #include "planner.h"
 
+#include "og_text.h"
+
 #include "dynamics.h"
 #include "kinematics.h"
 
@@ -15,95 +17,6 @@
 #else
 #define RATE_SLACK OG_R(1e-6)
 #endif
-
-/* ----- a bounded string builder ----- */
-
-typedef struct sbuf {
-    char *p;
-    size_t n;
-    size_t len;
-} sbuf;
-
-static void sb_init(sbuf *b, char *p, size_t n)
-{
-    b->p = p;
-    b->n = n;
-    b->len = 0;
-    if (n > 0) {
-        p[0] = '\0';
-    }
-}
-
-static void sb_putc(sbuf *b, char c)
-{
-    if (b->len + 1 < b->n) {
-        b->p[b->len] = c;
-        b->p[b->len + 1] = '\0';
-    }
-    b->len++;
-}
-
-static void sb_puts(sbuf *b, const char *s)
-{
-    while (*s != '\0') {
-        sb_putc(b, *s++);
-    }
-}
-
-static void sb_putu(sbuf *b, uint64_t v)
-{
-    char d[24];
-    int k = 0;
-    do {
-        d[k++] = (char)('0' + (int)(v % 10));
-        v /= 10;
-    } while (v > 0 && k < (int)sizeof d);
-    while (k > 0) {
-        sb_putc(b, d[--k]);
-    }
-}
-
-/* x with about 5 significant digits, trailing zeros removed ("0.18267", "812.3", "1.2"). */
-static void sb_putr(sbuf *b, og_real x)
-{
-    if (x != x) {
-        sb_puts(b, "nan");
-        return;
-    }
-    if (x < 0) {
-        sb_putc(b, '-');
-        x = -x;
-    }
-    if (!(x < OG_R(1e15))) {
-        sb_puts(b, x > OG_R(1e15) && !isfinite(x) ? "inf" : ">1e15");
-        return;
-    }
-    int dec = x >= 1000 ? 1 : x >= 100 ? 2 : x >= 10 ? 3 : x >= 1 ? 4 : x >= OG_R(0.001) ? 5 : 8;
-    uint64_t scale = 1;
-    for (int k = 0; k < dec; k++) {
-        scale *= 10;
-    }
-    og_real xs = x * (og_real)scale + OG_R(0.5);
-    uint64_t v = xs < OG_R(1.8e19) ? (uint64_t)xs : UINT64_MAX;
-    uint64_t ip = v / scale, fp = v % scale;
-    sb_putu(b, ip);
-    if (fp != 0) {
-        char d[24];
-        int k;
-        for (k = dec - 1; k >= 0; k--) {
-            d[k] = (char)('0' + (int)(fp % 10));
-            fp /= 10;
-        }
-        k = dec;
-        while (k > 0 && d[k - 1] == '0') {
-            k--;
-        }
-        sb_putc(b, '.');
-        for (int i = 0; i < k; i++) {
-            sb_putc(b, d[i]);
-        }
-    }
-}
 
 /* ----- report ----- */
 
@@ -621,57 +534,57 @@ const char *og_check_kind_name(enum og_check_kind k)
 size_t og_check_violation_format(const og_check_violation *cv, char *buf, size_t n)
 {
     static const char axes[3] = {'x', 'y', 'z'};
-    sbuf b;
+    og_sbuf b;
     const char *unit;
 
-    sb_init(&b, buf, buf != NULL ? n : 0);
+    og_sb_init(&b, buf, buf != NULL ? n : 0);
     if (cv == NULL) {
         return 0;
     }
     if (cv->kind == OG_CHECK_BUS_LOAD) {
-        sb_puts(&b, "bus load ");
-        sb_putr(&b, cv->v.value);
-        sb_puts(&b, " > ");
-        sb_putr(&b, cv->v.limit);
+        og_sb_puts(&b, "bus load ");
+        og_sb_putr(&b, cv->v.value);
+        og_sb_puts(&b, " > ");
+        og_sb_putr(&b, cv->v.limit);
         return b.len;
     }
-    sb_puts(&b, "line ");
-    sb_putu(&b, (uint64_t)(cv->line > 0 ? cv->line : 0));
-    sb_puts(&b, ": ");
+    og_sb_puts(&b, "line ");
+    og_sb_putu(&b, (uint64_t)(cv->line > 0 ? cv->line : 0));
+    og_sb_puts(&b, ": ");
     if (cv->kind == OG_CHECK_PATH) {
         if (cv->v.constraint != OG_CONSTRAINT_NONE && cv->v.constraint != OG_CONSTRAINT_SINGULAR) {
-            sb_puts(&b, og_constraint_name(cv->v.constraint));
+            og_sb_puts(&b, og_constraint_name(cv->v.constraint));
         } else {
-            sb_puts(&b, og_strerror(cv->err));
+            og_sb_puts(&b, og_strerror(cv->err));
         }
         unit = og_constraint_unit(cv->v.constraint);
     } else {
-        sb_puts(&b, og_check_kind_name(cv->kind));
+        og_sb_puts(&b, og_check_kind_name(cv->kind));
         unit = cv->kind == OG_CHECK_DRIVE_FORCE ? "N" : og_constraint_unit(cv->v.constraint);
     }
     if (cv->v.axis >= 0 && cv->v.axis < 3) {
-        sb_puts(&b, ", axis ");
-        sb_putc(&b, axes[cv->v.axis]);
+        og_sb_puts(&b, ", axis ");
+        og_sb_putc(&b, axes[cv->v.axis]);
     }
     if (cv->v.constraint != OG_CONSTRAINT_NONE || cv->kind != OG_CHECK_PATH) {
         if (cv->v.constraint != OG_CONSTRAINT_SINGULAR &&
             cv->v.constraint != OG_CONSTRAINT_FINITE) {
-            sb_puts(&b, ": ");
-            sb_putr(&b, cv->v.value);
+            og_sb_puts(&b, ": ");
+            og_sb_putr(&b, cv->v.value);
             if (unit[0] != '\0') {
-                sb_putc(&b, ' ');
-                sb_puts(&b, unit);
+                og_sb_putc(&b, ' ');
+                og_sb_puts(&b, unit);
             }
-            sb_puts(&b, cv->v.value < cv->v.limit ? " < " : " > ");
-            sb_putr(&b, cv->v.limit);
+            og_sb_puts(&b, cv->v.value < cv->v.limit ? " < " : " > ");
+            og_sb_putr(&b, cv->v.limit);
             if (unit[0] != '\0') {
-                sb_putc(&b, ' ');
-                sb_puts(&b, unit);
+                og_sb_putc(&b, ' ');
+                og_sb_puts(&b, unit);
             }
         }
     }
-    sb_puts(&b, " at t = ");
-    sb_putr(&b, cv->v.t_s);
-    sb_puts(&b, " s");
+    og_sb_puts(&b, " at t = ");
+    og_sb_putr(&b, cv->v.t_s);
+    og_sb_puts(&b, " s");
     return b.len;
 }
