@@ -492,8 +492,17 @@ int main(int argc, char **argv)
         }
         for (int i = 0; i < N_AXES; i++) {
             const og_co_node *n = &f.m.node[i];
+            /* Before the first enable, a drive left in Fault or Quick stop active by an earlier
+             * session is reset first (a rising edge of bit 7), then enabled. */
+            enum og_cia402_request r = req;
+            const enum og_cia402_state st4 = og_cia402_decode(n->statusword);
+            if (req == OG_CIA402_REQ_ENABLE && t_enabled < 0 && n->status_seen &&
+                (st4 == OG_CIA402_FAULT || st4 == OG_CIA402_FAULT_REACTION_ACTIVE ||
+                 st4 == OG_CIA402_QUICK_STOP_ACTIVE || f.c4[i].latched)) {
+                r = OG_CIA402_REQ_FAULT_RESET;
+            }
             f.controlword[i] = og_cia402_step(&f.c4cfg, &f.c4[i], n->statusword,
-                                              n->mode_display, req, now_us(), &c4out[i]);
+                                              n->mode_display, r, now_us(), &c4out[i]);
             all_ready = all_ready && c4out[i].ready;
         }
         const og_real t_now = (og_real)((double)fig.cycles * period);
@@ -614,6 +623,14 @@ int main(int argc, char **argv)
                  og_servo_fault_name(f.ss.fault), og_report_axis(f.ss.fault_axis),
                  (double)f.ss.fault_value, (double)f.ss.fault_time_s);
         die("fault: %s; every drive quick-stopped, then disabled", msg);
+        for (int i = 0; i < N_AXES; i++) {
+            const og_co_node *n = &f.m.node[i];
+            fprintf(stderr,
+                    "og-firmware: node %d: TPDO1 %u received, %u missed in a row, statusword "
+                    "0x%04x, NMT state 0x%02x, %u malformed frames\n",
+                    f.co.node_id[i], (unsigned)n->tpdo_count[f.tpdo1_slot],
+                    (unsigned)n->tpdo_missed, n->statusword, n->hb.state, (unsigned)n->rx_bad);
+        }
         exit_code = 1;
     }
 

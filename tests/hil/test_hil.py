@@ -129,7 +129,8 @@ def _start_enabled(rec: Recorder, *args: str, attempts: int = 3) -> subprocess.P
         if _wait_enabled(rec, fw, 5):
             return fw
         fw.kill()
-        fw.wait()
+        _, err = fw.communicate()
+        print(f"og-firmware did not enable the drives: {err.decode()}")
         time.sleep(0.2)
     raise AssertionError(f"the drives did not reach Operation enabled in {attempts} tries")
 
