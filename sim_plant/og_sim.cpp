@@ -8,6 +8,7 @@
 
 extern "C" {
 #include "firmware/servo.h"
+#include "hal/linux/og_track.h"
 #include "firmware/drive.h"
 #include "firmware/dynamics.h"
 #include "firmware/kinematics.h"
@@ -139,8 +140,8 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
     plant.set_force_permille(pending);
 
     SimSummary sum;
-    double err2 = 0;
-    long err_n = 0;
+    og_track track;
+    og_track_init(&track);
     Eigen::Vector3d qd_prev = plant.qd_m_s();
     for (long k = -n_pre; k <= n; k++) {
         const double t = (double)k * period;
@@ -179,16 +180,9 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
         const Eigen::Vector3d qdd_true = (qd_true - qd_prev) / period;
         qd_prev = qd_true;
         if (k >= 0 && t >= opt.settle_s) {
-            double pe2 = 0;
-            for (int i = 0; i < 3; i++) {
-                const double e = (double)d.q_m[i] - q_true[i];
-                sum.max_joint_error_m = std::fmax(sum.max_joint_error_m, std::fabs(e));
-                err2 += e * e;
-                err_n++;
-                const double pe = (double)d.p_m[i] - plant.p_m()[i];
-                pe2 += pe * pe;
-            }
-            sum.max_cartesian_error_m = std::fmax(sum.max_cartesian_error_m, std::sqrt(pe2));
+            const double q_d[3] = {(double)d.q_m[0], (double)d.q_m[1], (double)d.q_m[2]};
+            const double p_d[3] = {(double)d.p_m[0], (double)d.p_m[1], (double)d.p_m[2]};
+            og_track_add(&track, q_d, q_true.data(), p_d, plant.p_m().data());
         }
         const Eigen::Vector3d &applied = plant.applied_force_n();
         sum.peak_force_n = std::fmax(sum.peak_force_n, applied.cwiseAbs().maxCoeff());
@@ -211,7 +205,9 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
         sum.cycles += k >= 0 ? 1 : 0;
     }
     sum.duration_s = (double)sum.cycles * period;
-    sum.rms_joint_error_m = err_n > 0 ? std::sqrt(err2 / (double)err_n) : 0;
+    sum.max_joint_error_m = track.max_joint_error_m;
+    sum.rms_joint_error_m = og_track_rms_m(&track);
+    sum.max_cartesian_error_m = track.max_cartesian_error_m;
     return sum;
 }
 

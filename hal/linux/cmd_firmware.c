@@ -27,6 +27,7 @@
 #include "hal/linux/can_socket.h"
 #include "hal/linux/og_config.h"
 #include "hal/linux/og_report.h"
+#include "hal/linux/og_track.h"
 #include "hal/linux/periodic.h"
 
 #define N_AXES 3
@@ -65,8 +66,8 @@ struct figures {
     long late_cycles;
     long skipped_syncs;
     long path_cycles;
-    double max_err, err2, max_cart, peak_force;
-    long err_n;
+    og_track track;
+    double peak_force;
     double compute_max_us, compute_sum_us;
     double boot_s;
     double bus_load;
@@ -268,6 +269,7 @@ int main(int argc, char **argv)
     int rt_prio = 0;
 
     memset(&fig, 0, sizeof(fig));
+    og_track_init(&fig.track);
     for (int a = 1; a < argc; a++) {
         if (strcmp(argv[a], "--help") == 0 || strcmp(argv[a], "-h") == 0) {
             fputs(usage, stdout);
@@ -561,16 +563,14 @@ int main(int argc, char **argv)
             fig.peak_force = fmax(fig.peak_force, fabs((double)cmd.ctl.force_n[i]));
         }
         if (ph == PH_PATH && t_phase >= SETTLE_S && !f.ss.faulted) {
-            double pe2 = 0;
+            double q_d[3], q[3], p_d[3], p[3];
             for (int i = 0; i < N_AXES; i++) {
-                double e = (double)(d.q_m[i] - cmd.q_m[i]);
-                fig.max_err = fmax(fig.max_err, fabs(e));
-                fig.err2 += e * e;
-                fig.err_n++;
-                double pe = (double)(d.p_m[i] - p_meas[i]);
-                pe2 += pe * pe;
+                q_d[i] = (double)d.q_m[i];
+                q[i] = (double)cmd.q_m[i];
+                p_d[i] = (double)d.p_m[i];
+                p[i] = (double)p_meas[i];
             }
-            fig.max_cart = fmax(fig.max_cart, sqrt(pe2));
+            og_track_add(&fig.track, q_d, q, p_d, p);
         }
         if (log && all_ready) {
             log_row(log, ph == PH_PATH ? t_phase : -1.0, (int)ph, &d, p_meas, &cmd, qdd_meas,
@@ -652,8 +652,9 @@ out:
              "\"cycle_compute_max_us\": %.1f, \"cycle_compute_mean_us\": %.2f, "
              "\"lateness_mean_us\": %.1f, \"lateness_max_us\": %.1f, \"fault\": \"%s\", "
              "\"sched_fifo\": %s}",
-             fig.cycles, fig.path_cycles, (double)fig.path_cycles * period, fig.max_err,
-             fig.err_n ? sqrt(fig.err2 / (double)fig.err_n) : 0.0, fig.max_cart, fig.peak_force,
+             fig.cycles, fig.path_cycles, (double)fig.path_cycles * period,
+             fig.track.max_joint_error_m, og_track_rms_m(&fig.track),
+             fig.track.max_cartesian_error_m, fig.peak_force,
              fig.late_cycles, fig.skipped_syncs, lost, f.ss.tpdo_lost,
              fig.bus_load, fig.boot_s, fig.compute_max_us,
              fig.cycles ? fig.compute_sum_us / (double)fig.cycles : 0.0,
