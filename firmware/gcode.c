@@ -549,6 +549,16 @@ void og_gcode_init(og_gcode_state *s, const og_real start_m[3])
     s->ended = 0;
 }
 
+void og_gcode_set_position(og_gcode_state *s, const og_real pos_m[3])
+{
+    if (s == NULL || pos_m == NULL) {
+        return;
+    }
+    for (int i = 0; i < 3; i++) {
+        s->pos_m[i] = pos_m[i];
+    }
+}
+
 /* Metres per program unit. */
 static og_real unit_m(const og_gcode_state *s)
 {

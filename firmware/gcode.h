@@ -93,6 +93,10 @@ typedef struct og_gcode_state {
  * G21 (mm), G90 (absolute), no feed rate. */
 void og_gcode_init(og_gcode_state *s, const og_real start_m[3]);
 
+/* Set the current programmed position (m), keeping the modal state: where the machine really is
+ * after an interrupted move (an MDI stop). NULL arguments do nothing. */
+void og_gcode_set_position(og_gcode_state *s, const og_real pos_m[3]);
+
 /* Interpret one line of len bytes (no '\n' needed; '\r' and '\n' are whitespace), numbered
  * line_no for the error reports. On success writes 0..OG_GCODE_MAX_PER_LINE blocks to out, in
  * execution order (dwell, G28 or motion, stop), sets *n_out and updates s. On error s and out

@@ -1,8 +1,11 @@
 // og-sim - the computed-torque loop of the firmware core against the plant, in one process.
 //
-//   og-sim [--config F] [--plant F] [--path thesis-circle] [--duration S] [--log FILE.csv]
-//          [--summary-json FILE]
+//   og-sim [--config F] [--plant F] [--path thesis-circle | --program PROG.ngc] [--duration S]
+//          [--log FILE.csv] [--summary-json FILE]
 //
+// A program (docs/gcode.md) is pre-checked as a whole first (refused with its violations, nothing
+// run), starts at the isotropic pose and runs to its end, then 0.5 s held (or for --duration);
+// an M0 resumes at once. The path runs for --duration (12 s).
 // Prints the summary JSON on stdout (and into FILE with --summary-json). Exit 0 when the run
 // completed without a controller fault, 1 on a fault or bad input, 2 on usage errors.
 #include <chrono>
@@ -17,15 +20,18 @@
 #include "sim_plant/plant_config.hpp"
 
 extern "C" {
+#include "firmware/canopen.h"
+#include "firmware/motion.h"
 #include "firmware/og_error.h"
+#include "hal/linux/og_program.h"
 #include "hal/linux/og_report.h"
 }
 
 namespace {
 
 const char usage[] =
-    "usage: og-sim [--config F] [--plant F] [--path thesis-circle] [--duration S]\n"
-    "              [--log FILE.csv] [--summary-json FILE]\n";
+    "usage: og-sim [--config F] [--plant F] [--path thesis-circle | --program PROG.ngc]\n"
+    "              [--duration S] [--log FILE.csv] [--summary-json FILE]\n";
 
 int fail(const std::string &msg)
 {
@@ -36,17 +42,20 @@ int fail(const std::string &msg)
 std::string summary_json(const og::sim::SimSummary &s, double wall_s, double period_s,
                          int substeps)
 {
-    char buf[1024];
+    char lines[4096], buf[6144];
+    og_track_lines_json(&s.track, lines, sizeof(lines));
     std::snprintf(buf, sizeof(buf),
                   "{\"cycles\": %ld, \"duration_s\": %.6g, \"servo_period_s\": %.6g, "
                   "\"plant_substeps\": %d, \"max_joint_error_m\": %.6e, "
                   "\"rms_joint_error_m\": %.6e, \"max_cartesian_error_m\": %.6e, "
                   "\"peak_force_n\": %.6g, \"saturated_cycles\": %ld, \"fault\": \"%s\", "
-                  "\"fault_time_s\": %.6g, \"wall_s\": %.6g, \"realtime_factor\": %.6g}",
+                  "\"fault_time_s\": %.6g, \"wall_s\": %.6g, \"realtime_factor\": %.6g, "
+                  "\"pauses_resumed\": %ld, \"by_line\": %s}",
                   s.cycles, s.duration_s, period_s, substeps, s.max_joint_error_m,
                   s.rms_joint_error_m, s.max_cartesian_error_m, s.peak_force_n,
                   s.saturated_cycles, s.fault != OG_SERVO_OK ? og_servo_fault_name(s.fault) : "",
-                  s.fault_time_s, wall_s, wall_s > 0 ? s.duration_s / wall_s : 0.0);
+                  s.fault_time_s, wall_s, wall_s > 0 ? s.duration_s / wall_s : 0.0,
+                  s.pauses_resumed, lines);
     return buf;
 }
 
@@ -55,8 +64,8 @@ std::string summary_json(const og::sim::SimSummary &s, double wall_s, double per
 int main(int argc, char **argv)
 {
     const char *config_path = nullptr, *plant_path = nullptr, *log_path = nullptr;
-    const char *summary_path = nullptr, *path_name = "thesis-circle";
-    double duration_s = 12.0;
+    const char *summary_path = nullptr, *path_name = nullptr, *program_path = nullptr;
+    double duration_s = -1;
 
     for (int a = 1; a < argc; a++) {
         const char *arg = argv[a];
@@ -75,6 +84,8 @@ int main(int argc, char **argv)
             plant_path = val;
         } else if (std::strcmp(arg, "--path") == 0) {
             path_name = val;
+        } else if (std::strcmp(arg, "--program") == 0) {
+            program_path = val;
         } else if (std::strcmp(arg, "--log") == 0) {
             log_path = val;
         } else if (std::strcmp(arg, "--summary-json") == 0) {
@@ -91,7 +102,14 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    if (std::strcmp(path_name, "thesis-circle") != 0) {
+    if (path_name != nullptr && program_path != nullptr) {
+        std::fprintf(stderr, "og-sim: --path and --program exclude each other\n%s", usage);
+        return 2;
+    }
+    if (program_path == nullptr && path_name == nullptr) {
+        path_name = "thesis-circle";
+    }
+    if (path_name != nullptr && std::strcmp(path_name, "thesis-circle") != 0) {
         return fail(std::string("--path '") + path_name + "': unknown path (known: thesis-circle)");
     }
 
@@ -112,12 +130,47 @@ int main(int argc, char **argv)
         return fail(e.what());
     }
 
-    og_traj traj;
-    og_violation v;
-    int terr = og_traj_thesis_circle(&cfg.machine, &cfg.circle, &traj, &v);
-    if (terr != OG_OK) {
-        char msg[256];
-        return fail(std::string("thesis-circle: ") + og_report_violation(msg, sizeof(msg), terr, &v));
+    // The motion: the thesis path as a plan of one segment, or the program, pre-checked.
+    static og_plan_entry path_storage[2];
+    og_plan path_plan;
+    static og_program prog;
+    const og_plan *plan = &path_plan;
+    if (program_path != nullptr) {
+        char err[512];
+        og_co_cfg co;
+        og_co_cfg_defaults(&co);
+        co.sync_period_us = (uint32_t)std::lround((double)cfg.machine.servo_period_s * 1e6);
+        og_co_budget budget;
+        og_co_budget_compute(&co, &budget);
+        int prc = og_program_load(&prog, program_path, &cfg.machine, (double)budget.cyclic_load,
+                                  err, sizeof(err));
+        if (prc != 0) {
+            if (prc == 1 && prog.plan.count > 0) {
+                og_program_print_check(stderr, &prog);
+            }
+            og_program_free(&prog);
+            return fail(std::string(err) + "; nothing ran");
+        }
+        plan = &prog.plan;
+        if (duration_s < 0) {
+            duration_s = (double)prog.plan.duration_s + 0.5;
+        }
+        path_name = program_path;
+    } else {
+        og_traj traj;
+        og_violation v;
+        int terr = og_traj_thesis_circle(&cfg.machine, &cfg.circle, &traj, &v);
+        if (terr == OG_OK) {
+            terr = og_mot_plan_single(&cfg.machine, &traj, &path_plan, path_storage, 2);
+        }
+        if (terr != OG_OK) {
+            char msg[256];
+            return fail(std::string("thesis-circle: ") +
+                        og_report_violation(msg, sizeof(msg), terr, &v));
+        }
+        if (duration_s < 0) {
+            duration_s = 12.0;
+        }
     }
 
     // Open every output before the run so a bad path costs nothing.
@@ -145,7 +198,7 @@ int main(int argc, char **argv)
     og::sim::SimSummary sum;
     auto t0 = std::chrono::steady_clock::now();
     try {
-        sum = og::sim::run_closed_loop(cfg, plant, traj, opt);
+        sum = og::sim::run_closed_loop(cfg, plant, *plan, opt);
     } catch (const std::exception &e) {
         if (log != nullptr) {
             std::fclose(log);
@@ -182,5 +235,6 @@ int main(int argc, char **argv)
         rc = fail(std::string("the controller faulted at t = ") + msg + " s: " +
                   og_servo_fault_name(sum.fault));
     }
+    og_program_free(&prog);
     return rc;
 }

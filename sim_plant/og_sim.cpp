@@ -12,6 +12,7 @@ extern "C" {
 #include "firmware/drive.h"
 #include "firmware/dynamics.h"
 #include "firmware/kinematics.h"
+#include "firmware/motion.h"
 }
 #include "sim_plant/plant.hpp"
 
@@ -108,6 +109,17 @@ void write_row(std::FILE *log, double t, const og_traj_sample &d, const Eigen::V
 SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &plant_params,
                            const og_traj &traj, const SimOptions &opt)
 {
+    og_plan_entry storage[2];
+    og_plan plan;
+    if (og_mot_plan_single(&cfg.machine, &traj, &plan, storage, 2) != OG_OK) {
+        throw std::runtime_error("og-sim: the trajectory cannot be sampled at its end");
+    }
+    return run_closed_loop(cfg, plant_params, plan, opt);
+}
+
+SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &plant_params,
+                           const og_plan &plan, const SimOptions &opt)
+{
     const og_machine &m = cfg.machine;
     const double period = (double)m.servo_period_s;
     const long n = std::lround(opt.duration_s / period);
@@ -121,9 +133,11 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
 
     // Start at rest where the controller believes the motion starts.
     og_traj_sample d;
-    if (og_traj_sample_at(&m, &traj, 0, &d) != OG_OK) {
-        throw std::runtime_error("og-sim: the trajectory cannot be sampled at t = 0");
+    if (og_plan_sample_at(&m, &plan, 0, &d, nullptr) != OG_OK) {
+        throw std::runtime_error("og-sim: the plan cannot be sampled at t = 0");
     }
+    og_mot mo;
+    og_mot_init(&mo, &m, d.q_m);
     Eigen::Vector3d q0((double)d.q_m[0], (double)d.q_m[1], (double)d.q_m[2]);
     plant.reset_joints(q0 + plant_params.encoder_offset_m);
 
@@ -156,8 +170,17 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
             fb.fresh[i] = true;
         }
 
-        if (og_traj_sample_at(&m, &traj, (og_real)t, &d) != OG_OK) {
-            throw std::runtime_error("og-sim: the trajectory cannot be sampled at t = " +
+        // The motion supervisor holds the start until t = 0, then runs the plan; nobody is
+        // there to resume an M0: it resumes at once.
+        if (k == 0 && og_mot_start(&mo, &m, &plan, (og_real)1e-9) != OG_OK) {
+            throw std::runtime_error("og-sim: the plan does not start where the machine is");
+        }
+        if (mo.state == OG_MOT_PAUSED) {
+            og_mot_resume(&mo);
+            sum.pauses_resumed++;
+        }
+        if (og_mot_step(&mo, &m, m.servo_period_s, &d) != OG_OK) {
+            throw std::runtime_error("og-sim: the plan cannot be sampled at t = " +
                                      std::to_string(t));
         }
         og_servo_command out;
@@ -182,7 +205,8 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
         if (k >= 0 && t >= opt.settle_s) {
             const double q_d[3] = {(double)d.q_m[0], (double)d.q_m[1], (double)d.q_m[2]};
             const double p_d[3] = {(double)d.p_m[0], (double)d.p_m[1], (double)d.p_m[2]};
-            og_track_add(&track, q_d, q_true.data(), p_d, plant.p_m().data());
+            og_track_add_line(&track, og_mot_line(&mo), q_d, q_true.data(), p_d,
+                              plant.p_m().data());
         }
         const Eigen::Vector3d &applied = plant.applied_force_n();
         sum.peak_force_n = std::fmax(sum.peak_force_n, applied.cwiseAbs().maxCoeff());
@@ -208,6 +232,7 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
     sum.max_joint_error_m = track.max_joint_error_m;
     sum.rms_joint_error_m = og_track_rms_m(&track);
     sum.max_cartesian_error_m = track.max_cartesian_error_m;
+    sum.track = track;
     return sum;
 }
 

@@ -12,9 +12,11 @@
 #include <string>
 
 extern "C" {
+#include "firmware/planner.h"
 #include "firmware/servo.h"
 #include "firmware/trajectory.h"
 #include "hal/linux/og_config.h"
+#include "hal/linux/og_track.h"
 }
 #include "sim_plant/plant_params.hpp"
 
@@ -38,6 +40,8 @@ struct SimSummary {
     double max_cartesian_error_m = 0; // max |p_d - p_true| after settle_s
     double peak_force_n = 0;          // max |applied force| over axes and the whole run
     long saturated_cycles = 0;        // periods with an axis at the drive limit
+    og_track track{};                 // the figures, also per program line
+    long pauses_resumed = 0;          // M0 pauses met (resumed at once: no operator)
     og_servo_fault fault = OG_SERVO_OK; // latched by the servo supervision
     double fault_time_s = -1;         // when it latched, -1 when none
 };
@@ -51,6 +55,11 @@ struct SimSummary {
 // the trajectory cannot be sampled.
 SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &plant,
                            const og_traj &traj, const SimOptions &opt);
+
+// The same on a plan (a part program: hal/linux/og_program.h), run by the motion supervisor
+// (firmware/motion.h) from t = 0; an M0 pause resumes at once (nobody to press the button).
+SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &plant,
+                           const og_plan &plan, const SimOptions &opt);
 
 // Write the CSV header of the log (the columns of one row of run_closed_loop).
 void write_log_header(std::FILE *log);

@@ -1,15 +1,22 @@
 /* og-firmware - the machine controller: CANopen master of three CiA 402 drives in cyclic
  * synchronous torque over SocketCAN, running the computed-torque servo loop at the SYNC period.
  *
- *   og-firmware --can IFACE [--config F] [--path thesis-circle] [--duration S] [--log FILE.csv]
- *               [--summary-json FILE] [--boot-timeout S] [--rt PRIORITY]
+ *   og-firmware --can IFACE [--config F] [--path thesis-circle | --program PROG.ngc]
+ *               [--mdi SOCKET] [--duration S] [--log FILE.csv] [--summary-json FILE]
+ *               [--boot-timeout S] [--rt PRIORITY]
+ *   og-firmware --check PROG.ngc [--config F]
  *
- * Boot (NMT reset communication, boot-ups awaited), configuration of every drive by SDO, NMT
- * start, CiA 402 enable, then the motion: hold the current pose, a joint-space approach to the
- * path's start, hold, the path, hold until the duration is over; then a controlled stop (quick
- * stop, drives disabled: the z axis is held by its brake). Every cycle: SYNC -> TPDO1 of the three
- * drives -> servo cycle -> RPDO1 (torque) and RPDO2 (controlword, on change). Faults (DESIGN.md
- * §8) latch a quick stop of every drive; SIGINT/SIGTERM stop the same controlled way.
+ * --check: the whole-program pre-check (docs/gcode.md), no CAN: duration, peaks, every violation
+ * with its line; exit 0 when clean, 1 otherwise. Otherwise: boot (NMT reset communication,
+ * boot-ups awaited), configuration of every drive by SDO, NMT start, CiA 402 enable, then the
+ * motion: hold the current pose, a joint-space approach to the start of the path or program (a
+ * program starts at the isotropic pose), hold, the path (held until --duration, 12 s) or the
+ * program (then 0.5 s held, or held until --duration; cut short by it with a controlled stop along
+ * the path), and a controlled stop (quick stop, drives disabled: the z axis is
+ * held by its brake). --mdi serves a Unix socket (firmware/mdi.h: G-code lines, '?', '!', '~')
+ * after the program, or from the start without one, until SIGINT/SIGTERM. Every cycle: SYNC ->
+ * TPDO1 of the three drives -> servo cycle -> RPDO1 (torque) and RPDO2 (controlword, on change).
+ * Faults (DESIGN.md §8) latch a quick stop of every drive; SIGINT/SIGTERM stop the same way.
  * Exit status: 0 when the run completed, 1 on a fault or an error, 2 on usage errors.
  */
 #include <errno.h>
@@ -22,10 +29,14 @@
 #include "firmware/cia402.h"
 #include "firmware/drive.h"
 #include "firmware/kinematics.h"
+#include "firmware/mdi.h"
+#include "firmware/motion.h"
 #include "firmware/servo.h"
 #include "firmware/trajectory.h"
 #include "hal/linux/can_socket.h"
+#include "hal/linux/mdi_socket.h"
 #include "hal/linux/og_config.h"
+#include "hal/linux/og_program.h"
 #include "hal/linux/og_report.h"
 #include "hal/linux/og_track.h"
 #include "hal/linux/periodic.h"
@@ -37,11 +48,22 @@
 #define TPDO_WAIT_FRAC 0.85 /* wait for the TPDOs at most this fraction of a period */
 #define APPROACH_SLOWDOWN 2.0 /* the approach takes this many times its minimum time */
 
-static const char usage[] =
-    "usage: og-firmware --can IFACE [--config F] [--path thesis-circle] [--duration S]\n"
-    "                   [--log FILE.csv] [--summary-json FILE] [--boot-timeout S] [--rt PRIO]\n";
+#define START_TOL_M 1e-6   /* the approach ends where the path or program starts */
+#define IN_POSITION_M 20e-6      /* an MDI move answers "ok" once every joint is this close, */
+#define IN_POSITION_M_S 1e-3     /* ... and slower than this, */
+#define IN_POSITION_TIMEOUT_S 2.0 /* ... or "error: not in position" after this long */
 
+static const char usage[] =
+    "usage: og-firmware --can IFACE [--config F] [--path thesis-circle | --program PROG.ngc]\n"
+    "                   [--mdi SOCKET] [--duration S] [--log FILE.csv] [--summary-json FILE]\n"
+    "                   [--boot-timeout S] [--rt PRIO]\n"
+    "       og-firmware --check PROG.ngc [--config F]\n";
+
+/* PH_PATH runs the path, the program or the MDI session. */
 enum phase { PH_HOLD0, PH_APPROACH, PH_HOLD1, PH_PATH, PH_STOP, PH_DONE };
+
+static const char *const phase_name[] = {"enabling", "approach", "hold", "run", "stopping",
+                                         "done"};
 
 struct fw {
     og_config cfg;
@@ -259,13 +281,99 @@ static void log_row(FILE *log, double t, int phase, const og_traj_sample *d, con
             c->torque_permille[1], c->torque_permille[2], fault, compute_us, late_us);
 }
 
+/* One JSON line of status for the MDI '?' request. */
+static void status_json(char *buf, size_t n, const char *phase, const og_mot *mo,
+                        const og_servo_state *ss, const og_traj_sample *d,
+                        const og_servo_command *c, const og_real p_meas[3], long cycles)
+{
+    snprintf(buf, n,
+             "{\"state\": \"%s\", \"phase\": \"%s\", \"line\": %d, "
+             "\"p_m\": [%.9g, %.9g, %.9g], \"q_m\": [%.9g, %.9g, %.9g], "
+             "\"following_error_m\": [%.4e, %.4e, %.4e], \"fault\": \"%s\", \"cycles\": %ld}",
+             og_mot_state_name(mo->state), phase, og_mot_line(mo), (double)p_meas[0],
+             (double)p_meas[1], (double)p_meas[2], (double)c->q_m[0], (double)c->q_m[1],
+             (double)c->q_m[2], (double)(d->q_m[0] - c->q_m[0]), (double)(d->q_m[1] - c->q_m[1]),
+             (double)(d->q_m[2] - c->q_m[2]), ss->faulted ? og_servo_fault_name(ss->fault) : "",
+             cycles);
+}
+
+/* The configuration and the bus budget: everything checked before anything is sent. */
+static int load_config(struct fw *f, const char *config_path, struct figures *fig)
+{
+    og_config_defaults(&f->cfg);
+    if (config_path != NULL) {
+        char err[512];
+        if (og_config_load(config_path, &f->cfg, err, sizeof(err)) != 0) {
+            return die("%s", err);
+        }
+    }
+    const og_machine *mach = &f->cfg.machine;
+    og_co_cfg_defaults(&f->co);
+    f->co.sync_period_us = (uint32_t)lround((double)mach->servo_period_s * 1e6);
+    f->co.max_torque_permille = (uint16_t)mach->force_max_permille;
+    f->co.tpdo_miss_max = (uint16_t)f->cfg.tpdo_missing_max;
+    if (og_co_cfg_validate(&f->co) != OG_OK) {
+        return die("%s", "the CANopen configuration is invalid");
+    }
+    og_co_budget budget;
+    int brc = og_co_budget_compute(&f->co, &budget);
+    fig->bus_load = (double)budget.cyclic_load;
+    if (brc == OG_CO_EBUSLOAD) {
+        char msg[128];
+        snprintf(msg, sizeof(msg), "%.1f %% of %u bit/s at a %u us period", 100 * fig->bus_load,
+                 f->co.bit_rate, f->co.sync_period_us);
+        return die("bus budget refused: cyclic traffic needs %s (> 100 %%)", msg);
+    }
+    if (budget.warn) {
+        fprintf(stderr, "og-firmware: warning: cyclic bus load %.1f %% (> 80 %%)\n",
+                100 * fig->bus_load);
+    }
+    return 0;
+}
+
+/* Serve the MDI requests waiting on the socket (one cycle's worth). */
+static void serve_mdi(hal_mdi *sock, og_mdi *md, og_mot *mo, const og_machine *m,
+                      const char *not_ready, const char *status)
+{
+    hal_mdi_request r;
+    char reply[OG_MDI_REPLY_MAX];
+    for (int k = 0; k < 8 && hal_mdi_poll(sock, &r) == 1; k++) {
+        size_t tl = r.len;
+        const char *t = r.text;
+        while (tl > 0 && (*t == ' ' || *t == '\t')) {
+            t++;
+            tl--;
+        }
+        while (tl > 0 && (t[tl - 1] == ' ' || t[tl - 1] == '\t' || t[tl - 1] == '\r')) {
+            tl--;
+        }
+        if (tl == 1 && t[0] == '?') {
+            hal_mdi_reply(sock, r.client, status);
+        } else if (r.overlong) {
+            hal_mdi_reply(sock, r.client, "error: request longer than 255 bytes");
+        } else if (not_ready != NULL) {
+            snprintf(reply, sizeof(reply), "error: %s", not_ready);
+            hal_mdi_reply(sock, r.client, reply);
+        } else if (og_mdi_request(md, mo, m, r.client, r.text, r.len, reply, sizeof(reply)) ==
+                   OG_MDI_REPLIED) {
+            hal_mdi_reply(sock, r.client, reply);
+        }
+    }
+}
+
 int main(int argc, char **argv)
 {
     static struct fw f;
+    static og_mot mo;
+    static og_mdi md;
+    static hal_mdi sock;
+    static og_program prog;
+    static og_plan_entry approach_st[2], path_st[2];
+    static og_plan approach_plan, path_plan;
     struct figures fig;
     const char *config_path = NULL, *log_path = NULL, *summary_path = NULL;
-    const char *path_name = "thesis-circle";
-    double duration_s = 12.0, boot_timeout_s = 5.0;
+    const char *path_name = NULL, *program_path = NULL, *check_path = NULL, *mdi_path = NULL;
+    double duration_s = -1, boot_timeout_s = 5.0;
     int rt_prio = 0;
 
     memset(&fig, 0, sizeof(fig));
@@ -287,14 +395,20 @@ int main(int argc, char **argv)
             config_path = val;
         } else if (strcmp(opt, "--path") == 0) {
             path_name = val;
+        } else if (strcmp(opt, "--program") == 0) {
+            program_path = val;
+        } else if (strcmp(opt, "--check") == 0) {
+            check_path = val;
+        } else if (strcmp(opt, "--mdi") == 0) {
+            mdi_path = val;
         } else if (strcmp(opt, "--log") == 0) {
             log_path = val;
         } else if (strcmp(opt, "--summary-json") == 0) {
             summary_path = val;
         } else if (strcmp(opt, "--duration") == 0) {
             duration_s = strtod(val, &end);
-            if (end == val || *end != '\0' || !(duration_s > 0 && duration_s <= 3600)) {
-                return die("--duration '%s' must be a number in (0, 3600] s", val);
+            if (end == val || *end != '\0' || !(duration_s > 0 && duration_s <= 86400)) {
+                return die("--duration '%s' must be a number in (0, 86400] s", val);
             }
         } else if (strcmp(opt, "--boot-timeout") == 0) {
             boot_timeout_s = strtod(val, &end);
@@ -311,73 +425,124 @@ int main(int argc, char **argv)
             return 2;
         }
     }
+    if (path_name != NULL && program_path != NULL) {
+        fprintf(stderr, "og-firmware: --path and --program exclude each other\n%s", usage);
+        return 2;
+    }
+    if (check_path != NULL) {
+        /* The pre-check alone: no CAN. */
+        if (load_config(&f, config_path, &fig) != 0) {
+            return 1;
+        }
+        char err[512];
+        int rc = og_program_load(&prog, check_path, &f.cfg.machine, fig.bus_load, err,
+                                 sizeof(err));
+        if (rc < 0 || (rc == 1 && prog.plan.count == 0)) {
+            og_program_free(&prog);
+            return die("%s", err);
+        }
+        og_program_print_check(stdout, &prog);
+        og_program_free(&prog);
+        return rc == 0 ? 0 : 1;
+    }
     if (f.ifname == NULL) {
         fprintf(stderr, "og-firmware: --can IFACE is required\n%s", usage);
         return 2;
     }
-    if (strcmp(path_name, "thesis-circle") != 0) {
+    if (path_name != NULL && strcmp(path_name, "thesis-circle") != 0) {
         return die("--path '%s': unknown path (known: thesis-circle)", path_name);
     }
+    const bool thesis = program_path == NULL && (path_name != NULL || mdi_path == NULL);
+    if (thesis && duration_s < 0) {
+        duration_s = 12.0;
+    }
 
-    /* Configuration, the bus budget and the path: all checked before anything is sent. */
-    og_config_defaults(&f.cfg);
-    if (config_path != NULL) {
-        char err[512];
-        if (og_config_load(config_path, &f.cfg, err, sizeof(err)) != 0) {
-            return die("%s", err);
-        }
+    /* Configuration, the bus budget, the path or the program: all checked before anything is
+     * sent. */
+    if (load_config(&f, config_path, &fig) != 0) {
+        return 1;
     }
     const og_machine *mach = &f.cfg.machine;
     const double period = (double)mach->servo_period_s;
-    og_co_cfg_defaults(&f.co);
-    f.co.sync_period_us = (uint32_t)lround((double)mach->servo_period_s * 1e6);
-    f.co.max_torque_permille = (uint16_t)mach->force_max_permille;
-    f.co.tpdo_miss_max = (uint16_t)f.cfg.tpdo_missing_max;
-    if (og_co_cfg_validate(&f.co) != OG_OK) {
-        return die("%s", "the CANopen configuration is invalid");
-    }
-    og_co_budget budget;
-    int brc = og_co_budget_compute(&f.co, &budget);
-    fig.bus_load = (double)budget.cyclic_load;
-    if (brc == OG_CO_EBUSLOAD) {
-        char msg[128];
-        snprintf(msg, sizeof(msg), "%.1f %% of %u bit/s at a %u us period", 100 * fig.bus_load,
-                 f.co.bit_rate, f.co.sync_period_us);
-        return die("bus budget refused: cyclic traffic needs %s (> 100 %%)", msg);
-    }
-    if (budget.warn) {
-        fprintf(stderr, "og-firmware: warning: cyclic bus load %.1f %% (> 80 %%)\n",
-                100 * fig.bus_load);
-    }
     f.tpdo1_slot = -1;
     for (int k = 0; k < f.co.n_pdos; k++) {
         if (f.co.pdo[k] == &og_co_tpdo1_pos_vel) {
             f.tpdo1_slot = k;
         }
     }
-    og_traj path;
     og_violation viol;
-    int terr = og_traj_thesis_circle(mach, &f.cfg.circle, &path, &viol);
-    if (terr != OG_OK) {
-        char msg[256];
-        return die("thesis-circle: %s", og_report_violation(msg, sizeof(msg), terr, &viol));
+    const og_plan *run_plan = NULL;
+    if (thesis) {
+        og_traj path;
+        int terr = og_traj_thesis_circle(mach, &f.cfg.circle, &path, &viol);
+        if (terr == OG_OK) {
+            terr = og_mot_plan_single(mach, &path, &path_plan, path_st, 2);
+        }
+        if (terr != OG_OK) {
+            char msg[256];
+            return die("thesis-circle: %s", og_report_violation(msg, sizeof(msg), terr, &viol));
+        }
+        run_plan = &path_plan;
+    } else if (program_path != NULL) {
+        char err[512];
+        int rc = og_program_load(&prog, program_path, mach, fig.bus_load, err, sizeof(err));
+        if (rc != 0) {
+            if (rc == 1 && prog.plan.count > 0) {
+                og_program_print_check(stderr, &prog);
+            }
+            og_program_free(&prog);
+            return die("%s; nothing moved", err);
+        }
+        if (prog.n_pauses > 0 && mdi_path == NULL) {
+            int line = 0;
+            for (size_t k = 0; k < prog.plan.count && line == 0; k++) {
+                if (prog.plan.entries[k].kind == OG_PLAN_PAUSE) {
+                    line = prog.plan.entries[k].line;
+                }
+            }
+            char msg[600];
+            snprintf(msg, sizeof(msg), "%s: line %d: M0 waits for an operator to resume: run "
+                     "with --mdi SOCKET (request '~'); nothing moved", program_path, line);
+            og_program_free(&prog);
+            return die("%s", msg);
+        }
+        run_plan = &prog.plan;
     }
+    og_check_options mdi_opt;
+    og_check_options_defaults(&mdi_opt);
+    mdi_opt.bus_load = (og_real)fig.bus_load;
+    og_mdi_init(&md, &mdi_opt);
 
     FILE *log = NULL, *sj = NULL;
     if (log_path != NULL && (log = fopen(log_path, "w")) == NULL) {
+        og_program_free(&prog);
         return die("%s: cannot write the log", log_path);
     }
     if (summary_path != NULL && (sj = fopen(summary_path, "w")) == NULL) {
         if (log) {
             fclose(log);
         }
+        og_program_free(&prog);
         return die("%s: cannot write the summary", summary_path);
     }
     if (log) {
         log_header(log);
     }
+    int rc = 0;
+    if (mdi_path != NULL && (rc = hal_mdi_open(&sock, mdi_path)) < 0) {
+        if (log) {
+            fclose(log);
+        }
+        if (sj) {
+            fclose(sj);
+        }
+        og_program_free(&prog);
+        char msg[200];
+        snprintf(msg, sizeof(msg), "%s: %s", mdi_path, strerror(-rc));
+        return die("cannot serve the MDI socket %s", msg);
+    }
 
-    int rc = hal_can_open(&f.can, f.ifname);
+    rc = hal_can_open(&f.can, f.ifname);
     if (rc < 0) {
         if (log) {
             fclose(log);
@@ -385,6 +550,10 @@ int main(int argc, char **argv)
         if (sj) {
             fclose(sj);
         }
+        if (mdi_path != NULL) {
+            hal_mdi_close(&sock);
+        }
+        og_program_free(&prog);
         char msg[128];
         snprintf(msg, sizeof(msg), "%s: %s", f.ifname, strerror(-rc));
         return die("cannot open the CAN interface %s", msg);
@@ -411,15 +580,14 @@ int main(int argc, char **argv)
     }
     hal_periodic_init(&f.clk, (int64_t)llround(period * 1e9));
     enum phase ph = PH_HOLD0;
-    double t_phase = 0, t_enabled = -1;
-    og_real hold_q[3] = {0, 0, 0};
-    bool have_hold = false;
-    og_traj approach;
+    double t_phase = 0, t_enabled = -1, t_run_end = -1, settle_s = 0;
+    bool have_hold = false, stop_asked = false, mdi_faulted = false;
     double qd_prev[3] = {0, 0, 0};
     og_servo_command cmd;
     memset(&cmd, 0, sizeof(cmd));
-    og_traj_sample last_d;
-    memset(&last_d, 0, sizeof(last_d));
+    og_real p_meas[3] = {0, 0, 0};
+    og_traj_sample d;
+    memset(&d, 0, sizeof(d));
 
     while (ph != PH_DONE) {
         /* Sleep to the master's next SYNC deadline. A late wake-up (host stall, overrun) sends
@@ -438,9 +606,9 @@ int main(int argc, char **argv)
             fig.late_cycles++;
         }
         fig.skipped_syncs += skipped;
-        /* SYNC, then the drives' TPDO1 (and whatever else arrives). */
-        /* One cycle per SYNC sent: the lockstep drives advance one period per SYNC, so the
-         * motion's time must too (a wake-up before the deadline sends none: sleep again). */
+        /* SYNC, then the drives' TPDO1 (and whatever else arrives). One cycle per SYNC sent:
+         * the lockstep drives advance one period per SYNC, so the motion's time must too (a
+         * wake-up before the deadline sends none: sleep again). */
         const uint32_t syncs = f.m.sync_count;
         og_co_tick(&f.co, &f.m, now_us(), &f.tx);
         flush_tx(&f);
@@ -459,27 +627,26 @@ int main(int argc, char **argv)
             fb.velocity_inc_s[i] = n->velocity_inc_s;
             fb.fresh[i] = (n->sync_rx_mask & (1u << f.tpdo1_slot)) != 0;
         }
-        /* Where the machine is: the first feedback is the pose held before the approach. */
+        /* Where the machine is: the first feedback is the pose held, and the approach goes from
+         * there to the start of the path or program. */
         if (!have_hold && fb.fresh[0] && fb.fresh[1] && fb.fresh[2]) {
+            og_real hold_q[3];
             for (int i = 0; i < N_AXES; i++) {
                 hold_q[i] = og_drive_inc_to_m(mach, fb.position_inc[i]);
             }
             have_hold = true;
-            og_real q0[3];
-            og_traj_sample s0;
-            og_traj_sample_at(mach, &path, 0, &s0);
-            for (int i = 0; i < N_AXES; i++) {
-                q0[i] = s0.q_m[i];
-            }
-            int aerr = og_traj_joint_init(mach, hold_q, q0, 0, &approach, &viol);
-            if (aerr == OG_OK && approach.t_f_s > 0) {
-                aerr = og_traj_joint_init(mach, hold_q, q0,
-                                          approach.t_f_s * (og_real)APPROACH_SLOWDOWN, &approach,
-                                          &viol);
+            int aerr = og_mot_init(&mo, mach, hold_q);
+            if (aerr == OG_OK && run_plan != NULL) {
+                og_traj_sample s0;
+                aerr = og_plan_sample_at(mach, run_plan, 0, &s0, NULL);
+                if (aerr == OG_OK) {
+                    aerr = og_mot_plan_joint_move(mach, hold_q, s0.q_m, APPROACH_SLOWDOWN,
+                                                  &approach_plan, approach_st, 2, &viol);
+                }
             }
             if (aerr != OG_OK) {
                 char msg[256];
-                die("the approach to the path's start is not legal: %s",
+                die("the approach to the start is not legal: %s",
                     og_report_violation(msg, sizeof(msg), aerr, &viol));
                 og_servo_raise(&f.ss, OG_SERVO_CONTROL, -1, (og_real)aerr, 0);
             }
@@ -512,30 +679,33 @@ int main(int argc, char **argv)
             supervise(&f, c4out, skipped, t_now);
         }
 
-        /* Desired state of the current phase. */
-        og_traj_sample d;
-        memset(&d, 0, sizeof(d));
+        /* MDI: requests before the motion step, so a move starts this cycle; replies after. */
+        if (mdi_path != NULL && have_hold) {
+            char status[512];
+            status_json(status, sizeof(status), phase_name[ph], &mo, &f.ss, &d, &cmd, p_meas,
+                        fig.cycles);
+            const char *not_ready = NULL;
+            if (f.ss.faulted) {
+                not_ready = "fault latched: the drives are stopping";
+            } else if (ph != PH_PATH) {
+                not_ready = ph == PH_STOP ? "stopping" : "not ready: the machine is enabling";
+            }
+            serve_mdi(&sock, &md, &mo, mach, not_ready, status);
+        }
+
+        /* Desired state: the motion supervisor (holding, approach, path, program, MDI); while
+         * stopping, where the motion was, at rest (the drives quick-stop anyway). */
         if (ph == PH_STOP) {
-            /* Stopping: hold where the motion was, at rest (the drives quick-stop anyway). */
-            d = last_d;
             for (int i = 0; i < N_AXES; i++) {
                 d.qd_m_s[i] = d.qdd_m_s2[i] = 0;
                 d.pd_m_s[i] = d.pdd_m_s2[i] = 0;
             }
-        } else if (ph == PH_HOLD0 || !have_hold) {
-            for (int i = 0; i < N_AXES; i++) {
-                d.q_m[i] = hold_q[i];
-            }
-            og_kin_mgd(mach, d.q_m, d.p_m);
-        } else if (ph == PH_APPROACH || ph == PH_HOLD1) {
-            og_traj_sample_at(mach, &approach, (og_real)(ph == PH_APPROACH ? t_phase : 1e9), &d);
-        } else {
-            og_traj_sample_at(mach, &path, (og_real)t_phase, &d);
+        } else if (have_hold) {
+            og_mot_step(&mo, mach, (og_real)period, &d);
         }
 
         /* The servo cycle. Its torque goes out from the start: a drive applies it only in
          * Operation enabled, so the z axis is held from the moment its brake opens. */
-        last_d = d;
         if (have_hold) {
             og_servo_cycle(mach, &f.scfg, &f.ss, &d, &fb, t_now, (og_real)period, &cmd);
         }
@@ -553,8 +723,42 @@ int main(int argc, char **argv)
         fig.compute_max_us = fmax(fig.compute_max_us, compute_us);
         fig.compute_sum_us += compute_us;
 
+        /* MDI replies: moves that ended, or every waiting request once faulted. */
+        if (mdi_path != NULL) {
+            char reply[OG_MDI_REPLY_MAX];
+            int who;
+            if (f.ss.faulted && !mdi_faulted) {
+                mdi_faulted = true;
+                char why[96];
+                snprintf(why, sizeof(why), "fault: %s", og_servo_fault_name(f.ss.fault));
+                while (og_mdi_abort(&md, why, &who, reply, sizeof(reply))) {
+                    hal_mdi_reply(&sock, who, reply);
+                }
+            }
+            bool in_pos = true;
+            double fe_max = 0;
+            for (int i = 0; i < N_AXES; i++) {
+                const double fe = fabs((double)(d.q_m[i] - cmd.q_m[i]));
+                fe_max = fmax(fe_max, fe);
+                in_pos = in_pos && fe <= IN_POSITION_M &&
+                         fabs((double)cmd.qd_m_s[i]) <= IN_POSITION_M_S;
+            }
+            settle_s = og_mdi_settling(&md, &mo) ? settle_s + period : 0;
+            if (settle_s > IN_POSITION_TIMEOUT_S) {
+                char why[128];
+                snprintf(why, sizeof(why), "not in position %.1f s after the move: following "
+                         "error %.1f um", IN_POSITION_TIMEOUT_S, fe_max * 1e6);
+                if (og_mdi_abort(&md, why, &who, reply, sizeof(reply))) {
+                    hal_mdi_reply(&sock, who, reply);
+                }
+                settle_s = 0;
+            }
+            while (!f.ss.faulted && og_mdi_poll(&md, &mo, in_pos, &who, reply, sizeof(reply))) {
+                hal_mdi_reply(&sock, who, reply);
+            }
+        }
+
         /* Figures and log. */
-        og_real p_meas[3] = {0, 0, 0};
         og_kin_mgd(mach, cmd.q_m, p_meas);
         double qdd_meas[3];
         for (int i = 0; i < N_AXES; i++) {
@@ -570,7 +774,7 @@ int main(int argc, char **argv)
                 p_d[i] = (double)d.p_m[i];
                 p[i] = (double)p_meas[i];
             }
-            og_track_add(&fig.track, q_d, q, p_d, p);
+            og_track_add_line(&fig.track, og_mot_line(&mo), q_d, q, p_d, p);
         }
         if (log && all_ready) {
             log_row(log, ph == PH_PATH ? t_phase : -1.0, (int)ph, &d, p_meas, &cmd, qdd_meas,
@@ -585,21 +789,57 @@ int main(int argc, char **argv)
             ph = PH_STOP;
             t_phase = 0;
         } else if (ph == PH_HOLD0 && all_ready && have_hold && t_phase >= HOLD_S) {
-            ph = PH_APPROACH;
+            if (run_plan != NULL) {
+                og_mot_start(&mo, mach, &approach_plan, (og_real)START_TOL_M);
+                ph = PH_APPROACH;
+            } else {
+                ph = PH_PATH; /* MDI alone: from where the machine is */
+            }
             t_phase = 0;
-        } else if (ph == PH_APPROACH && t_phase >= (double)approach.t_f_s) {
+        } else if (ph == PH_APPROACH && mo.state == OG_MOT_IDLE) {
             ph = PH_HOLD1;
             t_phase = 0;
         } else if (ph == PH_HOLD1 && t_phase >= HOLD_S) {
+            if (og_mot_start(&mo, mach, run_plan, (og_real)START_TOL_M) != OG_OK) {
+                og_servo_raise(&f.ss, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_now);
+            }
             ph = PH_PATH;
             t_phase = 0;
-        } else if (ph == PH_PATH && t_phase >= duration_s - 0.5 * period) {
-            /* Cut short while moving: stop as on an operator's stop request. */
-            if (t_phase < (double)path.t_f_s) {
-                og_servo_raise(&f.ss, OG_SERVO_STOP_REQUEST, -1, 0, t_now);
+        } else if (ph == PH_PATH) {
+            /* The path runs for the duration; a program to its end (then held HOLD_S), cut
+             * short by --duration with a controlled stop; MDI until a stop signal. */
+            const bool over = duration_s > 0 && t_phase >= duration_s - 0.5 * period;
+            if (thesis) {
+                if (over) {
+                    /* Cut short while moving: stop as on an operator's stop request. */
+                    if (mo.state != OG_MOT_IDLE) {
+                        og_servo_raise(&f.ss, OG_SERVO_STOP_REQUEST, -1, 0, t_now);
+                    }
+                    ph = PH_STOP;
+                    t_phase = 0;
+                }
+            } else {
+                if (over && mo.state != OG_MOT_IDLE && !stop_asked) {
+                    og_mot_stop(&mo);
+                    stop_asked = true;
+                }
+                /* With --duration the run lasts that long (a program that ended is held);
+                 * without, a program ends HOLD_S after its END. */
+                bool end_now = false;
+                if (duration_s > 0) {
+                    end_now = over && mo.state == OG_MOT_IDLE;
+                } else if (run_plan != NULL && mdi_path == NULL && mo.state == OG_MOT_IDLE &&
+                           mo.ended >= 2) {
+                    if (t_run_end < 0) {
+                        t_run_end = t_phase;
+                    }
+                    end_now = t_phase >= t_run_end + HOLD_S;
+                }
+                if (end_now) {
+                    ph = PH_STOP;
+                    t_phase = 0;
+                }
             }
-            ph = PH_STOP;
-            t_phase = 0;
         } else if (ph == PH_STOP && t_phase >= 2 * STOP_S) {
             ph = PH_DONE;
         } else if (ph == PH_HOLD0 && !all_ready && t_phase > boot_timeout_s) {
@@ -642,7 +882,8 @@ out:
     hal_can_close(&f.can);
     unsigned long lost = (unsigned long)(st.rx_dropped + st.tx_dropped) + f.ss.tpdo_lost +
                          (unsigned long)f.tx_errors;
-    char json[1024];
+    char lines[4096], json[6144];
+    og_track_lines_json(&fig.track, lines, sizeof(lines));
     snprintf(json, sizeof(json),
              "{\"cycles\": %ld, \"path_cycles\": %ld, \"duration_s\": %.6g, "
              "\"max_joint_error_m\": %.6e, \"rms_joint_error_m\": %.6e, "
@@ -651,7 +892,7 @@ out:
              "\"bus_load_worst\": %.4f, \"boot_to_enabled_s\": %.3f, "
              "\"cycle_compute_max_us\": %.1f, \"cycle_compute_mean_us\": %.2f, "
              "\"lateness_mean_us\": %.1f, \"lateness_max_us\": %.1f, \"fault\": \"%s\", "
-             "\"sched_fifo\": %s}",
+             "\"sched_fifo\": %s, \"by_line\": %s}",
              fig.cycles, fig.path_cycles, (double)fig.path_cycles * period,
              fig.track.max_joint_error_m, og_track_rms_m(&fig.track),
              fig.track.max_cartesian_error_m, fig.peak_force,
@@ -660,7 +901,13 @@ out:
              fig.cycles ? fig.compute_sum_us / (double)fig.cycles : 0.0,
              hal_periodic_mean_lateness_ns(&f.clk.stats) / 1e3,
              (double)f.clk.stats.lateness_max_ns / 1e3,
-             f.ss.faulted ? og_servo_fault_name(f.ss.fault) : "", rt.fifo ? "true" : "false");
+             f.ss.faulted ? og_servo_fault_name(f.ss.fault) : "", rt.fifo ? "true" : "false",
+             lines);
+    if (mdi_path != NULL) {
+        hal_mdi_flush(&sock, 100);
+        hal_mdi_close(&sock);
+    }
+    og_program_free(&prog);
     printf("%s\n", json);
     if (sj) {
         fprintf(sj, "%s\n", json);

@@ -712,12 +712,15 @@ static void test_thesis_circle_example_is_the_thesis_path_in_1_5_s(void **state)
     program *p = check_text(&m, file_text, 0);
     const og_plan *pl = &p->plan;
     assert_int_equal(p->rc, OG_OK);
-    assert_int_equal(pl->count, 3);
-    /* A rapid from the isotropic pose to centre + (R, 0, 0), then the arc, then M30. */
-    const og_plan_entry *g0 = &pl->entries[0], *arc = &pl->entries[1];
+    assert_int_equal(pl->count, 4);
+    /* A rapid from the isotropic pose to centre + (R, 0, 0), 0.5 s of dwell (the thesis run's
+     * hold before the path), the arc, M30. */
+    const og_plan_entry *g0 = &pl->entries[0], *arc = &pl->entries[2];
     assert_int_equal(g0->source, OG_GCODE_RAPID);
+    assert_int_equal(pl->entries[1].kind, OG_PLAN_DWELL);
+    assert_rel(pl->entries[1].duration_s, 0.5, 1e-12, 0);
     assert_int_equal(arc->source, OG_GCODE_ARC);
-    assert_int_equal(pl->entries[2].kind, OG_PLAN_END);
+    assert_int_equal(pl->entries[3].kind, OG_PLAN_END);
     og_thesis_circle c;
     og_thesis_circle_defaults(&c);
     for (int i = 0; i < 3; i++) {

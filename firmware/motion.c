@@ -1,0 +1,353 @@
+/* motion.c - the motion supervisor: one plan at a time, pauses, controlled stops, the held pose. */
+#include "motion.h"
+
+#include "kinematics.h"
+
+#include <string.h>
+
+/* Joint speeds below this (m/s) do not bound the stop's deceleration. */
+#define STOP_SPEED_FLOOR_M_S 1e-9
+
+/* At rest at p (m): q from the inverse model, zero rates. */
+static int rest_at(const og_machine *m, const og_real p[3], og_traj_sample *s)
+{
+    const og_real zero[3] = {0, 0, 0};
+    for (int i = 0; i < 3; i++) {
+        s->p_m[i] = p[i];
+        s->pd_m_s[i] = 0;
+        s->pdd_m_s2[i] = 0;
+    }
+    return og_kin_cart_to_joint(m, p, zero, zero, s->q_m, s->qd_m_s, s->qdd_m_s2);
+}
+
+/* The plan's own state (derivatives with respect to program time) at tau_s in entry e. */
+static int sample_entry(const og_machine *m, const og_plan_entry *e, og_real tau_s,
+                        og_traj_sample *s)
+{
+    if (e->kind == OG_PLAN_MOTION) {
+        return og_traj_sample_at(m, &e->traj, tau_s - e->start_s, s);
+    }
+    return rest_at(m, e->hold_m, s);
+}
+
+/* Go idle holding the pose of s (at rest). */
+static void go_idle(og_mot *mo, const og_traj_sample *s, enum og_mot_end how)
+{
+    for (int i = 0; i < 3; i++) {
+        mo->hold_p_m[i] = s->p_m[i];
+        mo->hold_q_m[i] = s->q_m[i];
+    }
+    mo->state = OG_MOT_IDLE;
+    mo->plan = NULL;
+    mo->entry = 0;
+    mo->tau_s = 0;
+    mo->rate = 1;
+    mo->last_end = how;
+    mo->ended++;
+}
+
+static void hold_sample(const og_mot *mo, og_traj_sample *d)
+{
+    memset(d, 0, sizeof(*d));
+    for (int i = 0; i < 3; i++) {
+        d->p_m[i] = mo->hold_p_m[i];
+        d->q_m[i] = mo->hold_q_m[i];
+    }
+}
+
+int og_mot_init(og_mot *mo, const og_machine *m, const og_real q_m[3])
+{
+    if (mo == NULL || m == NULL || q_m == NULL) {
+        return OG_EINVAL;
+    }
+    for (int i = 0; i < 3; i++) {
+        if (!isfinite(q_m[i])) {
+            return OG_EINVAL;
+        }
+    }
+    memset(mo, 0, sizeof(*mo));
+    mo->state = OG_MOT_IDLE;
+    mo->rate = 1;
+    for (int i = 0; i < 3; i++) {
+        mo->hold_q_m[i] = q_m[i];
+    }
+    int err = og_kin_mgd(m, q_m, mo->hold_p_m);
+    if (err != OG_OK) {
+        for (int i = 0; i < 3; i++) {
+            mo->hold_p_m[i] = 0;
+        }
+    }
+    hold_sample(mo, &mo->last);
+    return err;
+}
+
+int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real start_tol_m)
+{
+    if (mo == NULL || m == NULL || plan == NULL || plan->count == 0 || plan->entries == NULL ||
+        plan->err != OG_OK || !(start_tol_m > 0)) {
+        return OG_EINVAL;
+    }
+    if (mo->state != OG_MOT_IDLE) {
+        return OG_EFAULT;
+    }
+    /* The first entry's start must be the pose held. */
+    og_traj_sample s0;
+    if (sample_entry(m, &plan->entries[0], plan->entries[0].start_s, &s0) != OG_OK) {
+        return OG_EINVAL;
+    }
+    og_real d2 = 0;
+    for (int i = 0; i < 3; i++) {
+        og_real e = s0.p_m[i] - mo->hold_p_m[i];
+        d2 += e * e;
+    }
+    if (!(og_sqrt(d2) <= start_tol_m)) {
+        return OG_EINVAL;
+    }
+    mo->plan = plan;
+    mo->entry = 0;
+    mo->tau_s = 0;
+    mo->rate = 1;
+    mo->state = OG_MOT_RUNNING;
+    return OG_OK;
+}
+
+int og_mot_stop(og_mot *mo)
+{
+    if (mo == NULL) {
+        return OG_EINVAL;
+    }
+    if (mo->state == OG_MOT_RUNNING || mo->state == OG_MOT_PAUSED) {
+        mo->state = OG_MOT_STOPPING;
+    }
+    return OG_OK;
+}
+
+int og_mot_resume(og_mot *mo)
+{
+    if (mo == NULL) {
+        return OG_EINVAL;
+    }
+    if (mo->state != OG_MOT_PAUSED) {
+        return OG_EFAULT;
+    }
+    mo->entry++;
+    mo->state = OG_MOT_RUNNING;
+    return OG_OK;
+}
+
+/* Walk past the entries that are over at the current program time: a motion or dwell whose
+ * time has passed, a pause left by og_mot_resume; stop at a pause (paused), at the END (idle).
+ * Returns 1 when the plan ended here. */
+static int resolve_entries(og_mot *mo, const og_machine *m)
+{
+    for (;;) {
+        const og_plan_entry *e = &mo->plan->entries[mo->entry];
+        og_traj_sample s;
+        if (e->kind == OG_PLAN_END || mo->entry + 1 >= mo->plan->count) {
+            if (rest_at(m, e->hold_m, &s) != OG_OK) {
+                s = mo->last;
+            }
+            go_idle(mo, &s, mo->state == OG_MOT_STOPPING ? OG_MOT_END_STOPPED : OG_MOT_END_DONE);
+            return 1;
+        }
+        if (e->kind == OG_PLAN_PAUSE) {
+            mo->tau_s = e->start_s;
+            if (mo->state == OG_MOT_STOPPING) {
+                if (rest_at(m, e->hold_m, &s) != OG_OK) {
+                    s = mo->last;
+                }
+                go_idle(mo, &s, OG_MOT_END_STOPPED);
+                return 1;
+            }
+            mo->state = OG_MOT_PAUSED;
+            return 0;
+        }
+        if (mo->tau_s < e->start_s + e->duration_s) {
+            return 0;
+        }
+        /* A motion ends at rest: a stop that reaches its end is complete there. */
+        if (mo->state == OG_MOT_STOPPING) {
+            if (rest_at(m, e->hold_m, &s) != OG_OK) {
+                s = mo->last;
+            }
+            go_idle(mo, &s, OG_MOT_END_STOPPED);
+            return 1;
+        }
+        mo->entry++;
+    }
+}
+
+/* The stop's next clock rate: the fastest fall of r keeping every axis within its joint
+ * acceleration limit, given the plan's q' and q'' (per program time) at the current time. */
+static og_real stop_next_rate(const og_machine *m, const og_traj_sample *s, og_real r,
+                              og_real dt_s)
+{
+    og_real fall = -1;
+    for (int i = 0; i < 3; i++) {
+        og_real v = og_fabs(s->qd_m_s[i]);
+        if (v > (og_real)STOP_SPEED_FLOOR_M_S) {
+            og_real a = (m->qdd_max_m_s2[i] - r * r * og_fabs(s->qdd_m_s2[i])) / v;
+            if (fall < 0 || a < fall) {
+                fall = a;
+            }
+        }
+    }
+    if (fall < 0) {
+        return 0; /* no axis moves: stopped */
+    }
+    if (fall < (og_real)OG_MOT_STOP_RATE_MIN_1_S) {
+        fall = (og_real)OG_MOT_STOP_RATE_MIN_1_S;
+    }
+    og_real next = r - fall * dt_s;
+    return next > 0 ? next : 0;
+}
+
+int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d)
+{
+    if (mo == NULL || m == NULL || d == NULL || !isfinite(dt_s) || !(dt_s > 0)) {
+        return OG_EINVAL;
+    }
+    int err = OG_OK;
+    og_traj_sample s;
+
+    if (mo->state == OG_MOT_RUNNING || mo->state == OG_MOT_STOPPING) {
+        if (mo->state == OG_MOT_STOPPING && mo->rate <= 0) {
+            /* The stop is complete: hold the pose reached. */
+            err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
+            go_idle(mo, err == OG_OK ? &s : &mo->last, OG_MOT_END_STOPPED);
+        } else {
+            (void)resolve_entries(mo, m);
+        }
+    }
+    if (mo->state == OG_MOT_STOPPING &&
+        mo->plan->entries[mo->entry].kind != OG_PLAN_MOTION) {
+        /* Stopping during a dwell: already at rest. */
+        if ((err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s)) != OG_OK) {
+            s = mo->last;
+        }
+        go_idle(mo, &s, OG_MOT_END_STOPPED);
+    }
+
+    if (mo->state == OG_MOT_IDLE) {
+        hold_sample(mo, d);
+    } else if (mo->state == OG_MOT_PAUSED) {
+        err = rest_at(m, mo->plan->entries[mo->entry].hold_m, d);
+    } else {
+        err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
+        if (err == OG_OK) {
+            const og_real r = mo->rate;
+            const og_real r_next =
+                mo->state == OG_MOT_STOPPING ? stop_next_rate(m, &s, r, dt_s) : (og_real)1;
+            const og_real rd = (r_next - r) / dt_s;
+            /* The plan's state at the scaled clock. */
+            for (int i = 0; i < 3; i++) {
+                d->p_m[i] = s.p_m[i];
+                d->pd_m_s[i] = s.pd_m_s[i] * r;
+                d->pdd_m_s2[i] = s.pdd_m_s2[i] * r * r + s.pd_m_s[i] * rd;
+                d->q_m[i] = s.q_m[i];
+                d->qd_m_s[i] = s.qd_m_s[i] * r;
+                d->qdd_m_s2[i] = s.qdd_m_s2[i] * r * r + s.qd_m_s[i] * rd;
+            }
+            mo->tau_s += dt_s * (r + r_next) / 2;
+            mo->rate = r_next;
+        }
+    }
+    if (err != OG_OK) {
+        /* Cannot happen for a plan built without error: end it, holding the last pose. */
+        if (mo->state != OG_MOT_IDLE) {
+            go_idle(mo, &mo->last, OG_MOT_END_ERROR);
+        }
+        mo->err = err;
+        hold_sample(mo, d);
+    }
+    mo->last = *d;
+    return err;
+}
+
+int og_mot_line(const og_mot *mo)
+{
+    if (mo == NULL || mo->state == OG_MOT_IDLE || mo->plan == NULL) {
+        return 0;
+    }
+    return mo->plan->entries[mo->entry].line;
+}
+
+const char *og_mot_state_name(enum og_mot_state s)
+{
+    switch (s) {
+    case OG_MOT_IDLE:
+        return "idle";
+    case OG_MOT_RUNNING:
+        return "running";
+    case OG_MOT_PAUSED:
+        return "paused";
+    case OG_MOT_STOPPING:
+        return "stopping";
+    }
+    return "unknown";
+}
+
+int og_mot_plan_single(const og_machine *m, const og_traj *traj, og_plan *plan,
+                       og_plan_entry *storage, size_t capacity)
+{
+    if (m == NULL || traj == NULL || plan == NULL || storage == NULL || capacity < 2 ||
+        !isfinite(traj->t_f_s) || traj->t_f_s < 0) {
+        return OG_EINVAL;
+    }
+    og_plan_init(plan, storage, capacity);
+    og_traj_sample s1;
+    int err = og_traj_sample_at(m, traj, traj->t_f_s, &s1);
+    if (err != OG_OK) {
+        plan->err = err;
+        return err;
+    }
+    og_plan_entry *e = &storage[0];
+    memset(e, 0, sizeof(*e));
+    e->kind = OG_PLAN_MOTION;
+    e->source = traj->kind == OG_TRAJ_ARC ? OG_GCODE_ARC : OG_GCODE_LINE;
+    e->traj = *traj;
+    e->duration_s = traj->t_f_s;
+    e->t_joint_s = traj->t_f_s;
+    e->limit = OG_PLAN_LIMIT_JOINT;
+    og_plan_entry *end = &storage[1];
+    memset(end, 0, sizeof(*end));
+    end->kind = OG_PLAN_END;
+    end->source = OG_GCODE_END;
+    end->start_s = e->duration_s;
+    for (int i = 0; i < 3; i++) {
+        e->hold_m[i] = s1.p_m[i];
+        end->hold_m[i] = s1.p_m[i];
+    }
+    plan->count = 2;
+    plan->duration_s = e->duration_s;
+    plan->err = OG_OK;
+    return OG_OK;
+}
+
+int og_mot_plan_joint_move(const og_machine *m, const og_real q0_m[3], const og_real q1_m[3],
+                           og_real slowdown, og_plan *plan, og_plan_entry *storage,
+                           size_t capacity, og_violation *viol)
+{
+    if (m == NULL || q0_m == NULL || q1_m == NULL || plan == NULL || storage == NULL ||
+        capacity < 2 || !isfinite(slowdown) || !(slowdown >= 1)) {
+        return OG_EINVAL;
+    }
+    og_violation v_local;
+    og_violation *v = viol != NULL ? viol : &v_local;
+    og_traj t;
+    int err = og_traj_joint_init(m, q0_m, q1_m, 0, &t, v);
+    if (err == OG_OK && t.t_f_s > 0 && slowdown > 1) {
+        err = og_traj_joint_init(m, q0_m, q1_m, t.t_f_s * slowdown, &t, v);
+    }
+    if (err != OG_OK) {
+        og_plan_init(plan, storage, capacity);
+        plan->err = err;
+        return err;
+    }
+    err = og_mot_plan_single(m, &t, plan, storage, capacity);
+    if (err == OG_OK) {
+        storage[0].source = OG_GCODE_RAPID;
+        storage[0].t_joint_s = t.t_f_s / slowdown;
+    }
+    return err;
+}

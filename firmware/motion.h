@@ -1,0 +1,119 @@
+/* motion.h - the motion supervisor: runs one plan at a time on the servo clock, with program
+ * pauses (M0), an operator's controlled stop along the path, and the held pose in between
+ * (before and after a program, between MDI lines).
+ *
+ * Time is passed in: og_mot_step(m, mo, dt_s, d) advances the plan's clock by one servo period
+ * and gives the desired state. Entries run in order: a MOTION samples its quintic segment, a
+ * DWELL holds for its duration, a PAUSE holds until og_mot_resume, the END makes the supervisor
+ * idle at the end point.
+ *
+ * Controlled stop (og_mot_stop, "feed hold"): the plan's clock slows down. Program time tau
+ * advances at a rate r falling from 1 to 0, and the desired state is the plan's own
+ *   q(tau),  qd = q'(tau) r,  qdd = q''(tau) r^2 + q'(tau) dr/dt
+ * (likewise p), so the machine decelerates on the programmed path, not across it. Each period
+ * dr/dt is the fastest fall that keeps every axis within its joint acceleration limit,
+ *   dr/dt = -min_i (qdd_max_i - r^2 |q''_i|) / |q'_i|,
+ * floored at OG_MOT_STOP_RATE_MIN_1_S so that a stop always ends (within 1 / that floor s; the
+ * floor can pass the limit by at most OG_MOT_STOP_RATE_MIN_1_S |q'_i|, and only where the plan
+ * itself sits at the limit). Joint speeds only fall. Once r = 0 the supervisor is idle, holding
+ * the pose reached; the rest of the plan is dropped.
+ */
+#ifndef OG_MOTION_H
+#define OG_MOTION_H
+
+#include "machine.h"
+#include "og_error.h"
+#include "og_real.h"
+#include "planner.h"
+#include "trajectory.h"
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Slowest fall of the stop's clock rate (1/s): a controlled stop lasts at most 1 / this. */
+#define OG_MOT_STOP_RATE_MIN_1_S 1.0
+
+enum og_mot_state {
+    OG_MOT_IDLE = 0,     /* no plan: holding hold_p_m at rest */
+    OG_MOT_RUNNING = 1,  /* a plan's clock runs at rate 1 */
+    OG_MOT_PAUSED = 2,   /* at a PAUSE entry (M0), at rest, until og_mot_resume */
+    OG_MOT_STOPPING = 3, /* a controlled stop: the clock slows to 0 */
+};
+
+/* How the last plan ended. */
+enum og_mot_end {
+    OG_MOT_END_NONE = 0,    /* none ended yet */
+    OG_MOT_END_DONE = 1,    /* it reached its END entry */
+    OG_MOT_END_STOPPED = 2, /* a controlled stop ended it */
+    OG_MOT_END_ERROR = 3,   /* it could not be sampled (err): held where it was */
+};
+
+typedef struct og_mot {
+    enum og_mot_state state;
+    const og_plan *plan; /* the running plan (caller's storage, unchanged while it runs) */
+    size_t entry;        /* index of the running entry */
+    og_real tau_s;       /* program time of the running plan (s) */
+    og_real rate;        /* clock rate: 1 running, falling to 0 while stopping */
+    og_real hold_p_m[3]; /* pose held when idle (m) */
+    og_real hold_q_m[3]; /* its joints (m) */
+    og_traj_sample last; /* the last desired state given */
+    enum og_mot_end last_end;
+    int err;        /* OG_MOT_END_ERROR: the sampling code */
+    unsigned ended; /* plans ended so far (a caller waiting for the end compares it) */
+} og_mot;
+
+/* Idle, holding the joint position q_m (m, 3). Returns OG_OK, OG_EINVAL (NULL argument, q_m not
+ * finite), or og_kin_mgd's code when q_m has no pose (mo is then idle at q_m, p = 0). */
+int og_mot_init(og_mot *mo, const og_machine *m, const og_real q_m[3]);
+
+/* Run plan (built without error, caller's storage, left untouched until the plan ends), which
+ * must start where the supervisor holds: its first entry's start within tol_m (m, > 0) of
+ * hold_p_m. Returns OG_OK, OG_EINVAL (NULL argument, an empty plan, plan->err set, tol_m not
+ * positive, a start farther than tol_m), OG_EFAULT when not idle (a plan is running). */
+int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real start_tol_m);
+
+/* Ask for a controlled stop of the running plan (at a pause or a dwell it ends at once, at rest).
+ * Nothing happens when idle. Returns OG_OK, OG_EINVAL (NULL). */
+int og_mot_stop(og_mot *mo);
+
+/* Leave a PAUSE (M0): the plan goes on with its next entry. Returns OG_OK, OG_EINVAL (NULL),
+ * OG_EFAULT when not paused. */
+int og_mot_resume(og_mot *mo);
+
+/* Advance the clock by dt_s (s, > 0) and write the desired state to d. Entries ended during the
+ * period are passed (a MOTION that ends gives way to the next entry, at its start); when the
+ * plan reaches END or a stop ends, the supervisor goes idle at that pose and ended counts up.
+ * A sampling failure (impossible for a plan built without error) ends the plan with
+ * OG_MOT_END_ERROR, holding the last desired pose, and returns the code.
+ * Returns OG_OK, OG_EINVAL (NULL argument, dt_s not positive or not finite), or a kinematic
+ * code as above (d then holds the last pose at rest). */
+int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
+
+/* Source line of what runs now (the running entry's line), 0 when idle. */
+int og_mot_line(const og_mot *mo);
+
+/* Short name of a state ("idle", "running", "paused", "stopping"); never NULL. */
+const char *og_mot_state_name(enum og_mot_state s);
+
+/* A plan of the one motion traj (initialised by an og_traj_*_init function), then END: the thesis
+ * path as a plan. storage holds capacity (>= 2) entries. Returns OG_OK, OG_EINVAL (NULL argument,
+ * capacity < 2, t_f not finite or negative), or the sampling code of its end. */
+int og_mot_plan_single(const og_machine *m, const og_traj *traj, og_plan *plan,
+                       og_plan_entry *storage, size_t capacity);
+
+/* A plan of one joint-space move from q0_m to q1_m (m, 3) taking slowdown (>= 1) times its
+ * minimum time under the joint limits, then END: the approach to a program's start. storage
+ * holds capacity (>= 2) entries. Returns OG_OK, OG_EINVAL (NULL argument, capacity < 2,
+ * slowdown < 1 or not finite), or og_traj_joint_init's code (viol, may be NULL, says why). */
+int og_mot_plan_joint_move(const og_machine *m, const og_real q0_m[3], const og_real q1_m[3],
+                           og_real slowdown, og_plan *plan, og_plan_entry *storage,
+                           size_t capacity, og_violation *viol);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,152 @@
+/* og_program.c - a part program from a file: read, interpreted, planned, pre-checked. */
+#include "hal/linux/og_program.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hal/linux/og_report.h"
+
+/* The whole file into a heap buffer (*len bytes, NUL-terminated). */
+static int read_file(const char *path, char **text, size_t *len, char *err, size_t n)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        int e = errno;
+        snprintf(err, n, "%s: cannot read the program: %s", path, strerror(e));
+        return -e;
+    }
+    char *buf = malloc(OG_PROGRAM_MAX_BYTES + 1);
+    if (buf == NULL) {
+        fclose(f);
+        snprintf(err, n, "%s: out of memory", path);
+        return -ENOMEM;
+    }
+    size_t got = fread(buf, 1, OG_PROGRAM_MAX_BYTES + 1, f);
+    int bad = ferror(f);
+    fclose(f);
+    if (bad) {
+        free(buf);
+        snprintf(err, n, "%s: read error", path);
+        return -EIO;
+    }
+    if (got > OG_PROGRAM_MAX_BYTES) {
+        free(buf);
+        snprintf(err, n, "%s: longer than %zu bytes", path, OG_PROGRAM_MAX_BYTES);
+        return -EFBIG;
+    }
+    buf[got] = '\0';
+    *text = buf;
+    *len = got;
+    return 0;
+}
+
+int og_program_load(og_program *p, const char *path, const og_machine *m, double bus_load,
+                    char *err, size_t n)
+{
+    memset(p, 0, sizeof(*p));
+    p->path = path;
+    og_check_report_init(&p->rep);
+    char *text = NULL;
+    size_t len = 0;
+    int rc = read_file(path, &text, &len, err, n);
+    if (rc != 0) {
+        return rc;
+    }
+    /* At most three blocks a line, and the END the planner appends. */
+    size_t lines = 1;
+    for (size_t i = 0; i < len; i++) {
+        lines += text[i] == '\n';
+    }
+    const size_t max_blocks = OG_GCODE_MAX_PER_LINE * lines;
+    p->blocks = calloc(max_blocks, sizeof(*p->blocks));
+    p->entries = calloc(max_blocks + 1, sizeof(*p->entries));
+    if (p->blocks == NULL || p->entries == NULL) {
+        free(text);
+        snprintf(err, n, "%s: out of memory", path);
+        return -ENOMEM;
+    }
+    og_gcode_error ge;
+    rc = og_gcode_parse(text, len, NULL, p->blocks, max_blocks, &p->n_blocks, &ge);
+    free(text);
+    if (rc != OG_OK) {
+        if (ge.line > 0 && ge.column > 0) {
+            snprintf(err, n, "%s:%d:%d: %s", path, ge.line, ge.column, ge.detail);
+        } else if (ge.line > 0) {
+            snprintf(err, n, "%s:%d: %s", path, ge.line, ge.detail);
+        } else {
+            snprintf(err, n, "%s: %s", path, ge.detail[0] ? ge.detail : "cannot interpret");
+        }
+        return 1;
+    }
+    og_plan_init(&p->plan, p->entries, max_blocks + 1);
+    og_check_options opt;
+    og_check_options_defaults(&opt);
+    opt.bus_load = (og_real)bus_load;
+    rc = og_program_check(m, p->blocks, p->n_blocks, &opt, &p->plan, &p->rep);
+    for (size_t k = 0; k < p->plan.count; k++) {
+        p->n_pauses += p->plan.entries[k].kind == OG_PLAN_PAUSE;
+    }
+    if (rc != OG_OK) {
+        if (p->rep.n_violations > 0) {
+            snprintf(err, n, "%s: refused by the pre-check: %d violation%s", path,
+                     p->rep.n_violations + p->rep.n_dropped,
+                     p->rep.n_violations + p->rep.n_dropped > 1 ? "s" : "");
+        } else {
+            char msg[128];
+            snprintf(err, n, "%s: cannot be planned: %s", path,
+                     og_report_violation(msg, sizeof(msg), rc, NULL));
+        }
+        return 1;
+    }
+    err[0] = '\0';
+    return 0;
+}
+
+static void print_peaks(FILE *f, const char *what, const og_check_peak pk[3], const char *unit)
+{
+    fprintf(f, "  %-18s", what);
+    for (int i = 0; i < 3; i++) {
+        fprintf(f, "  %c %8.4g %s (line %d)", og_report_axis(i), (double)pk[i].value, unit,
+                pk[i].line);
+    }
+    fputc('\n', f);
+}
+
+void og_program_print_check(FILE *f, const og_program *p)
+{
+    const og_check_report *r = &p->rep;
+    size_t motions = 0;
+    for (size_t k = 0; k < p->plan.count; k++) {
+        motions += p->plan.entries[k].kind == OG_PLAN_MOTION;
+    }
+    fprintf(f, "%s: %zu blocks, %zu motions, %d pauses, duration %.4f s\n", p->path, p->n_blocks,
+            motions, p->n_pauses, (double)r->duration_s);
+    print_peaks(f, "peak joint speed", r->qd_m_s, "m/s");
+    print_peaks(f, "peak joint accel", r->qdd_m_s2, "m/s2");
+    print_peaks(f, "peak drive force", r->force_n, "N");
+    fprintf(f, "  %-18s  %.4g m/s (line %d)\n", "peak path speed",
+            (double)r->path_speed_m_s.value, r->path_speed_m_s.line);
+    fprintf(f, "  %-18s  %.4g N\n", "drive force limit", (double)r->force_limit_n);
+    fprintf(f, "  %-18s  %.1f %%\n", "bus load", 100 * (double)r->bus_load);
+    for (int k = 0; k < r->n_violations; k++) {
+        char msg[256];
+        og_check_violation_format(&r->violations[k], msg, sizeof(msg));
+        fprintf(f, "%s: %s\n", p->path, msg);
+    }
+    if (r->n_dropped > 0) {
+        fprintf(f, "%s: ... and %d more violations\n", p->path, r->n_dropped);
+    }
+    if (r->n_violations == 0) {
+        fprintf(f, "%s: no violation\n", p->path);
+    }
+}
+
+void og_program_free(og_program *p)
+{
+    free(p->blocks);
+    free(p->entries);
+    p->blocks = NULL;
+    p->entries = NULL;
+    p->n_blocks = 0;
+}

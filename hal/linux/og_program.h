@@ -1,0 +1,52 @@
+/* og_program.h - a part program from a file: read, interpreted from the isotropic pose, planned
+ * and pre-checked as a whole (firmware/gcode.h, firmware/planner.h), for og-firmware and og-sim
+ * (--check, --program). Programs start at the isotropic pose: the runner first brings the
+ * machine there. */
+#ifndef OG_PROGRAM_H
+#define OG_PROGRAM_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "firmware/gcode.h"
+#include "firmware/machine.h"
+#include "firmware/planner.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Largest program file read (bytes). */
+#define OG_PROGRAM_MAX_BYTES ((size_t)16 << 20)
+
+typedef struct og_program {
+    const char *path;         /* as given (not copied) */
+    og_gcode_block *blocks;   /* n_blocks, heap */
+    size_t n_blocks;
+    og_plan_entry *entries;   /* the plan's storage, heap */
+    og_plan plan;
+    og_check_report rep;
+    int n_pauses;             /* M0 entries in the plan */
+} og_program;
+
+/* Read path, interpret it from p = 0, plan it and pre-check it with bus_load (the configured
+ * cyclic load, a fraction; 0 = not on a bus). Returns 0 when the program may run; 1 when it may
+ * not: a program error (err says "PATH:LINE:COLUMN: reason") or pre-check violations (err says
+ * how many; og_program_print_check lists them); a negative errno when the file cannot be read
+ * (err says why, naming the file). err: n bytes, NUL-terminated. Free with og_program_free
+ * whatever the result. */
+int og_program_load(og_program *p, const char *path, const og_machine *m, double bus_load,
+                    char *err, size_t n);
+
+/* The pre-check report for people: duration, peak joint speed, acceleration and force per axis
+ * (with their lines), peak path speed, bus load, then every violation as "PATH: line L: ...". */
+void og_program_print_check(FILE *f, const og_program *p);
+
+/* Release what og_program_load allocated (p may be partly filled or zeroed). */
+void og_program_free(og_program *p);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,329 @@
+/* test_motion.c - the motion supervisor: a plan stepped at the servo period gives the plan's own
+ * samples; M0 holds until resumed; a controlled stop stays on the path, within the joint
+ * acceleration limits (checked against finite differences of the desired velocity) and ends at
+ * rest within its time bound; stops during a dwell or a pause end at once; the joint approach
+ * plan; bad calls refused. */
+#include "og_test.h"
+
+#include "firmware/gcode.h"
+#include "firmware/kinematics.h"
+#include "firmware/motion.h"
+#include "firmware/planner.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#define MAX_BLOCKS 32
+#define DT 1e-3
+/* Samples of the supervisor against the planner's: the same arithmetic up to the clock sum. */
+#define SAMPLE_TOL OG_TOL(1e-9, 2e-5)
+/* The stop's desired path against the programmed circle (m). */
+#define PATH_TOL OG_TOL(1e-9, 5e-6)
+
+static const char thesis_program[] = "G17 G21 G90\n"
+                                     "G0 X83.1 Y-66.9 Z-66.9\n"
+                                     "G3 X-66.9 Y-216.9 I-150 J0 F53014.376\n"
+                                     "M30\n";
+
+typedef struct program {
+    og_gcode_block b[MAX_BLOCKS];
+    size_t n;
+    og_plan_entry storage[MAX_BLOCKS + 1];
+    og_plan plan;
+} program;
+
+static og_machine machine(void)
+{
+    og_machine m;
+    og_machine_defaults(&m);
+    return m;
+}
+
+static void plan_text(const og_machine *m, program *p, const char *text)
+{
+    og_gcode_error e;
+    memset(p, 0, sizeof(*p));
+    assert_int_equal(og_gcode_parse(text, strlen(text), NULL, p->b, MAX_BLOCKS, &p->n, &e), OG_OK);
+    og_plan_init(&p->plan, p->storage, MAX_BLOCKS + 1);
+    assert_int_equal(og_plan_build(m, p->b, p->n, &p->plan, NULL), OG_OK);
+}
+
+/* Idle at the isotropic pose (q of p = 0). */
+static void idle_at_iso(const og_machine *m, og_mot *mo)
+{
+    const og_real p0[3] = {0, 0, 0};
+    og_real q0[3];
+    assert_int_equal(og_kin_mgi(m, p0, q0), OG_OK);
+    assert_int_equal(og_mot_init(mo, m, q0), OG_OK);
+}
+
+static void test_a_plan_stepped_gives_the_planner_samples_and_ends_idle_at_its_end(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, thesis_program);
+    og_mot mo;
+    idle_at_iso(&m, &mo);
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+    assert_int_equal(mo.state, OG_MOT_RUNNING);
+
+    long k = 0;
+    double worst = 0;
+    while (mo.state != OG_MOT_IDLE) {
+        og_traj_sample d, ref;
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        if (mo.state == OG_MOT_IDLE) {
+            break; /* the END was reached in this step: d is the end pose */
+        }
+        assert_int_equal(og_plan_sample_at(&m, &p.plan, (og_real)(k * DT), &ref, NULL), OG_OK);
+        for (int i = 0; i < 3; i++) {
+            worst = fmax(worst, fabs((double)(d.q_m[i] - ref.q_m[i])));
+            worst = fmax(worst, fabs((double)(d.qd_m_s[i] - ref.qd_m_s[i])) * DT);
+            worst = fmax(worst, fabs((double)(d.qdd_m_s2[i] - ref.qdd_m_s2[i])) * DT * DT);
+        }
+        k++;
+        assert_true(k < 100000);
+    }
+    assert_true(worst <= SAMPLE_TOL);
+    /* One step per period over the plan's duration, then idle at the arc's end. */
+    assert_true(fabs((double)k * DT - (double)p.plan.duration_s) <= 1.5 * DT);
+    assert_int_equal(mo.last_end, OG_MOT_END_DONE);
+    assert_int_equal((int)mo.ended, 1);
+    assert_near(mo.hold_p_m[0], -0.0669, OG_TOL(1e-12, 1e-6));
+    assert_near(mo.hold_p_m[1], -0.2169, OG_TOL(1e-12, 1e-6));
+    assert_int_equal(og_mot_line(&mo), 0);
+}
+
+static void test_m0_holds_at_rest_until_resumed_then_the_program_goes_on(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, "G0 X10\nM0\nG0 X20\nM2\n");
+    og_mot mo;
+    idle_at_iso(&m, &mo);
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+    og_traj_sample d;
+    int guard = 0;
+    while (mo.state == OG_MOT_RUNNING && guard++ < 100000) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    }
+    assert_int_equal(mo.state, OG_MOT_PAUSED);
+    assert_int_equal(og_mot_line(&mo), 2);
+    for (int k = 0; k < 500; k++) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        assert_near(d.p_m[0], 0.010, OG_TOL(1e-12, 1e-6));
+        assert_near(d.qd_m_s[0], 0, 0);
+        assert_int_equal(mo.state, OG_MOT_PAUSED);
+    }
+    assert_int_equal(og_mot_resume(&mo), OG_OK);
+    while (mo.state != OG_MOT_IDLE && guard++ < 100000) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    }
+    assert_int_equal(mo.last_end, OG_MOT_END_DONE);
+    assert_near(mo.hold_p_m[0], 0.020, OG_TOL(1e-12, 1e-6));
+    assert_int_equal(og_mot_resume(&mo), OG_EFAULT);
+}
+
+/* Distance of p from the thesis circle (centre, radius 0.15, xy-plane). */
+static double off_circle(const og_real p[3])
+{
+    const double c = -0.0669;
+    double dx = (double)p[0] - c, dy = (double)p[1] - c;
+    return fmax(fabs(sqrt(dx * dx + dy * dy) - 0.150), fabs((double)p[2] - c));
+}
+
+static void test_a_stop_decelerates_on_the_path_within_the_joint_limits_and_ends_at_rest(
+    void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, thesis_program);
+    const double arc_start = (double)p.plan.entries[1].start_s;
+    const double arc_t = (double)p.plan.entries[1].duration_s;
+    /* Stops at several points of the arc: accelerating, near the peak speed, braking. */
+    for (int c = 1; c <= 9; c++) {
+        og_mot mo;
+        idle_at_iso(&m, &mo);
+        assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+        og_traj_sample d, prev;
+        const long k_stop = lround((arc_start + arc_t * c / 10.0) / DT);
+        for (long k = 0; k < k_stop; k++) {
+            assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        }
+        prev = d;
+        assert_int_equal(og_mot_stop(&mo), OG_OK);
+        assert_int_equal(mo.state, OG_MOT_STOPPING);
+        long n = 0;
+        double excess = 0, fd_err = 0, speed_ratio = 0;
+        while (mo.state != OG_MOT_IDLE) {
+            assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+            n++;
+            assert_true(n <= lround(1.0 / OG_MOT_STOP_RATE_MIN_1_S / DT) + 2);
+            assert_true(off_circle(d.p_m) <= PATH_TOL);
+            for (int i = 0; i < 3; i++) {
+                /* Within the acceleration limit, up to the floor's allowance. */
+                double allow = (double)m.qdd_max_m_s2[i] +
+                               OG_MOT_STOP_RATE_MIN_1_S * fabs((double)prev.qd_m_s[i]) + 1e-9;
+                excess = fmax(excess, fabs((double)d.qdd_m_s2[i]) - allow);
+                /* The velocity the stop gives is the derivative of its position: trapezoid
+                 * rule over one period, error O(dt^3 jerk) ~ 1e-8 m here. */
+                double dq = (double)(d.q_m[i] - prev.q_m[i]);
+                double dq_trap = 0.5 * DT * (double)(d.qd_m_s[i] + prev.qd_m_s[i]);
+                fd_err = fmax(fd_err, fabs(dq - dq_trap));
+                speed_ratio = fmax(speed_ratio, fabs((double)d.qd_m_s[i]) -
+                                                    (double)m.qd_max_m_s[i]);
+            }
+            prev = d;
+        }
+        assert_true(excess <= 0);
+        assert_true(fd_err <= OG_TOL(5e-8, 5e-6));
+        assert_true(speed_ratio <= 0);
+        /* Idle at rest on the circle, where the desired pose stopped. */
+        assert_int_equal(mo.last_end, OG_MOT_END_STOPPED);
+        for (int i = 0; i < 3; i++) {
+            assert_near(d.qd_m_s[i], 0, 0);
+            assert_near(mo.hold_p_m[i], prev.p_m[i], OG_TOL(1e-9, 1e-5));
+        }
+        assert_true(off_circle(mo.hold_p_m) <= PATH_TOL);
+        /* Stopping takes time: it does not jump (at least ~1 cm/s of speed was there). */
+        assert_true(n >= 3);
+    }
+}
+
+static void test_a_stop_during_a_dwell_or_a_pause_ends_at_once_at_rest(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, "G0 X10\nG4 P2\nM0\nG0 X0\n");
+    og_mot mo;
+    og_traj_sample d;
+    idle_at_iso(&m, &mo);
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+    const long k_dwell = lround(((double)p.plan.entries[1].start_s + 1.0) / DT);
+    for (long k = 0; k < k_dwell; k++) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    }
+    assert_int_equal(og_mot_line(&mo), 2);
+    og_mot_stop(&mo);
+    assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    assert_int_equal(mo.state, OG_MOT_IDLE);
+    assert_int_equal(mo.last_end, OG_MOT_END_STOPPED);
+    assert_near(mo.hold_p_m[0], 0.010, OG_TOL(1e-12, 1e-6));
+
+    /* At the pause. */
+    idle_at_iso(&m, &mo);
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+    int guard = 0;
+    while (mo.state == OG_MOT_RUNNING && guard++ < 100000) {
+        og_mot_step(&mo, &m, DT, &d);
+    }
+    assert_int_equal(mo.state, OG_MOT_PAUSED);
+    og_mot_stop(&mo);
+    assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    assert_int_equal(mo.state, OG_MOT_IDLE);
+    assert_int_equal(mo.last_end, OG_MOT_END_STOPPED);
+    assert_near(mo.hold_p_m[0], 0.010, OG_TOL(1e-12, 1e-6));
+    /* Idle: a stop does nothing. */
+    assert_int_equal(og_mot_stop(&mo), OG_OK);
+    assert_int_equal(mo.state, OG_MOT_IDLE);
+}
+
+static void test_the_joint_approach_takes_slowdown_times_its_minimum_and_ends_at_the_target(
+    void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    const og_real p0[3] = {0.02, -0.03, 0.01}, p1[3] = {0.0831, -0.0669, -0.0669};
+    og_real q0[3], q1[3];
+    assert_int_equal(og_kin_mgi(&m, p0, q0), OG_OK);
+    assert_int_equal(og_kin_mgi(&m, p1, q1), OG_OK);
+    og_plan_entry st1[2], st2[2];
+    og_plan fast, slow;
+    assert_int_equal(og_mot_plan_joint_move(&m, q0, q1, 1, &fast, st1, 2, NULL), OG_OK);
+    assert_int_equal(og_mot_plan_joint_move(&m, q0, q1, 2, &slow, st2, 2, NULL), OG_OK);
+    assert_rel(slow.duration_s, 2 * fast.duration_s, 1e-9, 1e-9);
+    assert_int_equal(slow.count, 2);
+    assert_int_equal(slow.entries[1].kind, OG_PLAN_END);
+    og_mot mo;
+    assert_int_equal(og_mot_init(&mo, &m, q0), OG_OK);
+    assert_int_equal(og_mot_start(&mo, &m, &slow, 1e-9), OG_OK);
+    og_traj_sample d;
+    double qdd_peak = 0;
+    int guard = 0;
+    while (mo.state != OG_MOT_IDLE && guard++ < 100000) {
+        og_mot_step(&mo, &m, DT, &d);
+        for (int i = 0; i < 3; i++) {
+            qdd_peak = fmax(qdd_peak, fabs((double)d.qdd_m_s2[i]) / (double)m.qdd_max_m_s2[i]);
+        }
+    }
+    for (int i = 0; i < 3; i++) {
+        assert_near(mo.hold_p_m[i], p1[i], OG_TOL(1e-12, 2e-6));
+        assert_near(mo.hold_q_m[i], q1[i], OG_TOL(1e-12, 2e-6));
+    }
+    /* Twice the time: a quarter of the acceleration of the limit-bound move, at most. */
+    assert_true(qdd_peak <= 0.25 + 1e-6);
+    og_violation v;
+    assert_int_equal(og_mot_plan_joint_move(&m, q0, q1, 0.5, &slow, st2, 2, &v), OG_EINVAL);
+    assert_int_equal(og_mot_plan_joint_move(&m, q0, q1, 2, &slow, st2, 1, &v), OG_EINVAL);
+}
+
+static void test_bad_calls_are_refused_and_change_nothing(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, "G0 X10\nM2\n");
+    og_mot mo;
+    idle_at_iso(&m, &mo);
+    og_traj_sample d;
+    assert_int_equal(og_mot_step(&mo, &m, 0, &d), OG_EINVAL);
+    assert_int_equal(og_mot_step(&mo, &m, (og_real)NAN, &d), OG_EINVAL);
+    assert_int_equal(og_mot_step(NULL, &m, DT, &d), OG_EINVAL);
+    assert_int_equal(og_mot_start(&mo, &m, NULL, 1e-6), OG_EINVAL);
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 0), OG_EINVAL);
+    assert_int_equal(og_mot_resume(&mo), OG_EFAULT);
+    const og_real bad_q[3] = {(og_real)NAN, 0, 0};
+    assert_int_equal(og_mot_init(&mo, &m, bad_q), OG_EINVAL);
+
+    /* A plan that does not start at the held pose. */
+    static program q;
+    plan_text(&m, &q, "G0 X10\nM2\n");
+    const og_real p_off[3] = {0.005, 0, 0};
+    og_real q_off[3];
+    assert_int_equal(og_kin_mgi(&m, p_off, q_off), OG_OK);
+    assert_int_equal(og_mot_init(&mo, &m, q_off), OG_OK);
+    assert_int_equal(og_mot_start(&mo, &m, &q.plan, 1e-3), OG_EINVAL);
+    assert_int_equal(mo.state, OG_MOT_IDLE);
+    /* Busy. */
+    idle_at_iso(&m, &mo);
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+    assert_int_equal(og_mot_start(&mo, &m, &q.plan, 1e-6), OG_EFAULT);
+    assert_ptr_equal(mo.plan, &p.plan);
+    /* A plan with a failed segment never runs. */
+    static program bad;
+    plan_text(&m, &bad, "G0 X10\nM2\n");
+    bad.plan.err = OG_EWORKSPACE;
+    idle_at_iso(&m, &mo);
+    assert_int_equal(og_mot_start(&mo, &m, &bad.plan, 1e-6), OG_EINVAL);
+    assert_string_equal(og_mot_state_name(OG_MOT_STOPPING), "stopping");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_a_plan_stepped_gives_the_planner_samples_and_ends_idle_at_its_end),
+        cmocka_unit_test(test_m0_holds_at_rest_until_resumed_then_the_program_goes_on),
+        cmocka_unit_test(
+            test_a_stop_decelerates_on_the_path_within_the_joint_limits_and_ends_at_rest),
+        cmocka_unit_test(test_a_stop_during_a_dwell_or_a_pause_ends_at_once_at_rest),
+        cmocka_unit_test(
+            test_the_joint_approach_takes_slowdown_times_its_minimum_and_ends_at_the_target),
+        cmocka_unit_test(test_bad_calls_are_refused_and_change_nothing),
+    };
+    return cmocka_run_group_tests_name("motion", tests, NULL, NULL);
+}

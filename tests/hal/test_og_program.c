@@ -1,0 +1,180 @@
+/* test_og_program.c - part programs from files (hal/linux/og_program.c) and the command lines
+ * that use them: og-firmware --check (no CAN), og-firmware --program refusing before the bus is
+ * opened, og-sim --program. Runs $OG_BIN/og-firmware and $OG_BIN/og-sim from the repository. */
+#include "og_test.h"
+
+#include "hal/linux/og_program.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+static char out[1 << 20];
+static char errtext[16384];
+
+/* Run the program prog of $OG_BIN with args; stdout into out, stderr into errtext. */
+static int run(const char *prog, const char *args)
+{
+    const char *bin = getenv("OG_BIN");
+    char errfile[64], cmd[1024];
+    snprintf(errfile, sizeof(errfile), "/tmp/og-program-test-%d.err", (int)getpid());
+    snprintf(cmd, sizeof(cmd), "%s/%s %s 2>%s", bin ? bin : "build/bin", prog, args, errfile);
+    FILE *p = popen(cmd, "r");
+    assert_non_null(p);
+    size_t n = fread(out, 1, sizeof(out) - 1, p);
+    out[n] = '\0';
+    int st = pclose(p);
+    FILE *e = fopen(errfile, "r");
+    n = e ? fread(errtext, 1, sizeof(errtext) - 1, e) : 0;
+    errtext[n] = '\0';
+    if (e) {
+        fclose(e);
+    }
+    remove(errfile);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static void expect_in(const char *text, const char *needle)
+{
+    if (strstr(text, needle) == NULL) {
+        print_error("'%s' not found in:\n%s\n", needle, text);
+        fail();
+    }
+}
+
+static og_machine machine(void)
+{
+    og_machine m;
+    og_machine_defaults(&m);
+    return m;
+}
+
+static void test_the_thesis_program_loads_clean_with_its_four_entries(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    og_program p;
+    char err[512];
+    assert_int_equal(og_program_load(&p, "examples/thesis_circle.ngc", &m, 0.685, err, sizeof(err)),
+                     0);
+    assert_int_equal(p.plan.count, 4);
+    assert_int_equal(p.n_pauses, 0);
+    assert_int_equal(p.rep.n_violations, 0);
+    assert_rel(p.rep.duration_s, 0.16593 + 0.5 + 1.5, 1e-4, 0);
+    og_program_free(&p);
+    assert_int_equal(og_program_load(&p, "examples/inch_pause.ngc", &m, 0, err, sizeof(err)), 0);
+    assert_int_equal(p.n_pauses, 1);
+    og_program_free(&p);
+}
+
+static void test_a_program_error_names_file_line_and_column(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    char path[64], err[512];
+    snprintf(path, sizeof(path), "/tmp/og-program-bad-%d.ngc", (int)getpid());
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs("G0 X1\n  G5 X2\n", f);
+    fclose(f);
+    og_program p;
+    assert_int_equal(og_program_load(&p, path, &m, 0, err, sizeof(err)), 1);
+    char want[128];
+    snprintf(want, sizeof(want), "%s:2:3: unknown G code G5", path);
+    assert_string_equal(err, want);
+    assert_int_equal(p.n_blocks, 0);
+    og_program_free(&p);
+    remove(path);
+    assert_true(og_program_load(&p, "/nonexistent/prog.ngc", &m, 0, err, sizeof(err)) == -ENOENT);
+    expect_in(err, "/nonexistent/prog.ngc: cannot read the program");
+    og_program_free(&p);
+}
+
+static void test_violations_are_kept_with_their_lines(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    og_program p;
+    char err[512];
+    assert_int_equal(og_program_load(&p, "examples/out_of_workspace.ngc", &m, 0, err, sizeof(err)),
+                     1);
+    expect_in(err, "refused by the pre-check: 2 violations");
+    assert_int_equal(p.rep.n_violations, 2);
+    assert_int_equal(p.rep.violations[0].line, 5);
+    assert_int_equal(p.rep.violations[1].line, 7);
+    og_program_free(&p);
+    /* A bus load above 1 is a violation of its own (line 0). */
+    assert_int_equal(og_program_load(&p, "examples/thesis_circle.ngc", &m, 1.2, err, sizeof(err)),
+                     1);
+    assert_int_equal(p.rep.violations[0].kind, OG_CHECK_BUS_LOAD);
+    og_program_free(&p);
+}
+
+static void test_check_prints_duration_peaks_and_exits_0_when_clean(void **st)
+{
+    (void)st;
+    assert_int_equal(run("og-firmware", "--check examples/thesis_circle.ngc"), 0);
+    expect_in(out, "examples/thesis_circle.ngc: 4 blocks, 2 motions, 0 pauses, duration 2.1659 s");
+    expect_in(out, "peak joint speed");
+    expect_in(out, "peak drive force");
+    expect_in(out, "bus load            68.5 %");
+    expect_in(out, "examples/thesis_circle.ngc: no violation");
+}
+
+static void test_check_lists_every_violation_with_its_line_and_exits_1(void **st)
+{
+    (void)st;
+    assert_int_equal(run("og-firmware", "--check examples/out_of_workspace.ngc"), 1);
+    expect_in(out, "examples/out_of_workspace.ngc: line 5: workspace max, axis x");
+    expect_in(out, "examples/out_of_workspace.ngc: line 7: workspace max, axis x");
+    assert_int_equal(run("og-firmware", "--check /nonexistent.ngc"), 1);
+    expect_in(errtext, "/nonexistent.ngc: cannot read the program");
+}
+
+static void test_program_refused_before_the_bus_is_opened(void **st)
+{
+    (void)st;
+    /* No such interface: a refusal must come first, naming the line. */
+    assert_int_equal(run("og-firmware", "--can og-none0 --program examples/out_of_workspace.ngc"),
+                     1);
+    expect_in(errtext, "refused by the pre-check: 2 violations; nothing moved");
+    expect_in(errtext, "examples/out_of_workspace.ngc: line 5: workspace max");
+    assert_int_equal(run("og-firmware", "--can og-none0 --program examples/inch_pause.ngc"), 1);
+    expect_in(errtext, "examples/inch_pause.ngc: line 5: M0 waits for an operator");
+    assert_int_equal(run("og-firmware", "--can og-none0 --path thesis-circle --program x.ngc"), 2);
+    /* A clean program gets as far as the bus. */
+    assert_int_equal(run("og-firmware", "--can og-none0 --program examples/thesis_circle.ngc"), 1);
+    expect_in(errtext, "cannot open the CAN interface og-none0");
+}
+
+static void test_og_sim_runs_a_program_and_reports_per_line_errors(void **st)
+{
+    (void)st;
+    assert_int_equal(run("og-sim", "--program examples/thesis_circle.ngc"), 0);
+    /* 2.166 s of program and 0.5 s held. */
+    expect_in(out, "\"cycles\": 2666");
+    expect_in(out, "{\"line\": 10, \"max_joint_error_m\": ");
+    assert_int_equal(run("og-sim", "--program examples/out_of_workspace.ngc"), 1);
+    expect_in(errtext, "examples/out_of_workspace.ngc: line 7: workspace max, axis x");
+    expect_in(errtext, "nothing ran");
+    assert_string_equal(out, "");
+    assert_int_equal(run("og-sim", "--program examples/inch_pause.ngc"), 0);
+    expect_in(out, "\"pauses_resumed\": 1");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_the_thesis_program_loads_clean_with_its_four_entries),
+        cmocka_unit_test(test_a_program_error_names_file_line_and_column),
+        cmocka_unit_test(test_violations_are_kept_with_their_lines),
+        cmocka_unit_test(test_check_prints_duration_peaks_and_exits_0_when_clean),
+        cmocka_unit_test(test_check_lists_every_violation_with_its_line_and_exits_1),
+        cmocka_unit_test(test_program_refused_before_the_bus_is_opened),
+        cmocka_unit_test(test_og_sim_runs_a_program_and_reports_per_line_errors),
+    };
+    return cmocka_run_group_tests_name("og_program", tests, NULL, NULL);
+}
