@@ -2,7 +2,7 @@
 #
 #   make            build the tools into $(OUT)/bin (og-kin, og-bench)
 #   make test       unit tests, double and float builds, both under ASan + UBSan
-#   make demo       the thesis path computed by the core
+#   make demo       the thesis program, hardware-in-the-loop on vcan0 (og-firmware + og-plant)
 #   make bench      og-bench, JSON figures
 #   make REAL=float build with og_real = float
 #   make V=1        show the commands
@@ -155,11 +155,13 @@ hil: $(HIL_TESTS) $(PROGRAMS:%=$(BIN)/%)
 	$(Q)OG_BIN=$(BIN) tools/vcan-run tests/run-tests $(OUT)/test-results.txt \
 		"$(REAL)-$(SAN)-hil" $(HIL_TESTS)
 
-# The system HIL tests (tests/hil: og-firmware + og-plant on vcan0, python canopen, candump).
-# Not in make test yet: inside User-Mode Linux on this host they run at 4 ms (1 ms does not fit)
-# and one of them still fails now and then (issue 4's note); run them with make hil-system.
+# The system HIL tests (tests/hil: og-firmware + og-plant on vcan0, python canopen, candump), in
+# make test too. Inside User-Mode Linux on this host they run at 4 ms (1 ms does not fit), and a
+# host stall can still trip a test now and then (docs/hil.md): a failed test is run once more
+# (pytest-rerunfailures) and reported as rerun; failing twice fails.
+HIL_PYTEST = $(VENV)/bin/python -m pytest -q -p no:cacheprovider -s --reruns 1 -rR tests/hil
 hil-system: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
-	$(Q)OG_BIN=$(BIN) tools/vcan-run $(VENV)/bin/python -m pytest -q -p no:cacheprovider -s tests/hil
+	$(Q)OG_BIN=$(BIN) tools/vcan-run $(HIL_PYTEST)
 
 test: $(STAMP)
 	@rm -f $(OUT)/test-results.txt
@@ -170,18 +172,29 @@ test: $(STAMP)
 	$(Q)$(VENV)/bin/ruff check --config tools/pyproject.toml tools tests/tools tests/hil
 	$(Q)tests/run-tests --pytest $(OUT)/test-results.txt python \
 		$(VENV)/bin/python -m pytest -q -p no:cacheprovider tests/tools
+	$(Q)$(MAKE) --no-print-directory $(PROGRAMS:%=$(BIN)/%)
+	$(Q)OG_BIN=$(BIN) OG_VCAN_MERGE=1 tests/run-tests --pytest $(OUT)/test-results.txt \
+		hil-system tools/vcan-run $(HIL_PYTEST)
 	$(Q)tests/run-tests --summary $(OUT)/test-results.txt
 
-demo: $(BIN)/og-kin $(BIN)/og-sim
+# The demo: the thesis program checked, then run hardware-in-the-loop (og-firmware + og-plant on
+# vcan0, natively or in User-Mode Linux: tools/hil-demo), against og-sim with the same config.
+DEMO_PROGRAM := examples/thesis_circle.ngc
+demo: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
 	@mkdir -p $(OUT)/demo
 	$(Q)$(BIN)/og-kin --config config/orthoglide.ini peaks thesis-circle
 	$(Q)$(BIN)/og-kin --config config/orthoglide.ini path thesis-circle > $(OUT)/demo/thesis_path.csv
-	$(Q)$(BIN)/og-sim --config config/orthoglide.ini --plant config/plant.ini \
-		--path thesis-circle --duration 12 --log $(OUT)/demo/thesis_sim.csv \
-		--summary-json $(OUT)/demo/thesis_sim.json > /dev/null
-	$(Q)$(VENV)/bin/ogtool plot $(OUT)/demo/thesis_sim.csv -o $(OUT)/demo/plots > /dev/null
-	@echo "planned path: $(OUT)/demo/thesis_path.csv; closed loop: $(OUT)/demo/thesis_sim.csv," \
-		"$(OUT)/demo/thesis_sim.json; plots: $(OUT)/demo/plots/*.png"
+	$(Q)$(BIN)/og-firmware --check $(DEMO_PROGRAM) --config config/orthoglide.ini
+	$(Q)OG_VCAN_MERGE=1 tools/vcan-run tools/hil-demo $(BIN) $(OUT)/demo $(DEMO_PROGRAM)
+	$(Q)$(BIN)/og-sim --config $$(cat $(OUT)/demo/hil-config.txt) --plant config/plant.ini \
+		--program $(DEMO_PROGRAM) --duration 12 --log $(OUT)/demo/sim.csv \
+		--summary-json $(OUT)/demo/sim.json > /dev/null 2>&1
+	$(Q)$(VENV)/bin/ogtool report $(OUT)/demo/hil.json --sim $(OUT)/demo/sim.json \
+		--bus-log $(OUT)/demo/hil-bus.log
+	$(Q)$(VENV)/bin/ogtool plot $(OUT)/demo/hil.csv -o $(OUT)/demo/plots > /dev/null
+	@echo "HIL run ($$(cat $(OUT)/demo/hil-config.txt)): $(OUT)/demo/hil.csv, hil.json," \
+		"bus log $(OUT)/demo/hil-bus.log (candump -L; canplayer, python -m can.player);" \
+		"og-sim: $(OUT)/demo/sim.json; plots: $(OUT)/demo/plots/*.png"
 
 bench: $(BIN)/og-bench
 	$(Q)$(BIN)/og-bench --config config/orthoglide.ini | tee $(OUT)/bench.json

@@ -18,6 +18,152 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_gauge(spec: str) -> int | None:
+    """canopen:NODE -> the node id; prompt -> None."""
+    if spec == "prompt":
+        return None
+    kind, _, node = spec.partition(":")
+    try:
+        node_id = int(node, 0)
+    except ValueError:
+        node_id = -1
+    if kind != "canopen" or not 1 <= node_id <= 127:
+        raise OgToolError(f"--gauge {spec!r}: expected canopen:NODE (1..127) or prompt")
+    return node_id
+
+
+def _cmd_measure(args: argparse.Namespace) -> int:
+    from ogtool import measure as me
+    from ogtool.mdi import MdiClient
+    from ogtool.offsets import open_network
+
+    node_id = _parse_gauge(args.gauge)
+    out = Path(args.output)
+    if not out.parent.is_dir():
+        raise OgToolError(f"-o {out}: no such folder {out.parent}")
+    gauge: me.Gauge
+    if node_id is None:
+        gauge = me.PromptGauge()
+    else:
+        if not args.can:
+            raise OgToolError("--gauge canopen:NODE needs --can IFACE")
+        gauge = me.CanopenGauge(open_network(args.can), node_id, Path(args.eds))
+    try:
+        with MdiClient(Path(args.mdi)) as mdi:
+            try:
+                readings, joints = me.run_procedure(mdi, gauge, args.repeats, me.progress_bar)
+            except OgToolError as e:
+                partial = getattr(e, "partial", None)
+                if partial and partial[0]:
+                    keep = out.with_name(out.name + ".partial")
+                    me.write_atomic(keep, me.measurement_csv(*partial))
+                    raise OgToolError(f"{e} ({len(partial[0])} readings kept in {keep})") from e
+                raise
+    finally:
+        gauge.close()
+    me.write_atomic(out, me.measurement_csv(readings, joints))
+    print(f"wrote {out}: {len(readings)} readings")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from ogtool.report import hil_report
+
+    print(
+        hil_report(
+            Path(args.summary),
+            Path(args.sim) if args.sim else None,
+            Path(args.bus_log) if args.bus_log else None,
+        )
+    )
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from ogtool.calib.calibrate import calibrate_file, summary, write_result
+
+    config = Path(args.config) if args.config else None
+    result = calibrate_file(Path(args.meas), args.method, args.params, args.noise_mm, config)
+    if args.output:
+        write_result(Path(args.output), result)
+    print(summary(result))
+    if args.output:
+        print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_offsets(args: argparse.Namespace) -> int:
+    from ogtool import offsets as off
+
+    result = None
+    if args.action == "write":
+        result = off.load_result(Path(args.result), args.inc_per_mm)  # before touching the bus
+    network = off.open_network(args.can, args.interface)
+    try:
+        drives = off.Drives(network, Path(args.eds), args.timeout)
+        if result is None:
+            print(off.format_states(off.read_states(drives), args.inc_per_mm))
+        else:
+            off.write_offsets(
+                drives,
+                result,
+                store=args.store,
+                dry_run=args.dry_run,
+                base=args.base,
+                inc_per_mm=args.inc_per_mm,
+            )
+    finally:
+        network.disconnect()
+    return 0
+
+
+def _add_offsets_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from ogtool.offsets import DEFAULT_EDS, DEFAULT_INC_PER_MM
+
+    off = sub.add_parser(
+        "offsets", help="read or write the drives' home offsets 0x607C (docs/offsets.md)"
+    )
+    actions = off.add_subparsers(dest="action", required=True)
+    read = actions.add_parser("read", help="print 0x607C, 0x6064 and the state of each drive")
+    write = actions.add_parser("write", help="write a calibration result into 0x607C, all or none")
+    write.add_argument("result", help="RESULT.json of ogtool calibrate")
+    write.add_argument("--dry-run", action="store_true", help="print the plan, write nothing")
+    write.add_argument(
+        "--store",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help='save with 0x1010:1 "save" after the write (default: --store)',
+    )
+    base = write.add_mutually_exclusive_group()
+    base.add_argument(
+        "--relative",
+        dest="base",
+        action="store_const",
+        const="relative",
+        help="add the offsets to the drives' current 0x607C (measured with them in place)",
+    )
+    base.add_argument(
+        "--absolute",
+        dest="base",
+        action="store_const",
+        const="absolute",
+        help="the offsets replace the drives' 0x607C (measured with none)",
+    )
+    write.set_defaults(base="auto")
+    for p in (read, write):
+        p.add_argument("--can", default="can0", help="CAN interface (default can0)")
+        p.add_argument("--interface", default="socketcan", help="python-can interface type")
+        p.add_argument("--eds", default=str(DEFAULT_EDS), help="the drives' EDS")
+        p.add_argument("--timeout", type=float, default=1.0, help="SDO timeout, s (default 1)")
+        p.add_argument(
+            "--inc-per-mm",
+            type=float,
+            default=DEFAULT_INC_PER_MM,
+            help=f"encoder increments per mm (default {DEFAULT_INC_PER_MM:g})",
+        )
+    off.set_defaults(func=_cmd_offsets)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="ogtool", description=__doc__)
@@ -27,6 +173,45 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("log", help="the CSV log")
     plot.add_argument("-o", "--output", required=True, help="folder for the PNGs")
     plot.set_defaults(func=_cmd_plot)
+
+    meas = sub.add_parser(
+        "measure", help="run the calibration measurement through og-firmware's MDI socket"
+    )
+    meas.add_argument("--mdi", required=True, help="og-firmware's MDI socket")
+    meas.add_argument("--can", help="CAN interface of the indicator (--gauge canopen:NODE)")
+    meas.add_argument(
+        "--gauge", default="canopen:32", help="canopen:NODE (default canopen:32) or prompt"
+    )
+    meas.add_argument("--repeats", type=int, default=2, help="repeats per configuration (2)")
+    meas.add_argument("--eds", default=str(Path(__file__).resolve().parents[2] / "config" /
+                      "indicator.eds"), help="the indicator's EDS")
+    meas.add_argument("-o", "--output", required=True, help="MEAS.csv to write")
+    meas.set_defaults(func=_cmd_measure)
+
+    report = sub.add_parser("report", help="the figures of a HIL run (og-firmware's summary)")
+    report.add_argument("summary", help="og-firmware --summary-json FILE")
+    report.add_argument("--sim", help="og-sim's summary of the same program and config")
+    report.add_argument("--bus-log", help="candump -L log of the run: SYNC period statistics")
+    report.set_defaults(func=_cmd_report)
+
+    cal = sub.add_parser(
+        "calibrate", help="encoder offsets from dial-indicator readings (docs/calibration.md)"
+    )
+    cal.add_argument("meas", help="measurement CSV: axis,lateral,pose,reading_mm,repeat")
+    cal.add_argument("--method", required=True, choices=("thesis6", "thesis12", "nonlinear"))
+    cal.add_argument(
+        "--params",
+        default="offsets",
+        choices=("offsets", "offsets+lengths", "offsets+directions", "all", "all+origins"),
+        help="parameters the nonlinear fit adjusts (default: offsets)",
+    )
+    cal.add_argument(
+        "--noise-mm", type=float, default=0.01, help="indicator noise, 1 sigma (default 0.01)"
+    )
+    cal.add_argument("--config", help="controller ini (leg_length_m, encoder_inc_per_mm)")
+    cal.add_argument("-o", "--output", help="RESULT.json, written only on success")
+    cal.set_defaults(func=_cmd_calibrate)
+    _add_offsets_parser(sub)
     return parser
 
 

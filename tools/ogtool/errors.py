@@ -12,3 +12,26 @@ class OgToolError(Exception):
 
 class OgCanError(OgToolError):
     """A CAN bus or CANopen failure, wrapping the underlying ``can.CanError``."""
+
+
+class CalibrationError(OgToolError):
+    """A calibration that cannot be computed (unreachable pose, failed fit, bad config)."""
+
+
+class MeasurementFileError(CalibrationError):
+    """A refused calibration measurement file; the message names file, row, field and value."""
+
+
+class ResultFileError(OgToolError):
+    """A refused calibration result (RESULT.json) for ``ogtool offsets write``; the message
+    names the file, the field and the value. Nothing was written to the drives."""
+
+
+class OffsetsError(OgToolError):
+    """``ogtool offsets`` refused or failed on the drives. The message names the node, the
+    object and the reason (abort code and its text), and what was restored."""
+
+
+class OffsetsBusError(OffsetsError, OgCanError):
+    """An ``ogtool offsets`` failure caused by the bus or an SDO transfer; ``__cause__`` is the
+    ``can.CanError``, ``canopen.SdoAbortedError`` or ``canopen.SdoCommunicationError``."""
