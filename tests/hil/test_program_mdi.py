@@ -50,7 +50,8 @@ def test_thesis_program_runs_to_its_end_and_tracks_within_twice_og_sim(
 
 def test_a_refused_program_moves_nothing_and_names_the_line(tmp_path: Path) -> None:
     # No og-plant: the refusal comes before the bus is opened.
-    rc, _, err = run_firmware(tmp_path, "--program", str(ROOT / "examples" / "out_of_workspace.ngc"))
+    bad = ROOT / "examples" / "out_of_workspace.ngc"
+    rc, _, err = run_firmware(tmp_path, "--program", str(bad))
     assert rc == 1
     assert "out_of_workspace.ngc: line 5: workspace max, axis x" in err
     assert "nothing moved" in err

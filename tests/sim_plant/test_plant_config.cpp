@@ -130,7 +130,7 @@ static void test_shipped_plant_ini_sets_every_used_key(void **state)
             }
         }
     }
-    assert_int_equal(n_used, 24);
+    assert_int_equal(n_used, 30);
 }
 
 // The controller's config/orthoglide.ini is a valid plant file too (its controller-only keys

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from ogtool.calib.calibrate import calibrate_file
 from ogtool.calib.config import DEFAULT_LEG_LENGTH_M
 from ogtool.calib.geometry import AXES, CONFIGURATIONS, ErrorParams, predict_readings_mm
