@@ -1,14 +1,16 @@
 // og-plant - the hardware-in-the-loop drive simulator: the three CiA 402 servo drives (nodes 1, 2,
-// 3 = x, y, z) and the Orthoglide behind them, on a (virtual) CAN bus (docs/drive-sim.md).
+// 3 = x, y, z) and the Orthoglide behind them, on a (virtual) CAN bus, with the calibration's dial
+// indicator as node 0x20 ([indicator] of the plant file; docs/drive-sim.md).
 //
 //   og-plant --can IFACE [--plant F] [--store FILE] [--log-frames] [--rt PRIO]
 //            [--sync-loss-periods N] [--quiet]
 //   og-plant --write-eds FILE        (FILE "-": standard output)
+//   og-plant --write-indicator-eds FILE
 //
 // The loop: wait for a frame until the bus logic's next deadline, hand it over with its kernel
 // receive time (CLOCK_MONOTONIC), send what the logic returns, run the logic's timers. Drive state
 // changes and EMCYs are reported on stderr (unless --quiet), frames on stdout with --log-frames.
-// SIGINT and SIGTERM end it cleanly. Exit status: 0 after a signal (or --write-eds), 1 on an
+// SIGINT and SIGTERM end it cleanly. Exit status: 0 after a signal (or --write-*eds), 1 on an
 // error, 2 on a usage error.
 #include <algorithm>
 #include <array>
@@ -37,7 +39,8 @@ using og::drivesim::TxBuf;
 const char kUsage[] =
     "usage: og-plant --can IFACE [--plant F] [--store FILE] [--log-frames] [--rt PRIO]\n"
     "                [--sync-loss-periods N] [--quiet]\n"
-    "       og-plant --write-eds FILE\n";
+    "       og-plant --write-eds FILE\n"
+    "       og-plant --write-indicator-eds FILE\n";
 
 // Longest wait for a frame when no deadline is nearer (the stop flag is checked meanwhile).
 constexpr int kMaxWaitUs = 100000;
@@ -47,6 +50,7 @@ struct Options {
     const char *plant = nullptr;
     const char *store = nullptr;
     const char *write_eds = nullptr;
+    const char *write_indicator_eds = nullptr;
     bool log_frames = false;
     bool quiet = false;
     int rt_priority = 0;
@@ -110,9 +114,8 @@ struct Reporter {
     }
 };
 
-int write_eds(const char *path)
+int write_eds(const char *path, const std::string &eds)
 {
-    const std::string eds = og::drivesim::DriveOd::eds();
     if (std::strcmp(path, "-") == 0) {
         return std::fwrite(eds.data(), 1, eds.size(), stdout) == eds.size() ? 0 : 1;
     }
@@ -192,8 +195,12 @@ int run(const Options &o)
         for (int i = 0; i < DriveBus::kAxes; i++) {
             rep.state[(std::size_t)i] = bus.node(i).state();
         }
-        std::fprintf(stderr, "og-plant: %s: drives 1 2 3 (x y z) up, plant %s, store %s\n", o.can,
-                     o.plant != nullptr ? o.plant : "(defaults)",
+        std::string indicator = "no indicator";
+        if (const og::drivesim::IndicatorNode *ind = bus.indicator()) {
+            indicator = "indicator " + std::to_string(ind->node_id());
+        }
+        std::fprintf(stderr, "og-plant: %s: drives 1 2 3 (x y z) and %s up, plant %s, store %s\n",
+                     o.can, indicator.c_str(), o.plant != nullptr ? o.plant : "(defaults)",
                      o.store != nullptr ? o.store : "(memory)");
         rc = flush(&can, out, o.log_frames, now, &dropped);
         // Frames carry their kernel receive time; the clock is read only when the wait ran out
@@ -270,6 +277,8 @@ int main(int argc, char **argv)
             o.store = argv[++i];
         } else if (a == "--write-eds" && has_value) {
             o.write_eds = argv[++i];
+        } else if (a == "--write-indicator-eds" && has_value) {
+            o.write_indicator_eds = argv[++i];
         } else if (a == "--rt" && has_value) {
             char *end = nullptr;
             const long p = std::strtol(argv[++i], &end, 10);
@@ -295,8 +304,15 @@ int main(int argc, char **argv)
             return usage_error(("unknown or incomplete argument '" + a + "'").c_str());
         }
     }
-    if (o.write_eds != nullptr) {
-        return write_eds(o.write_eds);
+    if (o.write_eds != nullptr || o.write_indicator_eds != nullptr) {
+        int rc = 0;
+        if (o.write_eds != nullptr) {
+            rc = write_eds(o.write_eds, og::drivesim::DriveOd::eds());
+        }
+        if (rc == 0 && o.write_indicator_eds != nullptr) {
+            rc = write_eds(o.write_indicator_eds, og::drivesim::IndicatorNode::eds());
+        }
+        return rc;
     }
     if (o.can == nullptr) {
         return usage_error("--can IFACE is required");

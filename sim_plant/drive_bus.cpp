@@ -101,6 +101,9 @@ DriveBus::DriveBus(const og::plant::PlantParams &params, Storage *store, const D
                                                             DriveNode(2, drive_, store),
                                                             DriveNode(3, drive_, store)}
 {
+    if (params.indicator.enabled) {
+        indicator_.emplace(params.indicator, drive_.sdo_timeout_us);
+    }
     act_.fill(Actuation::brake);
     braked_.fill(true);
     held_q_m_ = plant_.q_m();
@@ -110,6 +113,9 @@ void DriveBus::start(uint64_t now_us, TxBuf &out)
 {
     for (DriveNode &n : nodes_) {
         n.power_on(now_us, out);
+    }
+    if (indicator_) {
+        indicator_->power_on(now_us, out);
     }
     lockstep_ = false;
     phys_us_ = now_us;
@@ -124,6 +130,9 @@ void DriveBus::sync_feedback()
     for (int i = 0; i < kAxes; i++) {
         nodes_[(std::size_t)i].set_feedback(pos[(std::size_t)i], vel[(std::size_t)i]);
     }
+    if (indicator_) {
+        indicator_->set_legs(leg_joints(plant_));
+    }
 }
 
 void DriveBus::rx(const og_co_frame &f, uint64_t now_us, TxBuf &out)
@@ -131,6 +140,9 @@ void DriveBus::rx(const og_co_frame &f, uint64_t now_us, TxBuf &out)
     if (!nodes_[0].is_sync(f)) {
         for (DriveNode &n : nodes_) {
             n.rx(f, now_us, out);
+        }
+        if (indicator_) {
+            indicator_->rx(f, now_us, out);
         }
         return;
     }
@@ -175,6 +187,9 @@ void DriveBus::tick(uint64_t now_us, TxBuf &out)
     for (DriveNode &n : nodes_) {
         n.tick(now_us, out);
     }
+    if (indicator_) {
+        indicator_->tick(now_us, out);
+    }
 }
 
 uint64_t DriveBus::next_deadline_us() const
@@ -182,6 +197,9 @@ uint64_t DriveBus::next_deadline_us() const
     uint64_t t = std::numeric_limits<uint64_t>::max();
     for (const DriveNode &n : nodes_) {
         t = std::min(t, n.next_deadline_us());
+    }
+    if (indicator_) {
+        t = std::min(t, indicator_->next_deadline_us());
     }
     if (lockstep_) {
         t = std::min(t, last_sync_us_ + (uint64_t)period_us() * drive_.sync_loss_periods);

@@ -1,5 +1,6 @@
-// drive_bus.hpp - og-plant's bus: the three CiA 402 drives (nodes 1, 2, 3 = x, y, z) and the
-// plant behind them, advanced in lockstep with the controller's SYNC (docs/drive-sim.md).
+// drive_bus.hpp - og-plant's bus: the three CiA 402 drives (nodes 1, 2, 3 = x, y, z), the plant
+// behind them, advanced in lockstep with the controller's SYNC, and the calibration's dial
+// indicator (node 0x20) reading the plant's legs (docs/drive-sim.md).
 //
 // Lockstep: at SYNC k the physics advance over [t_{k-1}, t_k) by one communication cycle period
 // (the drives' 0x1006, not wall time) with the torque applied; then the torque received by RPDO1
@@ -18,12 +19,14 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include <Eigen/Core>
 
 #include "sim_plant/drive_node.hpp"
 #include "sim_plant/drive_od.hpp"
+#include "sim_plant/indicator_node.hpp"
 #include "sim_plant/plant.hpp"
 
 namespace og::drivesim {
@@ -64,11 +67,13 @@ class DriveBus
     static constexpr uint64_t kMaxCatchUpPeriods = 200;
 
     // The plant from params at the isotropic pose, at rest; nodes 1, 2, 3 with the drive
-    // scaling of params (rated force, encoder). store may be null (then 0x1010 aborts).
+    // scaling of params (rated force, encoder), and the dial indicator (params.indicator) when
+    // enabled. store may be null (then 0x1010 aborts).
     DriveBus(const og::plant::PlantParams &params, Storage *store,
              const DriveParams &drive = DriveParams{});
 
-    // Power on the three nodes (boot-up frames); free-running physics from now_us.
+    // Power on the three nodes and the indicator (boot-up frames); free-running physics from
+    // now_us.
     void start(uint64_t now_us, TxBuf &out);
 
     // One received frame: SYNC runs the lockstep step, the rest goes to the nodes.
@@ -88,6 +93,15 @@ class DriveBus
     {
         return nodes_[(std::size_t)axis];
     }
+    // The dial indicator node, null when [indicator] enabled = 0.
+    IndicatorNode *indicator()
+    {
+        return indicator_ ? &*indicator_ : nullptr;
+    }
+    const IndicatorNode *indicator() const
+    {
+        return indicator_ ? &*indicator_ : nullptr;
+    }
     const og::plant::Plant &plant() const
     {
         return plant_;
@@ -97,7 +111,8 @@ class DriveBus
     {
         return plant_;
     }
-    // Latch the plant's encoders into the nodes (0x6064, 0x606C, 0x6077).
+    // Latch the plant's encoders into the nodes (0x6064, 0x606C, 0x6077), its legs into the
+    // indicator.
     void sync_feedback();
 
     bool lockstep() const
@@ -126,6 +141,7 @@ class DriveBus
     og::plant::Plant plant_;
     DriveParams drive_;
     std::array<DriveNode, kAxes> nodes_;
+    std::optional<IndicatorNode> indicator_;
     std::array<Actuation, kAxes> act_{};
     std::array<bool, kAxes> braked_{};
     Eigen::Vector3d held_q_m_ = Eigen::Vector3d::Zero();

@@ -10,11 +10,6 @@ namespace og::drivesim {
 
 namespace {
 
-constexpr uint32_t kCobNmt = 0x000;
-constexpr uint32_t kCobSdoTx = 0x580;
-constexpr uint32_t kCobSdoRx = 0x600;
-constexpr uint32_t kCobHeartbeat = 0x700;
-
 constexpr uint32_t kCobInvalid = 0x80000000u;
 constexpr uint32_t kCobExtended = 0x20000000u;
 constexpr uint32_t kCobReservedBits = 0x1FFFF800u; // 29-bit part of an 11-bit identifier
@@ -34,17 +29,6 @@ bool restricted_cob(uint32_t id)
 {
     return id <= 0x07F || (id >= 0x101 && id <= 0x180) || (id >= 0x581 && id <= 0x5FF) ||
            (id >= 0x601 && id <= 0x67F) || (id >= 0x6E0 && id <= 0x6FF) || id >= 0x701;
-}
-
-og_co_frame make_frame(uint32_t id, uint8_t len, const uint8_t *data)
-{
-    og_co_frame f{};
-    f.id = id;
-    f.len = len;
-    if (len > 0) {
-        std::memcpy(f.data, data, len);
-    }
-    return f;
 }
 
 uint64_t elapsed_us(uint64_t now_us, uint64_t since_us)
@@ -76,15 +60,6 @@ int64_t clamp_i64(int64_t v, int64_t lo, int64_t hi)
 
 } // namespace
 
-void TxBuf::push(const og_co_frame &f)
-{
-    if (n >= kCap) {
-        dropped++;
-        return;
-    }
-    frame[n++] = f;
-}
-
 const char *to_string(DsState s)
 {
     switch (s) {
@@ -109,7 +84,8 @@ const char *to_string(DsState s)
 }
 
 DriveNode::DriveNode(uint8_t node_id, const DriveParams &params, Storage *store)
-    : id_(node_id), params_(params), store_(store), od_(node_id)
+    : id_(node_id), params_(params), store_(store), od_(node_id),
+      sdo_(node_id, params.sdo_timeout_us)
 {
     const uint16_t comm[kNumPdo] = {0x1400, 0x1401, 0x1800, 0x1801};
     for (int i = 0; i < kNumPdo; i++) {
@@ -154,7 +130,7 @@ void DriveNode::reset(bool communication, bool application, uint64_t now_us, TxB
         }
     }
     nmt_ = NmtState::initialising;
-    sdo_ = Sdo{};
+    sdo_.reset();
     for (int i = 0; i < kNumPdo; i++) {
         refresh_pdo(i);
     }
@@ -179,7 +155,7 @@ void DriveNode::reset(bool communication, bool application, uint64_t now_us, TxB
     }
     set_feedback(raw_position_inc_, (int32_t)od_.get(slot_velocity_));
     const uint8_t bootup = 0;
-    out.push(make_frame(kCobHeartbeat + id_, 1, &bootup));
+    out.push(co_frame(kCobHeartbeat + id_, 1, &bootup));
     set_nmt(NmtState::pre_operational);
     update_statusword();
 }
@@ -251,7 +227,7 @@ void DriveNode::rx(const og_co_frame &f, uint64_t now_us, TxBuf &out)
         }
     } else if (f.id == kCobSdoRx + id_) {
         if (sdo_ok) {
-            sdo_request(f, now_us, out);
+            sdo_.request(f, od_, *this, now_us, out);
         }
     } else if (f.id > kCobHeartbeat && f.id <= kCobHeartbeat + 0x7F) {
         if (f.len == 1) {
@@ -267,190 +243,18 @@ void DriveNode::rx(const og_co_frame &f, uint64_t now_us, TxBuf &out)
     service_tpdos(now_us, out);
 }
 
-// ---- SDO server -----------------------------------------------------------------------------
+// ---- SDO server (co_slave.cpp) -----------------------------------------------------------------
 
-void DriveNode::sdo_send(const uint8_t d[8], TxBuf &out)
+uint32_t DriveNode::sdo_refresh(int slot, uint64_t now_us)
 {
-    out.push(make_frame(kCobSdoTx + id_, 8, d));
+    (void)slot;
+    (void)now_us;
+    return 0; // every value is kept up to date as it changes
 }
 
-void DriveNode::sdo_abort(uint16_t index, uint8_t sub, uint32_t code, TxBuf &out)
+uint32_t DriveNode::sdo_write(int slot, int64_t value, uint64_t now_us, TxBuf &out)
 {
-    const uint8_t d[8] = {
-        0x80,          (uint8_t)index,       (uint8_t)(index >> 8), sub,
-        (uint8_t)code, (uint8_t)(code >> 8), (uint8_t)(code >> 16), (uint8_t)(code >> 24)};
-    sdo_send(d, out);
-    sdo_.mode = Sdo::Mode::idle;
-}
-
-uint32_t DriveNode::check_access(uint16_t index, uint8_t sub, int *slot) const
-{
-    if (!od_.has_index(index)) {
-        return kAbortNoObject;
-    }
-    *slot = od_.find(index, sub);
-    return *slot < 0 ? kAbortNoSub : 0;
-}
-
-uint32_t DriveNode::sdo_download(uint16_t index, uint8_t sub, const uint8_t *data, std::size_t len,
-                                 uint64_t now_us, TxBuf &out)
-{
-    int slot = -1;
-    uint32_t abort = check_access(index, sub, &slot);
-    int64_t value = 0;
-    if (abort == 0) {
-        abort = od_.check_write(slot, data, len, &value);
-    }
-    if (abort == 0) {
-        abort = write(slot, value, now_us, out);
-    }
-    return abort;
-}
-
-void DriveNode::sdo_request(const og_co_frame &f, uint64_t now_us, TxBuf &out)
-{
-    if (f.len != 8) {
-        return;
-    }
-    const uint8_t *d = f.data;
-    const uint8_t cs = (uint8_t)(d[0] >> 5);
-    const uint16_t index = (uint16_t)(d[1] | (d[2] << 8));
-    const uint8_t sub = d[3];
-    uint8_t r[8] = {0};
-    switch (cs) {
-    case 1: { // initiate download
-        sdo_.mode = Sdo::Mode::idle;
-        int slot = -1;
-        uint32_t abort = check_access(index, sub, &slot);
-        const bool expedited = (d[0] & 0x02) != 0, sized = (d[0] & 0x01) != 0;
-        if (abort == 0 && expedited) {
-            const std::size_t len = sized ? 4u - ((d[0] >> 2) & 3u) : od_.value_size(slot);
-            abort = sdo_download(index, sub, d + 4, len, now_us, out);
-        } else if (abort == 0) {
-            const EntryInfo &e = od_.info(slot);
-            const uint32_t size = (uint32_t)d[4] | ((uint32_t)d[5] << 8) | ((uint32_t)d[6] << 16) |
-                                  ((uint32_t)d[7] << 24);
-            if (e.access == Access::ro || e.access == Access::constant) {
-                abort = kAbortReadOnly;
-            } else if (sized && size != type_size(e.type)) {
-                abort = kAbortLength;
-            } else {
-                sdo_ = Sdo{};
-                sdo_.mode = Sdo::Mode::download;
-                sdo_.index = index;
-                sdo_.sub = sub;
-                sdo_.slot = slot;
-                sdo_.size_known = sized;
-                sdo_.size = size;
-                sdo_.t_us = now_us;
-            }
-        }
-        if (abort != 0) {
-            sdo_abort(index, sub, abort, out);
-            return;
-        }
-        r[0] = 0x60;
-        std::memcpy(r + 1, d + 1, 3);
-        sdo_send(r, out);
-        return;
-    }
-    case 0: { // download segment
-        if (sdo_.mode != Sdo::Mode::download) {
-            sdo_abort(sdo_.index, sdo_.sub, kAbortCommand, out);
-            return;
-        }
-        const bool toggle = (d[0] & 0x10) != 0;
-        if (toggle != sdo_.toggle) {
-            sdo_abort(sdo_.index, sdo_.sub, kAbortToggle, out);
-            return;
-        }
-        const std::size_t k = 7u - ((d[0] >> 1) & 7u);
-        const bool last = (d[0] & 0x01) != 0;
-        if (sdo_.pos + k > sdo_.buf.size()) {
-            sdo_abort(sdo_.index, sdo_.sub, kAbortLength, out);
-            return;
-        }
-        std::memcpy(sdo_.buf.data() + sdo_.pos, d + 1, k);
-        sdo_.pos += k;
-        if (last) {
-            uint32_t abort = sdo_.size_known && sdo_.pos != sdo_.size ? kAbortLength : 0;
-            if (abort == 0) {
-                abort = sdo_download(sdo_.index, sdo_.sub, sdo_.buf.data(), sdo_.pos, now_us, out);
-            }
-            if (abort != 0) {
-                sdo_abort(sdo_.index, sdo_.sub, abort, out);
-                return;
-            }
-            sdo_.mode = Sdo::Mode::idle;
-        }
-        r[0] = (uint8_t)(0x20 | (toggle ? 0x10 : 0));
-        sdo_send(r, out);
-        sdo_.toggle = !sdo_.toggle;
-        sdo_.t_us = now_us;
-        return;
-    }
-    case 2: { // initiate upload
-        sdo_.mode = Sdo::Mode::idle;
-        int slot = -1;
-        uint32_t abort = check_access(index, sub, &slot);
-        std::size_t len = 0;
-        if (abort == 0) {
-            abort = od_.read(slot, sdo_.buf.data(), sdo_.buf.size(), &len);
-        }
-        if (abort != 0) {
-            sdo_abort(index, sub, abort, out);
-            return;
-        }
-        std::memcpy(r + 1, d + 1, 3);
-        if (len >= 1 && len <= 4) {
-            r[0] = (uint8_t)(0x43 | ((4 - len) << 2));
-            std::memcpy(r + 4, sdo_.buf.data(), len);
-        } else {
-            r[0] = 0x41;
-            r[4] = (uint8_t)len;
-            r[5] = (uint8_t)(len >> 8);
-            sdo_.mode = Sdo::Mode::upload;
-            sdo_.index = index;
-            sdo_.sub = sub;
-            sdo_.slot = slot;
-            sdo_.toggle = false;
-            sdo_.size = len;
-            sdo_.pos = 0;
-            sdo_.t_us = now_us;
-        }
-        sdo_send(r, out);
-        return;
-    }
-    case 3: { // upload segment
-        if (sdo_.mode != Sdo::Mode::upload) {
-            sdo_abort(sdo_.index, sdo_.sub, kAbortCommand, out);
-            return;
-        }
-        const bool toggle = (d[0] & 0x10) != 0;
-        if (toggle != sdo_.toggle) {
-            sdo_abort(sdo_.index, sdo_.sub, kAbortToggle, out);
-            return;
-        }
-        const std::size_t k = std::min<std::size_t>(7, sdo_.size - sdo_.pos);
-        const bool last = sdo_.pos + k == sdo_.size;
-        r[0] = (uint8_t)((toggle ? 0x10 : 0) | ((7 - k) << 1) | (last ? 1 : 0));
-        std::memcpy(r + 1, sdo_.buf.data() + sdo_.pos, k);
-        sdo_.pos += k;
-        sdo_.toggle = !sdo_.toggle;
-        sdo_.t_us = now_us;
-        if (last) {
-            sdo_.mode = Sdo::Mode::idle;
-        }
-        sdo_send(r, out);
-        return;
-    }
-    case 4: // abort from the client: no answer
-        sdo_.mode = Sdo::Mode::idle;
-        return;
-    default: // block transfers and reserved specifiers
-        sdo_abort(index, sub, kAbortCommand, out);
-        return;
-    }
+    return write(slot, value, now_us, out);
 }
 
 // ---- object writes ----------------------------------------------------------------------------
@@ -688,7 +492,7 @@ uint8_t DriveNode::encode_tpdo(int pdo, uint8_t data[8]) const
 void DriveNode::send_tpdo(int pdo, const uint8_t data[8], uint8_t len, uint64_t now_us, TxBuf &out)
 {
     Pdo &p = pdo_[(std::size_t)pdo];
-    out.push(make_frame(p.cob, len, data));
+    out.push(co_frame(p.cob, len, data));
     std::memcpy(p.last.data(), data, len);
     p.sent = true;
     p.sent_us = now_us;
@@ -797,7 +601,7 @@ void DriveNode::tick(uint64_t now_us, TxBuf &out)
     const uint64_t hb_us = (uint64_t)od_.get(0x1017, 0) * 1000u;
     if (hb_us != 0 && nmt_ != NmtState::initialising && now_us >= hb_next_us_) {
         const uint8_t state = (uint8_t)nmt_;
-        out.push(make_frame(kCobHeartbeat + id_, 1, &state));
+        out.push(co_frame(kCobHeartbeat + id_, 1, &state));
         hb_next_us_ += hb_us;
         if (hb_next_us_ <= now_us) {
             hb_next_us_ = now_us + hb_us;
@@ -823,9 +627,7 @@ void DriveNode::tick(uint64_t now_us, TxBuf &out)
         raise_error(kEmcyCommunication, kRegCommunication, 1, out);
         abort_connection();
     }
-    if (sdo_.mode != Sdo::Mode::idle && elapsed_us(now_us, sdo_.t_us) >= params_.sdo_timeout_us) {
-        sdo_abort(sdo_.index, sdo_.sub, kAbortTimeout, out);
-    }
+    sdo_.tick(now_us, out);
     service_tpdos(now_us, out);
 }
 
@@ -845,9 +647,7 @@ uint64_t DriveNode::next_deadline_us() const
     if (sync_lost_ && !sync_reported_ && ds_ == DsState::operation_enabled) {
         return 0;
     }
-    if (sdo_.mode != Sdo::Mode::idle) {
-        t = std::min(t, sdo_.t_us + params_.sdo_timeout_us);
-    }
+    t = std::min(t, sdo_.next_deadline_us());
     if (nmt_ == NmtState::operational) {
         for (int i = 2; i < kNumPdo; i++) {
             const Pdo &p = pdo_[(std::size_t)i];
@@ -886,7 +686,7 @@ void DriveNode::raise_error(uint16_t code, uint8_t reg_bits, uint8_t detail, TxB
     od_.set(slot_error_code_, code);
     if (emcy_allowed()) {
         const uint8_t d[8] = {(uint8_t)code, (uint8_t)(code >> 8), errors_, detail, 0, 0, 0, 0};
-        out.push(make_frame((uint32_t)od_.get(0x1014, 0) & 0x7FFu, 8, d));
+        out.push(co_frame((uint32_t)od_.get(0x1014, 0) & 0x7FFu, 8, d));
     }
     update_statusword();
 }
@@ -901,7 +701,7 @@ void DriveNode::clear_errors(TxBuf &out)
     od_.set(slot_error_code_, 0);
     if (emcy_allowed()) {
         const uint8_t d[8] = {0};
-        out.push(make_frame((uint32_t)od_.get(0x1014, 0) & 0x7FFu, 8, d));
+        out.push(co_frame((uint32_t)od_.get(0x1014, 0) & 0x7FFu, 8, d));
     }
     update_statusword();
 }

@@ -20,31 +20,10 @@
 #include <cstdint>
 
 #include "firmware/co_frame.h"
+#include "sim_plant/co_slave.hpp"
 #include "sim_plant/drive_od.hpp"
 
 namespace og::drivesim {
-
-// Frames produced by one call, in order; the caller sends frame[0..n-1], then clears.
-struct TxBuf {
-    static constexpr std::size_t kCap = 64;
-    std::array<og_co_frame, kCap> frame{};
-    std::size_t n = 0;
-    uint32_t dropped = 0; // frames refused because the buffer was full
-
-    void push(const og_co_frame &f);
-    void clear()
-    {
-        n = 0;
-    }
-};
-
-// NMT states, as the heartbeat encodes them.
-enum class NmtState : uint8_t {
-    initialising = 0x00,
-    stopped = 0x04,
-    operational = 0x05,
-    pre_operational = 0x7F,
-};
 
 // CiA 402 power drive system states.
 enum class DsState : uint8_t {
@@ -95,11 +74,10 @@ struct DriveParams {
     uint32_t sync_loss_periods = 3;      // SYNC watchdog and RPDO timeout, in 0x1006 periods
 };
 
-class DriveNode
+class DriveNode : private SdoObjects
 {
   public:
     static constexpr int kNumPdo = 4; // RPDO1, RPDO2, TPDO1, TPDO2
-    static constexpr std::size_t kSdoBuf = DriveOd::kMaxText;
 
     // Node id 1..127. store (may be null: 0x1010/0x1011 then abort) keeps the saved image.
     DriveNode(uint8_t node_id, const DriveParams &params, Storage *store);
@@ -239,20 +217,6 @@ class DriveNode
         std::array<uint8_t, 8> last{};
     };
 
-    // The SDO server's segmented transfer.
-    struct Sdo {
-        enum class Mode : uint8_t { idle, download, upload } mode = Mode::idle;
-        uint16_t index = 0;
-        uint8_t sub = 0;
-        int slot = -1;
-        bool toggle = false;
-        bool size_known = false;
-        std::size_t size = 0;
-        std::size_t pos = 0;
-        std::array<uint8_t, kSdoBuf> buf{};
-        uint64_t t_us = 0;
-    };
-
     // The drive's stop loop: ramp at 0x6085 to standstill, then hold (PI velocity on a P
     // position loop, integrator started at the last force: the feel of the load).
     struct StopLaw {
@@ -271,13 +235,10 @@ class DriveNode
     void nmt_command(uint8_t cmd, uint64_t now_us, TxBuf &out);
     void set_nmt(NmtState s);
 
-    // SDO server.
-    void sdo_request(const og_co_frame &f, uint64_t now_us, TxBuf &out);
-    void sdo_abort(uint16_t index, uint8_t sub, uint32_t code, TxBuf &out);
-    void sdo_send(const uint8_t d[8], TxBuf &out);
-    uint32_t sdo_download(uint16_t index, uint8_t sub, const uint8_t *data, std::size_t len,
-                          uint64_t now_us, TxBuf &out);
-    uint32_t check_access(uint16_t index, uint8_t sub, int *slot) const;
+    // The SDO server's view of the drive (co_slave.hpp): uploads read the dictionary as it is,
+    // downloads go through write().
+    uint32_t sdo_refresh(int slot, uint64_t now_us) override;
+    uint32_t sdo_write(int slot, int64_t value, uint64_t now_us, TxBuf &out) override;
 
     // Object writes with their side effects (from SDO or RPDO); 0 or an abort code.
     uint32_t write(int slot, int64_t value, uint64_t now_us, TxBuf &out);
@@ -321,7 +282,7 @@ class DriveNode
     bool stopping_ = false; // Operation enabled, ramping down after disable operation (0x605C 1)
 
     std::array<Pdo, kNumPdo> pdo_{};
-    Sdo sdo_{};
+    SdoServer sdo_;
     StopLaw law_{};
 
     int16_t applied_permille_ = 0;

@@ -84,7 +84,33 @@ struct EntryInfo {
     const char *text; // default of a visible string, nullptr for numbers
 };
 
-// The tables, sorted by (index, sub).
+// What an EDS says about the device besides its objects ([FileInfo], [DeviceInfo], [Comments]).
+struct EdsInfo {
+    const char *file_name;   // e.g. "drive.eds"
+    const char *description; // [FileInfo] Description
+    const char *product_name;
+    uint32_t product_number;
+    uint32_t revision_number;
+    int rx_pdos;
+    int tx_pdos;
+    const char *const *comments; // [Comments] lines
+    std::size_t n_comments;
+};
+
+// One kind of node: its objects and entries (both sorted by index, entries by (index, sub); at
+// most DriveOd::kMaxEntries entries) and its EDS description. The drive's is drive_od_table();
+// the dial indicator's is in indicator_node.cpp.
+struct OdTable {
+    const ObjectInfo *objects;
+    std::size_t n_objects;
+    const EntryInfo *entries;
+    std::size_t n_entries;
+    EdsInfo eds;
+};
+
+const OdTable &drive_od_table();
+
+// The drive's tables, sorted by (index, sub).
 const ObjectInfo *od_objects(std::size_t *n);
 const EntryInfo *od_entries(std::size_t *n);
 
@@ -127,8 +153,9 @@ class DriveOd
     static constexpr std::size_t kMaxEntries = 96;
     static constexpr std::size_t kMaxText = 48;
 
-    // Node id 1..127; every entry at its default.
-    explicit DriveOd(uint8_t node_id);
+    // Node id 1..127; every entry of table (default: the drive's) at its default. Throws
+    // std::invalid_argument when the table has more than kMaxEntries entries.
+    explicit DriveOd(uint8_t node_id, const OdTable &table = drive_od_table());
 
     uint8_t node_id() const
     {
@@ -183,9 +210,10 @@ class DriveOd
     std::string persistent_image() const;
     void load_image(const std::string &text, bool communication = true, bool application = true);
 
-    // The EDS (CiA 306) of the drive: every object with its DataType, AccessType,
-    // DefaultValue, PDOMapping and limits. Deterministic: the shipped config/drive.eds equals it.
-    static std::string eds();
+    // The EDS (CiA 306) of a table (default: the drive's): every object with its DataType,
+    // AccessType, DefaultValue, PDOMapping and limits. Deterministic: the shipped
+    // config/drive.eds and config/indicator.eds equal it.
+    static std::string eds(const OdTable &table = drive_od_table());
 
   private:
     uint8_t node_id_;

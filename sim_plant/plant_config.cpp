@@ -106,6 +106,18 @@ const Key kKeys[] = {
      [](PlantParams &p, const double *v) { p.axis_direction_error_rad.col(1) << v[0], v[1]; }},
     {"errors", "axis_direction_error_z_rad", Shape::vec2, -0.1, 0.1, false, 1.0,
      [](PlantParams &p, const double *v) { p.axis_direction_error_rad.col(2) << v[0], v[1]; }},
+    {"indicator", "enabled", Shape::scalar, 0.0, 1.0, true, 1.0,
+     [](PlantParams &p, const double *v) { p.indicator.enabled = v[0] != 0.0; }},
+    {"indicator", "node_id", Shape::scalar, 1.0, 127.0, true, 1.0,
+     [](PlantParams &p, const double *v) { p.indicator.node_id = static_cast<int>(v[0]); }},
+    {"indicator", "resolution_m", Shape::scalar, 1e-6, 1e-3, false, 1.0,
+     [](PlantParams &p, const double *v) { p.indicator.resolution_m = v[0]; }},
+    {"indicator", "noise_m", Shape::scalar, 0.0, 1e-3, false, 1.0,
+     [](PlantParams &p, const double *v) { p.indicator.noise_m = v[0]; }},
+    {"indicator", "seed", Shape::scalar, 0.0, 9007199254740991.0, true, 1.0,
+     [](PlantParams &p, const double *v) { p.indicator.seed = static_cast<uint64_t>(v[0]); }},
+    {"indicator", "travel_m", Shape::scalar, 1e-4, 0.1, false, 1.0,
+     [](PlantParams &p, const double *v) { p.indicator.travel_m = v[0]; }},
 };
 // clang-format on
 

@@ -2,7 +2,8 @@
 //
 // The file uses the controller's sections and keys (config/orthoglide.ini: [geometry],
 // [dynamics], [drive], [servo], and [joints], [path.*] which the plant accepts and ignores) for
-// the true values, plus [errors], [friction] and [integration] and two [drive] keys of its own.
+// the true values, plus [errors], [friction] and [integration] and two [drive] keys of its own,
+// and [indicator], the dial indicator node of og-plant (docs/drive-sim.md).
 // A per-axis key takes one value (all axes) or three (x y z); numbers are separated by spaces,
 // tabs or commas. docs/plant.md lists every key.
 #ifndef OG_PLANT_CONFIG_HPP

@@ -20,7 +20,12 @@ bool operator==(const PlantParams &a, const PlantParams &b)
            a.encoder_offset_m == b.encoder_offset_m &&
            a.leg_length_error_m == b.leg_length_error_m &&
            a.axis_origin_error_m == b.axis_origin_error_m &&
-           a.axis_direction_error_rad == b.axis_direction_error_rad;
+           a.axis_direction_error_rad == b.axis_direction_error_rad &&
+           a.indicator.enabled == b.indicator.enabled &&
+           a.indicator.node_id == b.indicator.node_id &&
+           a.indicator.resolution_m == b.indicator.resolution_m &&
+           a.indicator.noise_m == b.indicator.noise_m && a.indicator.seed == b.indicator.seed &&
+           a.indicator.travel_m == b.indicator.travel_m;
 }
 
 bool operator!=(const PlantParams &a, const PlantParams &b)
@@ -137,6 +142,26 @@ std::optional<ParamIssue> find_param_issue(const PlantParams &p)
             p.axis_direction_error_rad.col(i).cwiseAbs().maxCoeff() >= 1.0) {
             return issue("errors", direction_key[i], "must be finite and below 1 rad");
         }
+    }
+    const IndicatorParams &ind = p.indicator;
+    if (ind.node_id < 1 || ind.node_id > 127) {
+        return issue("indicator", "node_id", "must be a CANopen node id 1..127");
+    }
+    if (ind.node_id <= 3) {
+        return issue("indicator", "node_id", "is a drive's node id (1 x, 2 y, 3 z)");
+    }
+    const double res_um = ind.resolution_m * 1e6;
+    if (!std::isfinite(res_um) || res_um < 1.0 - 1e-9 ||
+        std::fabs(res_um - std::round(res_um)) > 1e-6) {
+        return issue("indicator", "resolution_m",
+                     "must be a whole number of micrometres (the reading is in um)");
+    }
+    if (!std::isfinite(ind.noise_m) || ind.noise_m < 0.0) {
+        return issue("indicator", "noise_m", "must be non-negative and finite");
+    }
+    if (!std::isfinite(ind.travel_m) || !(ind.travel_m >= ind.resolution_m) || ind.travel_m > 1.0) {
+        return issue("indicator", "travel_m",
+                     "must be finite, at least resolution_m and at most 1 m");
     }
     return std::nullopt;
 }

@@ -8,6 +8,7 @@
 #ifndef OG_PLANT_PARAMS_HPP
 #define OG_PLANT_PARAMS_HPP
 
+#include <cstdint>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -20,6 +21,17 @@ namespace og::plant {
 class ConfigError : public std::runtime_error {
   public:
     using std::runtime_error::runtime_error;
+};
+
+// [indicator] the dial indicator og-plant puts on the bus as a CANopen node (CiA 406 style,
+// docs/drive-sim.md): it reads the lateral displacement of a leg for the calibration (DESIGN §7).
+struct IndicatorParams {
+    bool enabled = true;
+    int node_id = 0x20;         // not 1, 2, 3 (the drives)
+    double resolution_m = 10e-6; // reading quantum, a whole number of micrometres
+    double noise_m = 0.0;       // standard deviation of the Gaussian noise added to each reading
+    uint64_t seed = 1;          // of the noise generator (splitmix64)
+    double travel_m = 0.010;    // plunger travel each side of where it was mounted
 };
 
 struct PlantParams {
@@ -58,6 +70,9 @@ struct PlantParams {
     Eigen::Matrix3d axis_origin_error_m = Eigen::Matrix3d::Zero();
     // column i: tilt of axis i toward axis i+1 and toward axis i+2 (cyclic), rad
     Eigen::Matrix<double, 2, 3> axis_direction_error_rad = Eigen::Matrix<double, 2, 3>::Zero();
+
+    // [indicator] the measuring instrument of the calibration (not part of the machine)
+    IndicatorParams indicator;
 };
 
 // Exact field-by-field equality (used to check that a config file equals the defaults).
