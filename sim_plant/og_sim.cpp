@@ -170,9 +170,10 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
             fb.fresh[i] = true;
         }
 
-        // The motion supervisor holds the start until t = 0, then runs the plan; nobody is
+        // The motion supervisor holds the start until t = 0 (within 10 um: the float build's
+        // MGD(MGI) round trip), then runs the plan; nobody is
         // there to resume an M0: it resumes at once.
-        if (k == 0 && og_mot_start(&mo, &m, &plan, (og_real)1e-9) != OG_OK) {
+        if (k == 0 && og_mot_start(&mo, &m, &plan, (og_real)1e-5) != OG_OK) {
             throw std::runtime_error("og-sim: the plan does not start where the machine is");
         }
         if (mo.state == OG_MOT_PAUSED) {

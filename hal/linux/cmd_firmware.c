@@ -48,7 +48,7 @@
 #define TPDO_WAIT_FRAC 0.85 /* wait for the TPDOs at most this fraction of a period */
 #define APPROACH_SLOWDOWN 2.0 /* the approach takes this many times its minimum time */
 
-#define START_TOL_M 1e-6   /* the approach ends where the path or program starts */
+#define START_TOL_M 1e-5 /* the approach ends where the path or program starts (float: MGD(MGI) 4e-6) */
 #define IN_POSITION_M 20e-6      /* an MDI move answers "ok" once every joint is this close, */
 #define IN_POSITION_M_S 1e-3     /* ... and slower than this, */
 #define IN_POSITION_TIMEOUT_S 2.0 /* ... or "error: not in position" after this long */
