@@ -336,8 +336,15 @@ int og_mot_plan_joint_move(const og_machine *m, const og_real q0_m[3], const og_
     og_violation *v = viol != NULL ? viol : &v_local;
     og_traj t;
     int err = og_traj_joint_init(m, q0_m, q1_m, 0, &t, v);
-    if (err == OG_OK && t.t_f_s > 0 && slowdown > 1) {
-        err = og_traj_joint_init(m, q0_m, q1_m, t.t_f_s * slowdown, &t, v);
+    const og_real t_min = t.t_f_s;
+    if (err == OG_OK && t_min > 0) {
+        og_real t_f = t_min * slowdown;
+        if (t_f < og_plan_min_segment_s(m)) {
+            t_f = og_plan_min_segment_s(m);
+        }
+        if (t_f > t_min) {
+            err = og_traj_joint_init(m, q0_m, q1_m, t_f, &t, v);
+        }
     }
     if (err != OG_OK) {
         og_plan_init(plan, storage, capacity);
@@ -347,7 +354,7 @@ int og_mot_plan_joint_move(const og_machine *m, const og_real q0_m[3], const og_
     err = og_mot_plan_single(m, &t, plan, storage, capacity);
     if (err == OG_OK) {
         storage[0].source = OG_GCODE_RAPID;
-        storage[0].t_joint_s = t.t_f_s / slowdown;
+        storage[0].t_joint_s = t_min;
     }
     return err;
 }

@@ -105,7 +105,7 @@ int og_mot_plan_single(const og_machine *m, const og_traj *traj, og_plan *plan,
                        og_plan_entry *storage, size_t capacity);
 
 /* A plan of one joint-space move from q0_m to q1_m (m, 3) taking slowdown (>= 1) times its
- * minimum time under the joint limits, then END: the approach to a program's start. storage
+ * minimum time under the joint limits (at least og_plan_min_segment_s), then END: the approach to a program's start. storage
  * holds capacity (>= 2) entries. Returns OG_OK, OG_EINVAL (NULL argument, capacity < 2,
  * slowdown < 1 or not finite), or og_traj_joint_init's code (viol, may be NULL, says why). */
 int og_mot_plan_joint_move(const og_machine *m, const og_real q0_m[3], const og_real q1_m[3],

@@ -119,6 +119,11 @@ static int traj_init(const og_machine *m, const og_gcode_block *b, const og_real
     return og_traj_line_init(m, cur, b->end_m, t_f_s, t, v);
 }
 
+og_real og_plan_min_segment_s(const og_machine *m)
+{
+    return m != NULL ? (og_real)OG_PLAN_MIN_SEGMENT_PERIODS * m->servo_period_s : 0;
+}
+
 /* Plan one motion block into e; cur is the actual end of the previous motion, updated.
  * *from_failed says cur is the programmed end of a segment that could not be planned. */
 static void plan_motion(const og_machine *m, const og_gcode_block *b, og_real cur[3],
@@ -140,9 +145,13 @@ static void plan_motion(const og_machine *m, const og_gcode_block *b, og_real cu
     if (err == OG_OK) {
         og_traj_sample s;
         e->t_joint_s = t.t_f_s;
-        if (e->t_feed_s > t.t_f_s) {
+        const og_real t_servo = og_plan_min_segment_s(m);
+        if (e->t_feed_s > t.t_f_s && e->t_feed_s >= t_servo) {
             t.t_f_s = e->t_feed_s;
             e->limit = OG_PLAN_LIMIT_FEED;
+        } else if (t.t_f_s > 0 && t_servo > t.t_f_s && t_servo > e->t_feed_s) {
+            t.t_f_s = t_servo;
+            e->limit = OG_PLAN_LIMIT_SERVO;
         } else {
             e->limit = t.t_f_s > 0 ? OG_PLAN_LIMIT_JOINT : OG_PLAN_LIMIT_NONE;
         }

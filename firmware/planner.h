@@ -4,11 +4,15 @@
  * Every motion block becomes one og_traj (a Cartesian LINE for G0, G1 and G28, an ARC for G2 and
  * G3) with the quintic time law (thesis eq. 5.3), starting and ending at rest, as the thesis does.
  * Its duration is the smallest one meeting every limit along the whole path:
- *   t_f = max(t_joint, t_feed),
+ *   t_f = max(t_joint, t_feed, t_servo),
  *   t_joint = og_traj_line_init / og_traj_arc_init with t_f = 0 (joint speed and acceleration
  *             limits along the whole segment, sampled and refined),
  *   t_feed  = 15 L / (8 F) for G1, G2, G3 (the quintic law's peak path speed 15 L / (8 t_f) is
- *             then F); 0 for the rapids G0 and G28.
+ *             then F); 0 for the rapids G0 and G28,
+ *   t_servo = OG_PLAN_MIN_SEGMENT_PERIODS servo periods for a segment of non-zero length: the
+ *             loop samples every segment at least that often (a 3 mm rapid at the joint limits
+ *             lasts 32 ms, 8 periods at 4 ms: computed torque with one period of actuation delay
+ *             overshot it by 5 mm in HIL).
  * Joint rates scale as 1/t_f and 1/t_f^2, so lengthening t_joint to t_feed keeps the limits.
  * No allocation: the caller gives the entry array (og_plan_init). Times are program time: pauses
  * (M0) take none; the runner holds the clock at a PAUSE entry until the operator resumes.
@@ -46,7 +50,11 @@ enum og_plan_limit {
     OG_PLAN_LIMIT_NONE = 0,  /* no motion (zero length, or not a motion entry) */
     OG_PLAN_LIMIT_JOINT = 1, /* a joint speed or acceleration limit (t_joint >= t_feed) */
     OG_PLAN_LIMIT_FEED = 2,  /* the feed rate F (t_feed > t_joint) */
+    OG_PLAN_LIMIT_SERVO = 3, /* the shortest segment the servo loop samples well (t_servo) */
 };
+
+/* The shortest motion segment, in servo periods (og_plan_min_segment_s). */
+#define OG_PLAN_MIN_SEGMENT_PERIODS 50
 
 typedef struct og_plan_entry {
     enum og_plan_kind kind;
@@ -127,6 +135,10 @@ typedef struct og_check_report {
     int n_dropped;                /* more violations found than stored */
     og_check_violation violations[OG_CHECK_MAX_VIOLATIONS];
 } og_check_report;
+
+/* The shortest duration of a motion segment of non-zero length on machine m (s):
+ * OG_PLAN_MIN_SEGMENT_PERIODS servo periods (0 for a NULL m). */
+og_real og_plan_min_segment_s(const og_machine *m);
 
 /* Attach storage: capacity entries at storage. An empty plan. */
 void og_plan_init(og_plan *plan, og_plan_entry *storage, size_t capacity);

@@ -49,7 +49,7 @@
 #define APPROACH_SLOWDOWN 2.0 /* the approach takes this many times its minimum time */
 
 #define START_TOL_M 1e-5 /* the approach ends where the path or program starts (float: MGD(MGI) 4e-6) */
-#define IN_POSITION_M 20e-6      /* an MDI move answers "ok" once every joint is this close, */
+#define IN_POSITION_M 10e-6      /* an MDI move answers "ok" once every joint is this close, */
 #define IN_POSITION_M_S 1e-3     /* ... and slower than this, */
 #define IN_POSITION_TIMEOUT_S 2.0 /* ... or "error: not in position" after this long */
 
@@ -609,6 +609,10 @@ int main(int argc, char **argv)
         /* SYNC, then the drives' TPDO1 (and whatever else arrives). One cycle per SYNC sent:
          * the lockstep drives advance one period per SYNC, so the motion's time must too (a
          * wake-up before the deadline sends none: sleep again). */
+        /* Frames that came in since the last cycle (a TPDO later than the wait, after a host
+         * stall) are taken now, before the SYNC: else the next cycle would take the previous
+         * SYNC's TPDO as its own and run one period behind from then on. */
+        pump(&f, 0, NULL);
         const uint32_t syncs = f.m.sync_count;
         og_co_tick(&f.co, &f.m, now_us(), &f.tx);
         flush_tx(&f);

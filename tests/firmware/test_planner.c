@@ -192,6 +192,30 @@ static void test_joint_limits_bind_when_f_is_high_and_the_path_speed_stays_below
     assert_int_equal(p->plan.entries[1].traj.kind, OG_TRAJ_ARC);
 }
 
+static void test_short_segments_last_at_least_the_servo_minimum(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    /* 3 mm at the joint limits takes ~32 ms: 50 periods of 1 ms bind instead; a 4 ms period
+     * makes it 0.2 s. Zero-length moves stay at 0. */
+    program *p = plan_text(&m, "G0 X3\nG1 X3.5 F60000\nG0 X3.5\nG0 X150\n");
+    assert_int_equal(p->rc, OG_OK);
+    const og_plan_entry *e = p->plan.entries;
+    assert_int_equal(e[0].limit, OG_PLAN_LIMIT_SERVO);
+    assert_true(e[0].t_joint_s < 0.04);
+    assert_rel(e[0].duration_s, OG_PLAN_MIN_SEGMENT_PERIODS * 1e-3, 1e-12, 0);
+    assert_int_equal(e[1].limit, OG_PLAN_LIMIT_SERVO); /* F would give 15 ms */
+    assert_rel(e[1].duration_s, og_plan_min_segment_s(&m), 1e-12, 0);
+    assert_int_equal(e[2].limit, OG_PLAN_LIMIT_NONE);
+    assert_near(e[2].duration_s, 0, 0);
+    assert_int_equal(e[3].limit, OG_PLAN_LIMIT_JOINT);
+    peaks pk = dense_peaks(&m, &e[0]);
+    assert_within_limits(&m, &pk);
+    m.servo_period_s = (og_real)4e-3;
+    p = plan_text(&m, "G0 X3\n");
+    assert_rel(p->plan.entries[0].duration_s, 0.2, 1e-6, 0);
+}
+
 static void test_arc_forms_ijk_and_r_give_the_same_segment_and_time(void **state)
 {
     (void)state;
@@ -789,6 +813,7 @@ int main(void)
             test_rapid_segments_never_exceed_the_joint_limits_and_reach_the_binding_one),
         cmocka_unit_test(test_feed_binds_when_tighter_and_the_peak_path_speed_equals_f),
         cmocka_unit_test(test_joint_limits_bind_when_f_is_high_and_the_path_speed_stays_below_f),
+        cmocka_unit_test(test_short_segments_last_at_least_the_servo_minimum),
         cmocka_unit_test(test_arc_forms_ijk_and_r_give_the_same_segment_and_time),
         cmocka_unit_test(test_full_circle_is_one_segment_sweeping_360_degrees),
         cmocka_unit_test(test_dwell_and_pause_entries_hold_position_and_durations_add_up),
