@@ -284,15 +284,18 @@ static void log_row(FILE *log, double t, int phase, const og_traj_sample *d, con
 /* One JSON line of status for the MDI '?' request. */
 static void status_json(char *buf, size_t n, const char *phase, const og_mot *mo,
                         const og_servo_state *ss, const og_traj_sample *d,
-                        const og_servo_command *c, const og_real p_meas[3], long cycles)
+                        const og_servo_command *c, const og_real p_meas[3],
+                        const int32_t position_inc[3], long cycles)
 {
     snprintf(buf, n,
              "{\"state\": \"%s\", \"phase\": \"%s\", \"line\": %d, "
              "\"p_m\": [%.9g, %.9g, %.9g], \"q_m\": [%.9g, %.9g, %.9g], "
+             "\"position_inc\": [%ld, %ld, %ld], "
              "\"following_error_m\": [%.4e, %.4e, %.4e], \"fault\": \"%s\", \"cycles\": %ld}",
              og_mot_state_name(mo->state), phase, og_mot_line(mo), (double)p_meas[0],
              (double)p_meas[1], (double)p_meas[2], (double)c->q_m[0], (double)c->q_m[1],
-             (double)c->q_m[2], (double)(d->q_m[0] - c->q_m[0]), (double)(d->q_m[1] - c->q_m[1]),
+             (double)c->q_m[2], (long)position_inc[0], (long)position_inc[1],
+             (long)position_inc[2], (double)(d->q_m[0] - c->q_m[0]), (double)(d->q_m[1] - c->q_m[1]),
              (double)(d->q_m[2] - c->q_m[2]), ss->faulted ? og_servo_fault_name(ss->fault) : "",
              cycles);
 }
@@ -687,7 +690,7 @@ int main(int argc, char **argv)
         if (mdi_path != NULL && have_hold) {
             char status[512];
             status_json(status, sizeof(status), phase_name[ph], &mo, &f.ss, &d, &cmd, p_meas,
-                        fig.cycles);
+                        fb.position_inc, fig.cycles);
             const char *not_ready = NULL;
             if (f.ss.faulted) {
                 not_ready = "fault latched: the drives are stopping";

@@ -35,6 +35,7 @@ class FakeMachine:
             "state": "idle",
             "fault": "",
             "q_m": [float(v) / 1000 for v in self.pose_mm],
+            "position_inc": [round(float(v) * 960) for v in self.pose_mm],
         }
 
     def move(self, gcode: str) -> None:
@@ -88,7 +89,12 @@ def test_measure_visits_every_configuration_and_the_calibration_recovers_the_off
     meas = tmp_path / "meas.csv"
     write_atomic(meas, measurement_csv(readings, joints))
     header = meas.read_text().splitlines()[0]
-    assert header == "axis,lateral,pose,reading_mm,repeat,q_x_m,q_y_m,q_z_m"
+    assert header == (
+        "axis,lateral,pose,reading_mm,repeat,q_x_m,q_y_m,q_z_m,q_x_inc,q_y_inc,q_z_inc"
+    )
+    # The max pose of x: 150 mm = 144000 increments on x.
+    row_max = meas.read_text().splitlines()[2]
+    assert row_max.endswith(",0.150000000,0.000000000,0.000000000,144000,0,0")
     result = calibrate_file(meas, "nonlinear", "offsets", 0.01, None)
     # Noise-free readings of the same model: recovered to the CSV's 1 nm print precision.
     assert np.allclose(result.offsets_m, TRUE_OFFSETS_M, atol=1e-8)

@@ -4,14 +4,16 @@ For each of the six configurations (moving axis i, lateral j): the machine goes 
 pose, the dial indicator is mounted at the midpoint of leg i probing along j and zeroed; then, per
 repeat, the machine visits iso, max (+150 mm along i) and min (-270 mm along i) and the indicator
 is read at each. Every reading is one CSV row (``axis,lateral,pose,reading_mm,repeat``) with the
-controller's measured joints at that moment (``q_x_m,q_y_m,q_z_m``), so a calibration can be
-recomputed without measuring again. The indicator is read over CANopen (og-plant's node 0x20,
+controller's measured joints at that moment (``q_x_m,q_y_m,q_z_m``) and the raw encoder positions
+the drives reported (``q_x_inc,q_y_inc,q_z_inc``, 0x6064), so a calibration can be recomputed
+without measuring again. The indicator is read over CANopen (og-plant's node 0x20,
 or a real CiA 406-style one: ``--gauge canopen:NODE``) or typed in by the operator
 (``--gauge prompt``).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import tempfile
@@ -147,7 +149,8 @@ def run_procedure(
     repeats: int,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[list[Reading], list[list[float]]]:
-    """The DESIGN §7 procedure: readings and the measured joints (m) at each. Raises
+    """The DESIGN §7 procedure: readings and, at each, the measured joints (m) then the raw
+    encoder positions (increments; NaN when not reported). Raises
     OgToolError subclasses; what was measured before a failure is in the exception's
     ``partial`` attribute (readings, joints)."""
     if repeats < 1:
@@ -171,7 +174,9 @@ def run_procedure(
                 for pose in POSE_ORDER:
                     mdi.move(gcode_for(commanded_pose_m(axis, pose).tolist()))
                     value = gauge.read_mm()
-                    q = [float(v) for v in mdi.status()["q_m"]]
+                    st = mdi.status()
+                    q = [float(v) for v in st["q_m"]]
+                    q += [float(v) for v in st.get("position_inc", [math.nan] * 3)]
                     line = len(readings) + 2
                     readings.append(Reading(axis, lateral, pose, value, repeat, line))
                     joints.append(q)
@@ -186,8 +191,13 @@ def run_procedure(
 
 
 def measurement_csv(readings: list[Reading], joints: list[list[float]]) -> str:
-    """The measurement file: DESIGN §7 columns plus the measured joints."""
+    """The measurement file: DESIGN §7 columns plus the measured joints (m) and the raw encoder
+    positions (increments, empty when og-firmware did not report them)."""
     extra = {f"q_{a}_m": [f"{q[k]:.9f}" for q in joints] for k, a in enumerate(AXES)}
+    for k, a in enumerate(AXES):
+        extra[f"q_{a}_inc"] = [
+            "" if len(q) <= 3 + k or math.isnan(q[3 + k]) else str(int(q[3 + k])) for q in joints
+        ]
     return format_csv(readings, extra)
 
 
