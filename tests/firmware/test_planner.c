@@ -203,9 +203,9 @@ static void test_short_segments_last_at_least_the_servo_minimum(void **state)
     const og_plan_entry *e = p->plan.entries;
     assert_int_equal(e[0].limit, OG_PLAN_LIMIT_SERVO);
     assert_true(e[0].t_joint_s < 0.04);
-    assert_rel(e[0].duration_s, OG_PLAN_MIN_SEGMENT_PERIODS * 1e-3, 1e-12, 0);
+    assert_rel(e[0].duration_s, OG_PLAN_MIN_SEGMENT_PERIODS * 1e-3, OG_TOL(1e-12, 1e-6), 0);
     assert_int_equal(e[1].limit, OG_PLAN_LIMIT_SERVO); /* F would give 15 ms */
-    assert_rel(e[1].duration_s, og_plan_min_segment_s(&m), 1e-12, 0);
+    assert_rel(e[1].duration_s, og_plan_min_segment_s(&m), OG_TOL(1e-12, 1e-6), 0);
     assert_int_equal(e[2].limit, OG_PLAN_LIMIT_NONE);
     assert_near(e[2].duration_s, 0, 0);
     assert_int_equal(e[3].limit, OG_PLAN_LIMIT_JOINT);

@@ -150,4 +150,7 @@ def run_firmware(tmp_path: Path, *args: str, timeout: float = 120) -> tuple[int,
         cwd=ROOT,
     )
     data = json.loads(summary.read_text()) if summary.exists() else {}
+    if proc.returncode != 0:
+        # On the record even when the test is rerun (pytest-rerunfailures keeps no traceback).
+        print(f"og-firmware {' '.join(args)}: exit {proc.returncode}: {proc.stderr.decode()}")
     return proc.returncode, data, proc.stderr.decode()
