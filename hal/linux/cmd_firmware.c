@@ -315,6 +315,8 @@ static int load_config(struct fw *f, const char *config_path, struct figures *fi
     f->co.sync_period_us = (uint32_t)lround((double)mach->servo_period_s * 1e6);
     f->co.max_torque_permille = (uint16_t)mach->force_max_permille;
     f->co.tpdo_miss_max = (uint16_t)f->cfg.tpdo_missing_max;
+    f->co.hb_consumer_ms = (uint16_t)f->cfg.heartbeat_timeout_ms;
+    f->co.drive_hb_consumer_ms = (uint16_t)f->cfg.heartbeat_timeout_ms;
     if (og_co_cfg_validate(&f->co) != OG_OK) {
         return die("%s", "the CANopen configuration is invalid");
     }

@@ -53,6 +53,7 @@ static const struct key keys[] = {
     K("servo", "following_error_max_m", following_error_max_m, 1, 1e-6, 0.1, 1.0),
     KI("servo", "tpdo_missing_max", tpdo_missing_max, 1, 1000),
     KI("servo", "overrun_fault_periods", overrun_fault_periods, 1, 100000),
+    KI("servo", "heartbeat_timeout_ms", heartbeat_timeout_ms, 200, 60000),
     K("path.thesis_circle", "centre_m", circle.centre_m, 3, -10.0, 10.0, 1.0),
     K("path.thesis_circle", "radius_m", circle.radius_m, 1, 1e-4, 10.0, 1.0),
     K("path.thesis_circle", "angle0_deg", circle.angle0_rad, 1, -360.0, 360.0, OG_PI_D / 180),
@@ -91,6 +92,7 @@ void og_config_defaults(og_config *c)
     c->following_error_max_m = 1e-3;
     c->tpdo_missing_max = 3;
     c->overrun_fault_periods = 3;
+    c->heartbeat_timeout_ms = 300;
 }
 
 /* Parser state: the copy being filled, the first error, the keys already seen. */

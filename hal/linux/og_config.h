@@ -20,6 +20,8 @@ typedef struct og_config {
     og_real following_error_max_m; /* servo fault above this joint following error */
     int tpdo_missing_max;          /* consecutive cycles without a drive's TPDO1: fault */
     int overrun_fault_periods;     /* a cycle this many periods late: servo overrun fault */
+    int heartbeat_timeout_ms;      /* heartbeat consumer time of the master (each drive) and of
+                                    * each drive (the master), 0x1016; producers at 100 ms */
 } og_config;
 
 /* Fill c with the built-in defaults (the same values as config/orthoglide.ini). */

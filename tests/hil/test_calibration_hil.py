@@ -67,8 +67,9 @@ class Rig:
                 str(self.store),
                 "--rt",
                 "60",
+                # 1 s: the ogtool processes starting inside UML stall the guest for 100s of ms.
                 "--sync-loss-periods",
-                "25",
+                "250",
             ],
             stdout=subprocess.DEVNULL,
             stderr=(self.tmp / "og-plant.err").open("ab"),
@@ -120,6 +121,11 @@ def ogtool(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]
 
 def _measure(rig: Rig, out: Path) -> list[dict[str, str]]:
     r = ogtool("measure", "--can", IFACE, "--mdi", str(rig.sock), "--repeats", "2", "-o", str(out))
+    if r.returncode != 0:
+        # On the record even when the test is rerun (pytest-rerunfailures keeps no traceback).
+        print(f"ogtool measure: exit {r.returncode}: {r.stderr.splitlines()[-1:]}")
+        print((rig.tmp / "og-firmware.err").read_text())
+        print((rig.tmp / "og-plant.err").read_text()[-2000:])
     assert r.returncode == 0, r.stderr + (rig.tmp / "og-firmware.err").read_text()
     with out.open() as f:
         return list(csv.DictReader(f))
