@@ -119,10 +119,11 @@ def _stop_plant(p: subprocess.Popen[bytes]) -> None:
 
 @pytest.fixture
 def plant(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
-    """og-plant as the three drives, fresh for each test. Its SYNC watchdog waits 25 periods
-    (100 ms) here: inside UML the host stalls og-firmware now and then for more than 3 periods
-    (docs/hil.md), which is the host's doing, not a lost controller."""
-    p = _start_plant(tmp_path, 25)
+    """og-plant as the three drives, fresh for each test. Its SYNC watchdog waits 250 periods
+    (1 s) here: inside UML the host stalls the whole guest now and then for more than 3 periods
+    (seen: > 100 ms, docs/hil.md), which is the host's doing, not a lost controller; the kill
+    test uses plant_strict."""
+    p = _start_plant(tmp_path, 250)
     yield p
     _stop_plant(p)
 

@@ -180,8 +180,12 @@ def test_sigterm_stops_under_control_and_disables_every_drive(
     time.sleep(1.0)
     fw.send_signal(signal.SIGTERM)
     _, err = fw.communicate(timeout=10)
-    assert fw.returncode == 0, err.decode()
     summary = json.loads((tmp_path / "s.json").read_text())
+    last = [statusword(recorder.of(0x280 + n)[-1]) for n in NODES]
+    # On the record even when the test is rerun (pytest-rerunfailures keeps no traceback).
+    print(f"SIGTERM: exit {fw.returncode}, fault '{summary['fault']}', last statuswords "
+          f"{[hex(sw) for sw in last]}; {err.decode().strip()}")
+    assert fw.returncode == 0, err.decode()
     assert summary["fault"] == "stop requested"
-    for n in NODES:
-        assert is_switch_on_disabled(statusword(recorder.of(0x280 + n)[-1]))
+    for sw in last:
+        assert is_switch_on_disabled(sw)

@@ -100,6 +100,25 @@ def test_measure_visits_every_configuration_and_the_calibration_recovers_the_off
     assert np.allclose(result.offsets_m, TRUE_OFFSETS_M, atol=1e-8)
 
 
+def test_home_offsets_while_measuring_go_into_the_result(tmp_path: Path) -> None:
+    machine = FakeMachine()
+    gauge = ModelGauge(machine, ErrorParams(encoder_offset_m=TRUE_OFFSETS_M.copy()))
+    readings, joints = run_procedure(machine, gauge, 1)  # type: ignore[arg-type]
+    meas = tmp_path / "meas.csv"
+    write_atomic(meas, measurement_csv(readings, joints, (120, -7, 0)))
+    assert meas.read_text().splitlines()[0].endswith(
+        ",home_offset_x_inc,home_offset_y_inc,home_offset_z_inc"
+    )
+    result = calibrate_file(meas, "nonlinear", "offsets", 0.01, None)
+    assert result.to_json()["home_offset_inc"] == [120, -7, 0]
+    # The drives' 0x607C changing in the middle of a measurement is refused, naming the row.
+    lines = meas.read_text().splitlines()
+    lines[5] = lines[5].rsplit(",", 3)[0] + ",121,-7,0"
+    meas.write_text("\n".join(lines) + "\n")
+    with pytest.raises(OgToolError, match=r":6: fields home_offset_\*_inc: \[121, -7, 0\] differ"):
+        calibrate_file(meas, "nonlinear", "offsets", 0.01, None)
+
+
 def test_a_failure_mid_procedure_keeps_what_was_measured() -> None:
     machine = FakeMachine(fail_after=5)
     gauge = ModelGauge(machine, ErrorParams(encoder_offset_m=TRUE_OFFSETS_M.copy()))

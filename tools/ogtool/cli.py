@@ -42,12 +42,23 @@ def _cmd_measure(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise OgToolError(f"-o {out}: no such folder {out.parent}")
     gauge: me.Gauge
+    home = None
+    if node_id is not None and not args.can:
+        raise OgToolError("--gauge canopen:NODE needs --can IFACE")
+    network = open_network(args.can) if args.can else None
+    if network is not None:
+        try:
+            home = me.read_home_offsets(network, Path(args.drive_eds))
+        except OgToolError:
+            network.disconnect()
+            raise
     if node_id is None:
         gauge = me.PromptGauge()
+        if network is not None:
+            network.disconnect()
     else:
-        if not args.can:
-            raise OgToolError("--gauge canopen:NODE needs --can IFACE")
-        gauge = me.CanopenGauge(open_network(args.can), node_id, Path(args.eds))
+        assert network is not None
+        gauge = me.CanopenGauge(network, node_id, Path(args.eds))
     try:
         with MdiClient(Path(args.mdi)) as mdi:
             try:
@@ -56,12 +67,12 @@ def _cmd_measure(args: argparse.Namespace) -> int:
                 partial = getattr(e, "partial", None)
                 if partial and partial[0]:
                     keep = out.with_name(out.name + ".partial")
-                    me.write_atomic(keep, me.measurement_csv(*partial))
+                    me.write_atomic(keep, me.measurement_csv(*partial, home))
                     raise OgToolError(f"{e} ({len(partial[0])} readings kept in {keep})") from e
                 raise
     finally:
         gauge.close()
-    me.write_atomic(out, me.measurement_csv(readings, joints))
+    me.write_atomic(out, me.measurement_csv(readings, joints, home))
     print(f"wrote {out}: {len(readings)} readings")
     return 0
 
@@ -185,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     meas.add_argument("--repeats", type=int, default=2, help="repeats per configuration (2)")
     meas.add_argument("--eds", default=str(Path(__file__).resolve().parents[2] / "config" /
                       "indicator.eds"), help="the indicator's EDS")
+    meas.add_argument("--drive-eds", default=str(Path(__file__).resolve().parents[2] / "config" /
+                      "drive.eds"), help="the drives' EDS (their 0x607C is recorded)")
     meas.add_argument("-o", "--output", required=True, help="MEAS.csv to write")
     meas.set_defaults(func=_cmd_measure)
 

@@ -190,14 +190,40 @@ def run_procedure(
     return readings, joints
 
 
-def measurement_csv(readings: list[Reading], joints: list[list[float]]) -> str:
-    """The measurement file: DESIGN §7 columns plus the measured joints (m) and the raw encoder
-    positions (increments, empty when og-firmware did not report them)."""
+DRIVE_NODES = (1, 2, 3)
+HOME_OFFSET_INDEX = 0x607C
+
+
+def read_home_offsets(network: canopen.Network, eds: Path) -> tuple[int, int, int]:
+    """The drives' home offsets 0x607C (increments) now, by SDO: they go into the measurement
+    file so that ogtool offsets write adds the calibration to what was in effect."""
+    values: list[int] = []
+    for n in DRIVE_NODES:
+        try:
+            node = network.add_node(n, str(eds))
+            raw = node.sdo.upload(HOME_OFFSET_INDEX, 0)
+        except _BUS_ERRORS as e:
+            raise OgCanError(f"drive node {n}: cannot read 0x607C: {e}") from e
+        values.append(int.from_bytes(raw[:4], "little", signed=True))
+    return values[0], values[1], values[2]
+
+
+def measurement_csv(
+    readings: list[Reading],
+    joints: list[list[float]],
+    home_offset_inc: tuple[int, int, int] | None = None,
+) -> str:
+    """The measurement file: DESIGN §7 columns plus the measured joints (m), the raw encoder
+    positions (increments, empty when og-firmware did not report them) and, when known, the
+    drives' home offsets while measuring."""
     extra = {f"q_{a}_m": [f"{q[k]:.9f}" for q in joints] for k, a in enumerate(AXES)}
     for k, a in enumerate(AXES):
         extra[f"q_{a}_inc"] = [
             "" if len(q) <= 3 + k or math.isnan(q[3 + k]) else str(int(q[3 + k])) for q in joints
         ]
+    if home_offset_inc is not None:
+        for k, a in enumerate(AXES):
+            extra[f"home_offset_{a}_inc"] = [str(home_offset_inc[k])] * len(readings)
     return format_csv(readings, extra)
 
 

@@ -199,6 +199,14 @@ def _check_plausible(result: CalibrationResult) -> CalibrationResult:
     return result
 
 
+def _with_home(result: CalibrationResult, meas: Measurements) -> CalibrationResult:
+    """Carry the drives' home offsets at measurement time into RESULT.json (home_offset_inc):
+    ogtool offsets write adds the offsets to them, so writing the same result twice is harmless."""
+    if meas.home_offset_inc is not None:
+        result.extra["home_offset_inc"] = list(meas.home_offset_inc)
+    return result
+
+
 def calibrate_measurements(
     meas: Measurements,
     method: str,
@@ -215,7 +223,7 @@ def calibrate_measurements(
             raise CalibrationError(f"method {method} fits the offsets only, not {param_set!r}")
         solve = thesis6 if method == "thesis6" else thesis12
         sol = solve(meas, cfg.leg_length_m, noise_mm)
-        return _check_plausible(_linear_result(method, meas, cfg, noise_mm, sol))
+        return _with_home(_check_plausible(_linear_result(method, meas, cfg, noise_mm, sol)), meas)
     if method != "nonlinear":
         raise CalibrationError(f"unknown method {method!r} (expected {', '.join(METHODS)})")
     try:
@@ -249,7 +257,7 @@ def calibrate_measurements(
         identifiability=report,
         extra={"function_evaluations": fit.iterations},
     )
-    return _check_plausible(result)
+    return _with_home(_check_plausible(result), meas)
 
 
 def calibrate_file(

@@ -56,6 +56,9 @@ class Measurements:
 
     source: str
     readings: tuple[Reading, ...]
+    # The drives' home offsets 0x607C while measuring (columns home_offset_{x,y,z}_inc, written by
+    # ogtool measure), None when the file has no such columns.
+    home_offset_inc: tuple[int, int, int] | None = None
 
     def repeats(self, axis: int, lateral: int) -> list[int]:
         """Sorted repeat numbers of a configuration."""
@@ -114,6 +117,9 @@ def parse_rows(path: str, rows: Iterable[Sequence[str]]) -> Measurements:
     if dup:
         raise _fail(path, head_line, f"duplicate column(s) {', '.join(dup)} in the header")
     col = {c: header.index(c) for c in REQUIRED_COLUMNS}
+    home_cols = [f"home_offset_{a}_inc" for a in AXES]
+    has_home = all(c in header for c in home_cols)
+    home: tuple[int, int, int] | None = None
 
     readings: list[Reading] = []
     seen: dict[tuple[int, int, str, int], int] = {}
@@ -126,6 +132,23 @@ def parse_rows(path: str, rows: Iterable[Sequence[str]]) -> Measurements:
             raise _fail(
                 path, line, f"field lateral: '{row[col['lateral']]}' equals the axis (must differ)"
             )
+        if has_home:
+            cells = [row[header.index(c)].strip() for c in home_cols]
+            try:
+                values = (int(cells[0]), int(cells[1]), int(cells[2]))
+            except ValueError:
+                raise _fail(
+                    path, line, f"fields home_offset_*_inc: {cells} are not whole numbers"
+                ) from None
+            if home is None:
+                home = values
+            elif values != home:
+                raise _fail(
+                    path,
+                    line,
+                    f"fields home_offset_*_inc: {list(values)} differ from the first row's "
+                    f"{list(home)} (the drives' 0x607C changed while measuring)",
+                )
         pose_cell = row[col["pose"]]
         pose = pose_cell.strip().lower()
         if pose not in POSES:
@@ -187,7 +210,7 @@ def parse_rows(path: str, rows: Iterable[Sequence[str]]) -> Measurements:
                         f"missing {pose} reading{zero} of axis={AXES[axis]} "
                         f"lateral={AXES[lateral]} repeat={rep}",
                     )
-    return Measurements(source=path, readings=tuple(readings))
+    return Measurements(source=path, readings=tuple(readings), home_offset_inc=home)
 
 
 def read_measurements(path: Path) -> Measurements:
