@@ -5,7 +5,10 @@
  * folded away. control_step_ns is one servo step: trajectory sample (MGI, J^-1, bias) + computed
  * torque (MGD, J, A, H, PID) for the three axes. sim_realtime_factor is og-sim's: simulated time
  * over wall time of the 12 s thesis run (plant with its default integration, no log), median of
- * SIM_RUNS runs. */
+ * SIM_RUNS runs. motion_step_ns is one period of the motion supervisor on the thesis path (plan
+ * entry walk + quintic sample); mdi_request_us one MDI line interpreted, planned and pre-checked
+ * as a program (a 150 mm rapid from the isotropic pose, the calibration's longest move), median
+ * of MDI_RUNS: og-firmware does it at the end of a cycle, so it delays the next wake-up. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -16,6 +19,8 @@
 #include "firmware/control.h"
 #include "firmware/dynamics.h"
 #include "firmware/kinematics.h"
+#include "firmware/mdi.h"
+#include "firmware/motion.h"
 #include "firmware/trajectory.h"
 #include "hal/linux/og_config.h"
 #include "sim_plant/og_sim_c.h"
@@ -25,6 +30,7 @@
 #define BATCHES 101
 #define SIM_RUNS 5
 #define SIM_DURATION_S 12.0
+#define MDI_RUNS 51
 
 static volatile double sink;
 
@@ -94,6 +100,46 @@ static double run_control_step(struct bench_data *d, int k)
     return (double)out.force_n[0];
 }
 
+static og_mot bench_mot;
+static og_plan bench_plan;
+static og_plan_entry bench_plan_st[2];
+
+static double run_motion_step(struct bench_data *d, int k)
+{
+    (void)k;
+    og_traj_sample s;
+    if (bench_mot.state == OG_MOT_IDLE) {
+        og_traj_sample s0;
+        og_plan_sample_at(&d->cfg->machine, &bench_plan, 0, &s0, NULL);
+        og_mot_init(&bench_mot, &d->cfg->machine, s0.q_m);
+        og_mot_start(&bench_mot, &d->cfg->machine, &bench_plan, (og_real)1e-5);
+    }
+    og_mot_step(&bench_mot, &d->cfg->machine, d->cfg->machine.servo_period_s, &s);
+    return (double)s.q_m[0];
+}
+
+/* Median wall time (us) of one MDI request planned and checked from the isotropic pose. */
+static double mdi_request_us(const og_machine *m)
+{
+    static og_mot mo;
+    static og_mdi md;
+    double us[MDI_RUNS];
+    const og_real p0[3] = {0, 0, 0};
+    og_real q0[3];
+    og_kin_mgi(m, p0, q0);
+    for (int r = 0; r < MDI_RUNS; r++) {
+        char reply[OG_MDI_REPLY_MAX];
+        og_mot_init(&mo, m, q0);
+        og_mdi_init(&md, NULL);
+        double t0 = now_ns();
+        og_mdi_request(&md, &mo, m, 0, "G0 X150", 7, reply, sizeof(reply));
+        us[r] = (now_ns() - t0) * 1e-3;
+        sink = (double)mo.state;
+    }
+    qsort(us, MDI_RUNS, sizeof(us[0]), cmp_double);
+    return us[MDI_RUNS / 2];
+}
+
 static double median_ns(struct bench_data *d, bench_fn fn)
 {
     double per_call[BATCHES];
@@ -151,6 +197,12 @@ int main(int argc, char **argv)
     double mgd = median_ns(&d, run_mgd);
     double dyn = median_ns(&d, run_inverse_dynamics);
     double ctl = median_ns(&d, run_control_step);
+    if (og_mot_plan_single(&cfg.machine, &traj, &bench_plan, bench_plan_st, 2) != OG_OK) {
+        fprintf(stderr, "og-bench: the thesis path cannot be planned\n");
+        return 1;
+    }
+    double mot = median_ns(&d, run_motion_step);
+    double mdi = mdi_request_us(&cfg.machine);
     double period_ns = (double)cfg.machine.servo_period_s * 1e9;
 
     double sim_wall[SIM_RUNS], sim_err = 0;
@@ -170,8 +222,9 @@ int main(int argc, char **argv)
            "\"mgi_ns\": %.1f, \"mgd_ns\": %.1f, \"inverse_dynamics_ns\": %.1f, "
            "\"control_step_ns\": %.1f, \"servo_period_ns\": %.0f, "
            "\"control_step_fraction_of_period\": %.6f, \"sim_realtime_factor\": %.1f, "
-           "\"sim_duration_s\": %.1f, \"sim_max_joint_error_m\": %.3e}\n",
+           "\"sim_duration_s\": %.1f, \"sim_max_joint_error_m\": %.3e, "
+           "\"motion_step_ns\": %.1f, \"mdi_request_us\": %.1f}\n",
            OG_REAL_NAME, BATCHES, CALLS, mgi, mgd, dyn, ctl, period_ns, ctl / period_ns, sim_rt,
-           SIM_DURATION_S, sim_err);
+           SIM_DURATION_S, sim_err, mot, mdi);
     return 0;
 }

@@ -688,20 +688,6 @@ int main(int argc, char **argv)
             supervise(&f, c4out, skipped, t_now);
         }
 
-        /* MDI: requests before the motion step, so a move starts this cycle; replies after. */
-        if (mdi_path != NULL && have_hold) {
-            char status[512];
-            status_json(status, sizeof(status), phase_name[ph], &mo, &f.ss, &d, &cmd, p_meas,
-                        fb.position_inc, fig.cycles);
-            const char *not_ready = NULL;
-            if (f.ss.faulted) {
-                not_ready = "fault latched: the drives are stopping";
-            } else if (ph != PH_PATH) {
-                not_ready = ph == PH_STOP ? "stopping" : "not ready: the machine is enabling";
-            }
-            serve_mdi(&sock, &md, &mo, mach, not_ready, status);
-        }
-
         /* Desired state: the motion supervisor (holding, approach, path, program, MDI); while
          * stopping, where the motion was, at rest (the drives quick-stop anyway). */
         if (ph == PH_STOP) {
@@ -769,6 +755,22 @@ int main(int argc, char **argv)
 
         /* Figures and log. */
         og_kin_mgd(mach, cmd.q_m, p_meas);
+        /* MDI requests, once the cycle's RPDOs are out: planning and pre-checking a line takes
+         * a few 100 us (og-bench mdi_request_us) and must not delay the torque; a move accepted
+         * now starts with the next cycle. */
+        if (mdi_path != NULL && have_hold) {
+            char status[512];
+            status_json(status, sizeof(status), phase_name[ph], &mo, &f.ss, &d, &cmd, p_meas,
+                        fb.position_inc, fig.cycles);
+            const char *not_ready = NULL;
+            if (f.ss.faulted) {
+                not_ready = "fault latched: the drives are stopping";
+            } else if (ph != PH_PATH) {
+                not_ready = ph == PH_STOP ? "stopping" : "not ready: the machine is enabling";
+            }
+            serve_mdi(&sock, &md, &mo, mach, not_ready, status);
+        }
+
         double qdd_meas[3];
         for (int i = 0; i < N_AXES; i++) {
             qdd_meas[i] = ((double)cmd.qd_m_s[i] - qd_prev[i]) / period;
