@@ -50,6 +50,13 @@ static const char *trim(const char *s, size_t len, size_t *out_len)
     return s;
 }
 
+int og_mdi_is_status(const char *line, size_t len)
+{
+    size_t tl;
+    const char *t = line != NULL ? trim(line, len, &tl) : NULL;
+    return t != NULL && tl == 1 && t[0] == '?';
+}
+
 /* A G-code request: interpret, pre-check as a whole program, start. */
 static enum og_mdi_result gcode_request(og_mdi *md, og_mot *mo, const og_machine *m, int client,
                                         const char *line, size_t len, char *reply, size_t n)

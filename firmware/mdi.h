@@ -59,6 +59,10 @@ typedef struct og_mdi {
  * NULL = defaults). */
 void og_mdi_init(og_mdi *md, const og_check_options *opt);
 
+/* 1 when the request line of len bytes is the status request '?' (blanks around it allowed): the
+ * caller answers it. */
+int og_mdi_is_status(const char *line, size_t len);
+
 /* Handle one request line of len bytes from client (an id >= 0) against the supervisor mo of
  * machine m. Writes a reply to reply (n bytes, NUL-terminated, truncated if needed) and returns
  * OG_MDI_REPLIED, or returns OG_MDI_PENDING (reply untouched). Never fails: bad requests get

@@ -3,22 +3,11 @@
 
 #include "kinematics.h"
 
+#include <stdbool.h>
 #include <string.h>
 
 /* Joint speeds below this (m/s) do not bound the stop's deceleration. */
 #define STOP_SPEED_FLOOR_M_S 1e-9
-
-/* At rest at p (m): q from the inverse model, zero rates. */
-static int rest_at(const og_machine *m, const og_real p[3], og_traj_sample *s)
-{
-    const og_real zero[3] = {0, 0, 0};
-    for (int i = 0; i < 3; i++) {
-        s->p_m[i] = p[i];
-        s->pd_m_s[i] = 0;
-        s->pdd_m_s2[i] = 0;
-    }
-    return og_kin_cart_to_joint(m, p, zero, zero, s->q_m, s->qd_m_s, s->qdd_m_s2);
-}
 
 /* The plan's own state (derivatives with respect to program time) at tau_s in entry e. */
 static int sample_entry(const og_machine *m, const og_plan_entry *e, og_real tau_s,
@@ -27,7 +16,7 @@ static int sample_entry(const og_machine *m, const og_plan_entry *e, og_real tau
     if (e->kind == OG_PLAN_MOTION) {
         return og_traj_sample_at(m, &e->traj, tau_s - e->start_s, s);
     }
-    return rest_at(m, e->hold_m, s);
+    return og_plan_rest_sample(m, e->hold_m, s);
 }
 
 /* Go idle holding the pose of s (at rest). */
@@ -135,43 +124,44 @@ int og_mot_resume(og_mot *mo)
     return OG_OK;
 }
 
+/* Go idle at rest where entry e holds (at the last desired pose if that has no joints). */
+static void idle_at_entry(og_mot *mo, const og_machine *m, const og_plan_entry *e,
+                          enum og_mot_end how)
+{
+    og_traj_sample s;
+    if (og_plan_rest_sample(m, e->hold_m, &s) != OG_OK) {
+        s = mo->last;
+    }
+    go_idle(mo, &s, how);
+}
+
 /* Walk past the entries that are over at the current program time: a motion or dwell whose
  * time has passed, a pause left by og_mot_resume; stop at a pause (paused), at the END (idle).
- * Returns 1 when the plan ended here. */
-static int resolve_entries(og_mot *mo, const og_machine *m)
+ * A stop that reaches a pause or a motion's end (at rest) is complete there. */
+static void resolve_entries(og_mot *mo, const og_machine *m)
 {
     for (;;) {
         const og_plan_entry *e = &mo->plan->entries[mo->entry];
-        og_traj_sample s;
+        const bool stopping = mo->state == OG_MOT_STOPPING;
         if (e->kind == OG_PLAN_END || mo->entry + 1 >= mo->plan->count) {
-            if (rest_at(m, e->hold_m, &s) != OG_OK) {
-                s = mo->last;
-            }
-            go_idle(mo, &s, mo->state == OG_MOT_STOPPING ? OG_MOT_END_STOPPED : OG_MOT_END_DONE);
-            return 1;
+            idle_at_entry(mo, m, e, stopping ? OG_MOT_END_STOPPED : OG_MOT_END_DONE);
+            return;
         }
         if (e->kind == OG_PLAN_PAUSE) {
             mo->tau_s = e->start_s;
-            if (mo->state == OG_MOT_STOPPING) {
-                if (rest_at(m, e->hold_m, &s) != OG_OK) {
-                    s = mo->last;
-                }
-                go_idle(mo, &s, OG_MOT_END_STOPPED);
-                return 1;
+            if (stopping) {
+                idle_at_entry(mo, m, e, OG_MOT_END_STOPPED);
+            } else {
+                mo->state = OG_MOT_PAUSED;
             }
-            mo->state = OG_MOT_PAUSED;
-            return 0;
+            return;
         }
         if (mo->tau_s < e->start_s + e->duration_s) {
-            return 0;
+            return;
         }
-        /* A motion ends at rest: a stop that reaches its end is complete there. */
-        if (mo->state == OG_MOT_STOPPING) {
-            if (rest_at(m, e->hold_m, &s) != OG_OK) {
-                s = mo->last;
-            }
-            go_idle(mo, &s, OG_MOT_END_STOPPED);
-            return 1;
+        if (stopping) {
+            idle_at_entry(mo, m, e, OG_MOT_END_STOPPED);
+            return;
         }
         mo->entry++;
     }
@@ -216,7 +206,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
             err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
             go_idle(mo, err == OG_OK ? &s : &mo->last, OG_MOT_END_STOPPED);
         } else {
-            (void)resolve_entries(mo, m);
+            resolve_entries(mo, m);
         }
     }
     if (mo->state == OG_MOT_STOPPING &&
@@ -231,7 +221,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     if (mo->state == OG_MOT_IDLE) {
         hold_sample(mo, d);
     } else if (mo->state == OG_MOT_PAUSED) {
-        err = rest_at(m, mo->plan->entries[mo->entry].hold_m, d);
+        err = og_plan_rest_sample(m, mo->plan->entries[mo->entry].hold_m, d);
     } else {
         err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
         if (err == OG_OK) {

@@ -305,7 +305,7 @@ int og_plan_entry_at(const og_plan *plan, og_real t_s, size_t *index)
 }
 
 /* At rest at p. */
-static int rest_sample(const og_machine *m, const og_real p[3], og_traj_sample *s)
+int og_plan_rest_sample(const og_machine *m, const og_real p[3], og_traj_sample *s)
 {
     const og_real zero[3] = {0, 0, 0};
     for (int i = 0; i < 3; i++) {
@@ -341,7 +341,7 @@ int og_plan_sample_at(const og_machine *m, const og_plan *plan, og_real t_s, og_
     if (e->kind == OG_PLAN_MOTION) {
         return og_traj_sample_at(m, &e->traj, t_s - e->start_s, s);
     }
-    return rest_sample(m, e->hold_m, s);
+    return og_plan_rest_sample(m, e->hold_m, s);
 }
 
 /* ----- pre-check ----- */
@@ -476,7 +476,7 @@ int og_plan_check(const og_machine *m, const og_plan *plan, const og_check_optio
             og_violation v;
             int err = og_kin_check_pose(m, e->hold_m, &v);
             if (err == OG_OK) {
-                err = rest_sample(m, e->hold_m, &s);
+                err = og_plan_rest_sample(m, e->hold_m, &s);
             }
             if (err == OG_OK) {
                 err = check_state(m, &s, e->start_s, e->line, f_lim, rep, &wv, &wa, &wf);

@@ -169,6 +169,10 @@ int og_plan_entry_at(const og_plan *plan, og_real t_s, size_t *index);
 int og_plan_sample_at(const og_machine *m, const og_plan *plan, og_real t_s, og_traj_sample *s,
                       size_t *index);
 
+/* The desired state at rest at p_m (m): q from the inverse model, zero rates. Returns OG_OK or
+ * the og_kin_cart_to_joint code. */
+int og_plan_rest_sample(const og_machine *m, const og_real p_m[3], og_traj_sample *s);
+
 /* Defaults: bus_load 0, the servo period, OG_CHECK_DEFAULT_MAX_SAMPLES. */
 void og_check_options_defaults(og_check_options *o);
 

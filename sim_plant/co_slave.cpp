@@ -36,6 +36,29 @@ og_co_frame co_frame(uint32_t id, uint8_t len, const uint8_t *data)
     return f;
 }
 
+void HeartbeatProducer::tick(uint8_t node, NmtState state, uint64_t period_ms, uint64_t now_us,
+                             TxBuf &out)
+{
+    const uint64_t period_us = period_ms * 1000u;
+    if (period_us == 0 || state == NmtState::initialising || now_us < next_us_) {
+        return;
+    }
+    const uint8_t byte = (uint8_t)state;
+    out.push(co_frame(kCobHeartbeat + node, 1, &byte));
+    next_us_ += period_us;
+    if (next_us_ <= now_us) {
+        next_us_ = now_us + period_us;
+    }
+}
+
+uint64_t HeartbeatProducer::next_us(NmtState state, uint64_t period_ms) const
+{
+    if (period_ms == 0 || state == NmtState::initialising) {
+        return std::numeric_limits<uint64_t>::max();
+    }
+    return next_us_;
+}
+
 uint32_t sdo_check_access(const DriveOd &od, uint16_t index, uint8_t sub, int *slot)
 {
     if (!od.has_index(index)) {

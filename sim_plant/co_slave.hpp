@@ -66,6 +66,26 @@ class SdoObjects
 // The SDO server of one node: one transfer at a time (a new initiate replaces it), a server
 // timeout between segments. Holds no reference: the dictionary and the node are passed to each
 // call, so a node holding one stays copyable.
+// The heartbeat producer of a node (0x1017, ms): one frame each period while the node is not
+// initialising; a tick that comes late sends one frame and restarts the period from then (no
+// burst of catch-up frames).
+class HeartbeatProducer
+{
+  public:
+    // Start a period at now_us (power on, reset, a new 0x1017).
+    void restart(uint64_t now_us, uint64_t period_ms)
+    {
+        next_us_ = now_us + period_ms * 1000u;
+    }
+    // Send node's heartbeat in state when due; period_ms 0 is off.
+    void tick(uint8_t node, NmtState state, uint64_t period_ms, uint64_t now_us, TxBuf &out);
+    // When the next frame is due (UINT64_MAX when off or initialising).
+    uint64_t next_us(NmtState state, uint64_t period_ms) const;
+
+  private:
+    uint64_t next_us_ = 0;
+};
+
 class SdoServer
 {
   public:

@@ -135,7 +135,7 @@ void DriveNode::reset(bool communication, bool application, uint64_t now_us, TxB
         refresh_pdo(i);
     }
     hb_armed_ = hb_lost_ = false;
-    hb_next_us_ = now_us + (uint64_t)od_.get(0x1017, 0) * 1000u;
+    hb_.restart(now_us, (uint64_t)od_.get(0x1017, 0));
     sync_armed_ = sync_lost_ = sync_reported_ = false;
     errors_ = 0;
     plant_error_ = false;
@@ -394,7 +394,7 @@ uint32_t DriveNode::write(int slot, int64_t value, uint64_t now_us, TxBuf &out)
         hb_armed_ = hb_lost_ = false;
         break;
     case 0x1017:
-        hb_next_us_ = now_us + (uint64_t)value * 1000u;
+        hb_.restart(now_us, (uint64_t)value);
         break;
     case 0x6040:
         controlword((uint16_t)value, out);
@@ -598,15 +598,7 @@ void DriveNode::heartbeat_rx(uint8_t node, uint64_t now_us)
 
 void DriveNode::tick(uint64_t now_us, TxBuf &out)
 {
-    const uint64_t hb_us = (uint64_t)od_.get(0x1017, 0) * 1000u;
-    if (hb_us != 0 && nmt_ != NmtState::initialising && now_us >= hb_next_us_) {
-        const uint8_t state = (uint8_t)nmt_;
-        out.push(co_frame(kCobHeartbeat + id_, 1, &state));
-        hb_next_us_ += hb_us;
-        if (hb_next_us_ <= now_us) {
-            hb_next_us_ = now_us + hb_us;
-        }
-    }
+    hb_.tick((uint8_t)id_, nmt_, (uint64_t)od_.get(0x1017, 0), now_us, out);
     const uint32_t entry = (uint32_t)od_.get(0x1016, 1);
     const uint64_t consumer_us = (uint64_t)(entry & 0xFFFFu) * 1000u;
     if (consumer_us != 0 && hb_armed_ && !hb_lost_ &&
@@ -634,9 +626,7 @@ void DriveNode::tick(uint64_t now_us, TxBuf &out)
 uint64_t DriveNode::next_deadline_us() const
 {
     uint64_t t = std::numeric_limits<uint64_t>::max();
-    if (od_.get(0x1017, 0) != 0 && nmt_ != NmtState::initialising) {
-        t = std::min(t, hb_next_us_);
-    }
+    t = std::min(t, hb_.next_us(nmt_, (uint64_t)od_.get(0x1017, 0)));
     const uint32_t entry = (uint32_t)od_.get(0x1016, 1);
     if ((entry & 0xFFFFu) != 0 && hb_armed_ && !hb_lost_) {
         t = std::min(t, hb_last_us_ + (uint64_t)(entry & 0xFFFFu) * 1000u);

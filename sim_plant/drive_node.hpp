@@ -292,7 +292,7 @@ class DriveNode : private SdoObjects
     double q_meas_m_ = 0;
     double qd_meas_m_s_ = 0;
 
-    uint64_t hb_next_us_ = 0;
+    HeartbeatProducer hb_;
     bool hb_armed_ = false;
     bool hb_lost_ = false;
     uint64_t hb_last_us_ = 0;

@@ -210,7 +210,7 @@ void IndicatorNode::reset(bool communication, bool application, uint64_t now_us,
     od_.set(slot_axis_, mounted() ? axis_ : kPlacementNone);
     od_.set(slot_lateral_, mounted() ? lateral_ : kPlacementNone);
     od_.set(slot_offset_, clamp_i32(-zero_m_ * 1e6));
-    hb_next_us_ = now_us + (uint64_t)od_.get(0x1017, 0) * 1000u;
+    hb_.restart(now_us, (uint64_t)od_.get(0x1017, 0));
     update_alarms();
     const uint8_t bootup = 0;
     out.push(co_frame(kCobHeartbeat + id_, 1, &bootup));
@@ -258,24 +258,14 @@ void IndicatorNode::rx(const og_co_frame &f, uint64_t now_us, TxBuf &out)
 
 void IndicatorNode::tick(uint64_t now_us, TxBuf &out)
 {
-    const uint64_t hb_us = (uint64_t)od_.get(0x1017, 0) * 1000u;
-    if (hb_us != 0 && nmt_ != NmtState::initialising && now_us >= hb_next_us_) {
-        const uint8_t state = (uint8_t)nmt_;
-        out.push(co_frame(kCobHeartbeat + id_, 1, &state));
-        hb_next_us_ += hb_us;
-        if (hb_next_us_ <= now_us) {
-            hb_next_us_ = now_us + hb_us;
-        }
-    }
+    hb_.tick((uint8_t)id_, nmt_, (uint64_t)od_.get(0x1017, 0), now_us, out);
     sdo_.tick(now_us, out);
 }
 
 uint64_t IndicatorNode::next_deadline_us() const
 {
     uint64_t t = sdo_.next_deadline_us();
-    if (od_.get(0x1017, 0) != 0 && nmt_ != NmtState::initialising) {
-        t = std::min(t, hb_next_us_);
-    }
+    t = std::min(t, hb_.next_us(nmt_, (uint64_t)od_.get(0x1017, 0)));
     return t;
 }
 
@@ -430,7 +420,7 @@ uint32_t IndicatorNode::sdo_write(int slot, int64_t value, uint64_t now_us, TxBu
     }
     od_.set(slot, value);
     if (od_.info(slot).index == 0x1017) {
-        hb_next_us_ = now_us + (uint64_t)value * 1000u;
+        hb_.restart(now_us, (uint64_t)value);
     }
     return 0;
 }

@@ -166,7 +166,7 @@ class IndicatorNode : private SdoObjects
 
     uint64_t rng_ = 0; // splitmix64 state
     uint64_t readings_ = 0;
-    uint64_t hb_next_us_ = 0;
+    HeartbeatProducer hb_;
 
     int slot_error_register_;
     int slot_placement_;

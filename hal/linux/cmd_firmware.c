@@ -343,16 +343,7 @@ static void serve_mdi(hal_mdi *sock, og_mdi *md, og_mot *mo, const og_machine *m
     hal_mdi_request r;
     char reply[OG_MDI_REPLY_MAX];
     for (int k = 0; k < 8 && hal_mdi_poll(sock, &r) == 1; k++) {
-        size_t tl = r.len;
-        const char *t = r.text;
-        while (tl > 0 && (*t == ' ' || *t == '\t')) {
-            t++;
-            tl--;
-        }
-        while (tl > 0 && (t[tl - 1] == ' ' || t[tl - 1] == '\t' || t[tl - 1] == '\r')) {
-            tl--;
-        }
-        if (tl == 1 && t[0] == '?') {
+        if (og_mdi_is_status(r.text, r.len)) {
             hal_mdi_reply(sock, r.client, status);
         } else if (r.overlong) {
             hal_mdi_reply(sock, r.client, "error: request longer than 255 bytes");

@@ -202,6 +202,10 @@ static void test_ok_waits_until_the_machine_is_in_position(void **st)
 static void test_a_fault_answers_every_waiting_request(void **st)
 {
     (void)st;
+    assert_int_equal(og_mdi_is_status(" ?\r", 3), 1);
+    assert_int_equal(og_mdi_is_status("??", 2), 0);
+    assert_int_equal(og_mdi_is_status("G0", 2), 0);
+    assert_int_equal(og_mdi_is_status("!", 1), 0);
     session *s = new_session();
     assert_int_equal(req(s, 4, "G0 X50"), OG_MDI_PENDING);
     assert_int_equal(req(s, 5, "!"), OG_MDI_PENDING);

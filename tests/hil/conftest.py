@@ -85,30 +85,55 @@ def recorder() -> Iterator[Recorder]:
     r.stop()
 
 
-def _start_plant(tmp_path: Path, sync_loss_periods: int) -> subprocess.Popen[bytes]:
+def plant_ini_with(tmp_path: Path, name: str, values: dict[tuple[str, str], str]) -> Path:
+    """config/plant.ini with the keys values[(section, key)] set, written to tmp_path/name; every
+    key must be in the shipped file."""
+    lines, section, done = [], "", set()
+    for line in (ROOT / "config" / "plant.ini").read_text().splitlines():
+        s = line.strip()
+        if s.startswith("["):
+            section = s.strip("[]")
+        key = s.split("=", 1)[0].strip() if "=" in s and not s.startswith(";") else ""
+        if (section, key) in values:
+            line = f"{key} = {values[(section, key)]}"
+            done.add((section, key))
+        lines.append(line)
+    assert done == set(values), f"not in config/plant.ini: {set(values) - done}"
+    path = tmp_path / name
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def start_plant(
+    tmp_path: Path,
+    sync_loss_periods: int,
+    plant_ini: Path | None = None,
+    store: Path | None = None,
+) -> subprocess.Popen[bytes]:
+    """og-plant on the HIL bus (plant file, default config/plant.ini; optional --store file),
+    real-time priority, its stderr appended to tmp_path/og-plant.err; running when it returns."""
     err = tmp_path / "og-plant.err"
-    p = subprocess.Popen(
-        [
-            str(BIN / "og-plant"),
-            "--can",
-            IFACE,
-            "--plant",
-            str(ROOT / "config" / "plant.ini"),
-            "--rt",
-            "60",
-            "--sync-loss-periods",
-            str(sync_loss_periods),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=err.open("wb"),
-        cwd=ROOT,
-    )
+    cmd = [
+        str(BIN / "og-plant"),
+        "--can",
+        IFACE,
+        "--plant",
+        str(plant_ini or ROOT / "config" / "plant.ini"),
+        "--rt",
+        "60",
+        "--sync-loss-periods",
+        str(sync_loss_periods),
+    ]
+    if store is not None:
+        cmd += ["--store", str(store)]
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err.open("ab"), cwd=ROOT)
     time.sleep(0.3)
     assert p.poll() is None, err.read_text()
     return p
 
 
-def _stop_plant(p: subprocess.Popen[bytes]) -> None:
+def stop_plant(p: subprocess.Popen[bytes]) -> None:
+    """SIGTERM, then SIGKILL after 5 s."""
     p.send_signal(signal.SIGTERM)
     try:
         p.wait(timeout=5)
@@ -123,17 +148,17 @@ def plant(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
     (1 s) here: inside UML the host stalls the whole guest now and then for more than 3 periods
     (seen: > 100 ms, docs/hil.md), which is the host's doing, not a lost controller; the kill
     test uses plant_strict."""
-    p = _start_plant(tmp_path, 250)
+    p = start_plant(tmp_path, 250)
     yield p
-    _stop_plant(p)
+    stop_plant(p)
 
 
 @pytest.fixture
 def plant_strict(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
     """og-plant with the drives' own 3-period SYNC watchdog, as on the machine."""
-    p = _start_plant(tmp_path, 3)
+    p = start_plant(tmp_path, 3)
     yield p
-    _stop_plant(p)
+    stop_plant(p)
 
 
 def firmware_cmd(*args: str) -> list[str]:

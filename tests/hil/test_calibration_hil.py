@@ -15,31 +15,10 @@ import sys
 import time
 from pathlib import Path
 
-from conftest import BIN, IFACE, ROOT, firmware_cmd
+from conftest import IFACE, ROOT, firmware_cmd, plant_ini_with, start_plant, stop_plant
 
 OFFSETS_M = (3.0e-3, -2.0e-3, 2.5e-3)  # the plant's hidden encoder offsets
 NOISE_M = 10e-6  # the indicator's noise (plant [indicator] noise_m), = --noise-mm 0.01
-
-
-def _plant_ini(tmp_path: Path) -> Path:
-    text = (ROOT / "config" / "plant.ini").read_text()
-    for old, new in (
-        ("encoder_offset_m = 0 0 0", "encoder_offset_m = " + " ".join(map(str, OFFSETS_M))),
-    ):
-        assert old in text
-        text = text.replace(old, new)
-    lines = []
-    section = ""
-    for line in text.splitlines():
-        s = line.strip()
-        if s.startswith("["):
-            section = s
-        if section == "[indicator]" and s.startswith("noise_m"):
-            line = f"noise_m = {NOISE_M}"
-        lines.append(line)
-    path = tmp_path / "plant-cal.ini"
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 class Rig:
@@ -47,7 +26,14 @@ class Rig:
 
     def __init__(self, tmp_path: Path) -> None:
         self.tmp = tmp_path
-        self.ini = _plant_ini(tmp_path)
+        self.ini = plant_ini_with(
+            tmp_path,
+            "plant-cal.ini",
+            {
+                ("errors", "encoder_offset_m"): " ".join(map(str, OFFSETS_M)),
+                ("indicator", "noise_m"): str(NOISE_M),
+            },
+        )
         self.store = tmp_path / "drives.store"
         self.sock = tmp_path / "mdi.sock"
         self.plant: subprocess.Popen[bytes] | None = None
@@ -56,27 +42,9 @@ class Rig:
 
     def start(self) -> None:
         self.starts += 1
-        self.plant = subprocess.Popen(
-            [
-                str(BIN / "og-plant"),
-                "--can",
-                IFACE,
-                "--plant",
-                str(self.ini),
-                "--store",
-                str(self.store),
-                "--rt",
-                "60",
-                # 1 s: the ogtool processes starting inside UML stall the guest for 100s of ms.
-                "--sync-loss-periods",
-                "250",
-            ],
-            stdout=subprocess.DEVNULL,
-            stderr=(self.tmp / "og-plant.err").open("ab"),
-            cwd=ROOT,
-        )
-        time.sleep(0.3)
-        assert self.plant.poll() is None, (self.tmp / "og-plant.err").read_text()
+        # SYNC watchdog 1 s: the ogtool processes starting inside UML stall the guest for 100s
+        # of ms.
+        self.plant = start_plant(self.tmp, 250, self.ini, self.store)
         self.fw = subprocess.Popen(
             firmware_cmd("--mdi", str(self.sock), "--log", str(self.tmp / f"fw-{self.starts}.csv")),
             stdout=subprocess.DEVNULL,
@@ -100,12 +68,7 @@ class Rig:
     def stop(self) -> None:
         self.stop_firmware()
         if self.plant is not None:
-            self.plant.send_signal(signal.SIGTERM)
-            try:
-                self.plant.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self.plant.kill()
-                self.plant.wait()
+            stop_plant(self.plant)
             self.plant = None
 
 

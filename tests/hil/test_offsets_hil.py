@@ -12,13 +12,12 @@ import json
 import signal
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import canopen
 import pytest
-from conftest import BIN, IFACE, ROOT
+from conftest import IFACE, ROOT, plant_ini_with, start_plant
 
 DRIVE_EDS = ROOT / "config" / "drive.eds"
 INDICATOR_EDS = ROOT / "config" / "indicator.eds"
@@ -28,41 +27,22 @@ OFFSETS_M = (3.0e-3, -2.0e-3, 1.0e-3)  # the plant's true encoder offsets
 OFFSETS_INC = tuple(round(v * INC_PER_M) for v in OFFSETS_M)
 
 
-def _plant_ini(tmp_path: Path) -> Path:
-    text = (ROOT / "config" / "plant.ini").read_text()
-    line = "encoder_offset_m = 0 0 0"
-    assert line in text
-    path = tmp_path / "plant-offsets.ini"
-    path.write_text(text.replace(line, "encoder_offset_m = " + " ".join(map(str, OFFSETS_M))))
-    return path
-
-
 class Plant:
     """og-plant with a plant file and a store file, restartable."""
 
     def __init__(self, tmp_path: Path) -> None:
-        self.ini = _plant_ini(tmp_path)
+        self.ini = plant_ini_with(
+            tmp_path,
+            "plant-offsets.ini",
+            {("errors", "encoder_offset_m"): " ".join(map(str, OFFSETS_M))},
+        )
         self.store = tmp_path / "drives.store"
         self.err = tmp_path / "og-plant.err"
         self.proc: subprocess.Popen[bytes] | None = None
 
     def start(self) -> None:
-        self.proc = subprocess.Popen(
-            [
-                str(BIN / "og-plant"),
-                "--can",
-                IFACE,
-                "--plant",
-                str(self.ini),
-                "--store",
-                str(self.store),
-            ],
-            stdout=subprocess.DEVNULL,
-            stderr=self.err.open("ab"),
-            cwd=ROOT,
-        )
-        time.sleep(0.3)
-        assert self.proc.poll() is None, self.err.read_text()
+        # No og-firmware here: the SYNC watchdog never arms.
+        self.proc = start_plant(self.err.parent, 250, self.ini, self.store)
 
     def stop(self) -> None:
         if self.proc is None:

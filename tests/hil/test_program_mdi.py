@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import stat
 import subprocess
 import time
 from pathlib import Path
 
 from conftest import BIN, HIL_INI, ROOT, firmware_cmd, run_firmware
+
+from ogtool.mdi import MdiClient
 
 PROGRAM = ROOT / "examples" / "thesis_circle.ngc"
 
@@ -57,40 +58,6 @@ def test_a_refused_program_moves_nothing_and_names_the_line(tmp_path: Path) -> N
     assert "nothing moved" in err
 
 
-class Mdi:
-    """A line client of the MDI socket: one request, its reply (status lines start with '{')."""
-
-    def __init__(self, path: Path) -> None:
-        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-        self.sock.connect(str(path))
-        self.buf = b""
-
-    def _line(self, timeout: float) -> str:
-        self.sock.settimeout(timeout)
-        while b"\n" not in self.buf:
-            chunk = self.sock.recv(4096)
-            assert chunk, "og-firmware closed the MDI socket"
-            self.buf += chunk
-        line, self.buf = self.buf.split(b"\n", 1)
-        return line.decode()
-
-    def send(self, text: str) -> None:
-        self.sock.sendall(text.encode() + b"\n")
-
-    def ask(self, text: str, timeout: float = 30) -> str:
-        self.send(text)
-        return self._line(timeout)
-
-    def reply(self, timeout: float = 30) -> str:
-        return self._line(timeout)
-
-    def status(self) -> dict:
-        return json.loads(self.ask("?"))
-
-    def close(self) -> None:
-        self.sock.close()
-
-
 def _wait_socket(path: Path, proc: subprocess.Popen[bytes], timeout: float = 10) -> None:
     end = time.monotonic() + timeout
     while not path.exists():
@@ -111,23 +78,23 @@ def test_mdi_round_trip_moves_reports_refuses_and_stops(plant: object, tmp_path:
     try:
         _wait_socket(sock_path, fw)
         assert stat.S_IMODE(os.stat(sock_path).st_mode) == 0o660
-        c = Mdi(sock_path)
+        c = MdiClient(sock_path, timeout_s=30)
         # Ready once the drives are enabled and the first hold is over.
         end = time.monotonic() + 10
         while c.status()["phase"] != "run":
             assert time.monotonic() < end, "og-firmware never reached its run phase"
             time.sleep(0.1)
-        assert c.ask("G90 G21") == "ok"
-        assert c.ask("G0 X10 Y-20 Z5") == "ok"
+        assert c.request("G90 G21") == "ok"
+        assert c.request("G0 X10 Y-20 Z5") == "ok"
         st = c.status()
         assert st["state"] == "idle" and st["fault"] == ""
         # The measured pose is where the move was asked to end, within 50 um (HIL at 4 ms).
         for got, want in zip(st["p_m"], (0.010, -0.020, 0.005)):
             assert abs(got - want) < 50e-6, st
         # Refused before anything moves, with the place.
-        err = c.ask("G0 X500")
+        err = c.request("G0 X500")
         assert err.startswith("error: line 3: workspace max, axis x"), err
-        assert c.ask("G5").startswith("error: line 4, column 1: unknown G code")
+        assert c.request("G5").startswith("error: line 4, column 1: unknown G code")
         # A status request while a move runs answers at once; '!' stops it along its path.
         c.send("G1 X-60 F1200")
         time.sleep(0.5)
@@ -141,7 +108,7 @@ def test_mdi_round_trip_moves_reports_refuses_and_stops(plant: object, tmp_path:
         assert st["state"] == "idle"
         assert -0.060 < st["p_m"][0] < 0.010
         # The next request starts from where the machine stopped.
-        assert c.ask("G91 G0 Y1") == "ok"
+        assert c.request("G91 G0 Y1") == "ok"
         st = c.status()
         assert abs(st["p_m"][1] - (-0.019)) < 50e-6, st
         c.close()

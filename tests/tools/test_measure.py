@@ -15,8 +15,9 @@ from ogtool.calib.calibrate import calibrate_file
 from ogtool.calib.config import DEFAULT_LEG_LENGTH_M
 from ogtool.calib.geometry import AXES, CONFIGURATIONS, ErrorParams, predict_readings_mm
 from ogtool.errors import OgToolError
+from ogtool.files import write_text_atomic
 from ogtool.mdi import MdiClient, MdiError
-from ogtool.measure import gcode_for, measurement_csv, run_procedure, write_atomic
+from ogtool.measure import gcode_for, measurement_csv, run_procedure
 
 TRUE_OFFSETS_M = np.array([0.0031, -0.0018, 0.0024])
 
@@ -87,7 +88,7 @@ def test_measure_visits_every_configuration_and_the_calibration_recovers_the_off
     assert {(r.axis, r.lateral) for r in readings} == set(CONFIGURATIONS)
     assert {r.pose for r in readings} == {"iso", "max", "min"}
     meas = tmp_path / "meas.csv"
-    write_atomic(meas, measurement_csv(readings, joints))
+    write_text_atomic(meas, measurement_csv(readings, joints))
     header = meas.read_text().splitlines()[0]
     assert header == (
         "axis,lateral,pose,reading_mm,repeat,q_x_m,q_y_m,q_z_m,q_x_inc,q_y_inc,q_z_inc"
@@ -105,7 +106,7 @@ def test_home_offsets_while_measuring_go_into_the_result(tmp_path: Path) -> None
     gauge = ModelGauge(machine, ErrorParams(encoder_offset_m=TRUE_OFFSETS_M.copy()))
     readings, joints = run_procedure(machine, gauge, 1)  # type: ignore[arg-type]
     meas = tmp_path / "meas.csv"
-    write_atomic(meas, measurement_csv(readings, joints, (120, -7, 0)))
+    write_text_atomic(meas, measurement_csv(readings, joints, (120, -7, 0)))
     assert meas.read_text().splitlines()[0].endswith(
         ",home_offset_x_inc,home_offset_y_inc,home_offset_z_inc"
     )

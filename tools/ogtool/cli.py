@@ -34,6 +34,7 @@ def _parse_gauge(spec: str) -> int | None:
 
 def _cmd_measure(args: argparse.Namespace) -> int:
     from ogtool import measure as me
+    from ogtool.files import write_text_atomic
     from ogtool.mdi import MdiClient
     from ogtool.offsets import open_network
 
@@ -67,12 +68,12 @@ def _cmd_measure(args: argparse.Namespace) -> int:
                 partial = getattr(e, "partial", None)
                 if partial and partial[0]:
                     keep = out.with_name(out.name + ".partial")
-                    me.write_atomic(keep, me.measurement_csv(*partial, home))
+                    write_text_atomic(keep, me.measurement_csv(*partial, home))
                     raise OgToolError(f"{e} ({len(partial[0])} readings kept in {keep})") from e
                 raise
     finally:
         gauge.close()
-    me.write_atomic(out, me.measurement_csv(readings, joints, home))
+    write_text_atomic(out, me.measurement_csv(readings, joints, home))
     print(f"wrote {out}: {len(readings)} readings")
     return 0
 

@@ -57,15 +57,24 @@ class MdiClient:
         line, self._buf = self._buf.split(b"\n", 1)
         return line.decode(errors="replace")
 
-    def request(self, text: str, timeout_s: float | None = None) -> str:
-        """Send one request line and return its reply line."""
+    def send(self, text: str) -> None:
+        """Send one request line without waiting (its reply comes with reply()): a '?' or '!'
+        while a move runs."""
         if "\n" in text:
             raise MdiError(f"an MDI request is one line: {text!r}")
         try:
             self._sock.sendall(text.encode() + b"\n")
         except OSError as e:
             raise MdiError(f"{self.path}: cannot send {text!r}: {e}") from e
+
+    def reply(self, timeout_s: float | None = None) -> str:
+        """The next reply line, in the order og-firmware sent them."""
         return self._line(self.timeout_s if timeout_s is None else timeout_s)
+
+    def request(self, text: str, timeout_s: float | None = None) -> str:
+        """Send one request line and return its reply line."""
+        self.send(text)
+        return self.reply(timeout_s)
 
     def move(self, gcode: str) -> None:
         """Run one G-code line; returns once og-firmware answered "ok", else raises MdiError."""

@@ -14,9 +14,7 @@ or a real CiA 406-style one: ``--gauge canopen:NODE``) or typed in by the operat
 from __future__ import annotations
 
 import math
-import os
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Protocol, TextIO
@@ -225,19 +223,6 @@ def measurement_csv(
         for k, a in enumerate(AXES):
             extra[f"home_offset_{a}_inc"] = [str(home_offset_inc[k])] * len(readings)
     return format_csv(readings, extra)
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write text to path through a temporary file and a rename."""
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", dir=str(path.parent or Path(".")))
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except OSError:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def progress_bar(done: int, total: int, text: str) -> None:

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,6 +14,7 @@ from ogtool.calib.measurements import Measurements, read_measurements
 from ogtool.calib.nonlinear import PARAM_SETS, Combination, fit_nonlinear
 from ogtool.calib.thesis import ANNEX_V_ROWS12, LinearSolution, thesis6, thesis12
 from ogtool.errors import CalibrationError
+from ogtool.files import write_text_atomic
 
 METHODS = ("thesis6", "thesis12", "nonlinear")
 DEFAULT_NOISE_MM = 0.01
@@ -281,19 +280,9 @@ def calibrate_file(
 def write_result(path: Path, result: CalibrationResult) -> None:
     """Write RESULT.json atomically: a temporary file in the same folder, then rename."""
     text = json.dumps(result.to_json(), indent=2, allow_nan=False) + "\n"
-    folder = path.resolve().parent
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        write_text_atomic(path, text)
     except OSError as e:
-        raise CalibrationError(f"{path}: cannot write: {e.strerror}") from e
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as e:
-        Path(tmp).unlink(missing_ok=True)
         raise CalibrationError(f"{path}: cannot write: {e.strerror}") from e
 
 
