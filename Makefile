@@ -68,7 +68,7 @@ LIBCORE := $(B)/libogcore.a
 LIBHAL := $(B)/libog_linux.a
 LIBPLANT := $(B)/libogplant.a
 
-.PHONY: all setup test check hil hil-system demo bench clean format
+.PHONY: all setup test check hil hil-system demo bench clean format fresh-check
 .SECONDARY:
 
 all: $(PROGRAMS:%=$(BIN)/%)
@@ -196,6 +196,12 @@ demo: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
 		"bus log $(OUT)/demo/hil-bus.log (candump -L; canplayer, python -m can.player);" \
 		"og-sim: $(OUT)/demo/sim.json; plots: $(OUT)/demo/plots/*.png"
 
+# The newcomer's test: make demo and make test on a minimal Debian root made now (debootstrap),
+# with nothing of this machine's but its package sources (tools/fresh-check, docs/fresh-machine.md).
+# Root only; FRESH_KEEP=1 reuses the root between runs.
+fresh-check:
+	$(Q)tools/fresh-check $(OUT)
+
 bench: $(BIN)/og-bench
 	$(Q)$(BIN)/og-bench --config config/orthoglide.ini | tee $(OUT)/bench.json
 
@@ -233,4 +239,4 @@ format:
 clean:
 	rm -rf $(OUT)
 
--include $(shell find $(OUT) -name '*.d' 2>/dev/null)
+-include $(shell find $(OUT) -path $(OUT)/fresh -prune -o -name '*.d' -print 2>/dev/null)
