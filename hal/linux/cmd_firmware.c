@@ -25,6 +25,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "firmware/app.h"
 #include "firmware/canopen.h"
 #include "firmware/cia402.h"
 #include "firmware/drive.h"
@@ -42,16 +43,8 @@
 #include "hal/linux/periodic.h"
 
 #define N_AXES 3
-#define HOLD_S 0.5         /* hold before and after the approach move */
-#define SETTLE_S 0.05      /* error figures skip the first 50 ms of the path, as og-sim */
-#define STOP_S 0.3         /* quick stop, then disable */
+#define SETTLE_S 0.05       /* error figures skip the first 50 ms of the path, as og-sim */
 #define TPDO_WAIT_FRAC 0.85 /* wait for the TPDOs at most this fraction of a period */
-#define APPROACH_SLOWDOWN 2.0 /* the approach takes this many times its minimum time */
-
-#define START_TOL_M 1e-5 /* the approach ends where the path or program starts (float: MGD(MGI) 4e-6) */
-#define IN_POSITION_M 10e-6      /* an MDI move answers "ok" once every joint is this close, */
-#define IN_POSITION_M_S 1e-3     /* ... and slower than this, */
-#define IN_POSITION_TIMEOUT_S 2.0 /* ... or "error: not in position" after this long */
 
 static const char usage[] =
     "usage: og-firmware --can IFACE [--config F] [--path thesis-circle | --program PROG.ngc]\n"
@@ -59,35 +52,22 @@ static const char usage[] =
     "                   [--boot-timeout S] [--rt PRIO]\n"
     "       og-firmware --check PROG.ngc [--config F]\n";
 
-/* PH_PATH runs the path, the program or the MDI session. */
-enum phase { PH_HOLD0, PH_APPROACH, PH_HOLD1, PH_PATH, PH_STOP, PH_DONE };
-
-static const char *const phase_name[] = {"enabling", "approach", "hold", "run", "stopping",
-                                         "done"};
-
+/* The port: the controller (firmware/app.h) and what it runs on. */
 struct fw {
     og_config cfg;
     og_co_cfg co;
-    og_co_master m;
+    og_app_params p;
+    og_app app;
     og_co_tx tx;
-    og_cia402_cfg c4cfg;
-    og_cia402 c4[N_AXES];
-    uint16_t controlword[N_AXES];
-    og_servo_config scfg;
-    og_servo_state ss;
     hal_can can;
     hal_periodic clk;
-    int tpdo1_slot;
     int tx_errors;
     const char *ifname;
 };
 
 /* Figures of the run (the og-sim summary keys plus the bus and timing ones). */
 struct figures {
-    long cycles;
     long late_cycles;
-    long skipped_syncs;
-    long path_cycles;
     og_track track;
     double peak_force;
     double compute_max_us, compute_sum_us;
@@ -108,7 +88,7 @@ static int die(const char *fmt, const char *a)
     return 1;
 }
 
-/* Send every frame the master queued. */
+/* Send every frame the controller queued. */
 static void flush_tx(struct fw *f)
 {
     for (int i = 0; i < f->tx.n; i++) {
@@ -119,13 +99,13 @@ static void flush_tx(struct fw *f)
     og_co_tx_clear(&f->tx);
 }
 
-/* Receive and dispatch frames for up to timeout_us (0: only what is queued). Returns once
- * done() is true (when given) or the time is up. */
-static void pump(struct fw *f, int timeout_us, bool (*done)(const struct fw *))
+/* Receive and hand frames to the controller for up to timeout_us (0: only what is queued);
+ * returns early once every TPDO1 of the cycle is in when feedback is true. */
+static void take_frames(struct fw *f, int timeout_us, bool feedback)
 {
     const int64_t end_ns = hal_periodic_now_ns() + (int64_t)timeout_us * 1000;
     for (;;) {
-        if (done != NULL && done(f)) {
+        if (feedback && og_app_feedback_complete(&f->p, &f->app)) {
             return;
         }
         int64_t left_ns = end_ns - hal_periodic_now_ns();
@@ -134,125 +114,8 @@ static void pump(struct fw *f, int timeout_us, bool (*done)(const struct fw *))
         if (r <= 0) {
             return;
         }
-        if (fr.flags & OG_CO_FLAG_ERR) {
-            continue; /* decoded into f->can.status by the HAL */
-        }
-        og_co_rx(&f->co, &f->m, &fr, now_us(), &f->tx);
+        og_app_rx(&f->p, &f->app, &fr, now_us(), &f->tx);
         flush_tx(f);
-    }
-}
-
-static bool all_tpdo1(const struct fw *f)
-{
-    for (int i = 0; i < N_AXES; i++) {
-        if (!(f->m.node[i].sync_rx_mask & (1u << f->tpdo1_slot))) {
-            return false;
-        }
-    }
-    return true;
-}
-
-static bool all_booted(const struct fw *f)
-{
-    for (int i = 0; i < N_AXES; i++) {
-        if (!f->m.node[i].hb.bootup_seen) {
-            return false;
-        }
-    }
-    return true;
-}
-
-static bool all_configured(const struct fw *f)
-{
-    for (int i = 0; i < N_AXES; i++) {
-        if (f->m.node[i].script.status == OG_CO_SCRIPT_RUNNING) {
-            return false;
-        }
-    }
-    return true;
-}
-
-/* Names of the nodes for which pred is false, "1, 3". */
-static const char *missing_nodes(const struct fw *f, bool (*ok)(const struct fw *, int), char *buf,
-                                 size_t n)
-{
-    buf[0] = '\0';
-    for (int i = 0; i < N_AXES; i++) {
-        if (!ok(f, i)) {
-            size_t len = strlen(buf);
-            snprintf(buf + len, n - len, "%s%d (%c)", len ? ", " : "", f->co.node_id[i],
-                     og_report_axis(i));
-        }
-    }
-    return buf;
-}
-
-static bool booted(const struct fw *f, int i)
-{
-    return f->m.node[i].hb.bootup_seen;
-}
-
-/* Boot: NMT reset communication to all, boot-ups awaited; then every drive configured by SDO. */
-static int boot_and_configure(struct fw *f, double boot_timeout_s)
-{
-    og_co_master_init(&f->co, &f->m, now_us());
-    og_co_nmt(&f->co, &f->m, OG_CO_NMT_RESET_COMM, 0, &f->tx);
-    flush_tx(f);
-    pump(f, (int)(boot_timeout_s * 1e6), all_booted);
-    if (!all_booted(f)) {
-        char buf[64];
-        return die("no boot-up from drive node %s: check the bus and the drive's power",
-                   missing_nodes(f, booted, buf, sizeof(buf)));
-    }
-    for (int i = 0; i < N_AXES; i++) {
-        if (og_co_configure(&f->co, &f->m, i, now_us(), &f->tx) != OG_OK) {
-            return die("cannot start the configuration of drive %s", "");
-        }
-    }
-    flush_tx(f);
-    const int64_t end_ns = hal_periodic_now_ns() + 5000000000LL;
-    while (!all_configured(f) && hal_periodic_now_ns() < end_ns && !hal_periodic_stop_requested()) {
-        pump(f, 2000, all_configured);
-        og_co_tick(&f->co, &f->m, now_us(), &f->tx);
-        flush_tx(f);
-    }
-    for (int i = 0; i < N_AXES; i++) {
-        if (f->m.node[i].script.status != OG_CO_SCRIPT_DONE) {
-            char rep[160], msg[200];
-            og_co_script_report(&f->m.node[i].script, rep, sizeof(rep));
-            snprintf(msg, sizeof(msg), "drive node %d (%c): configuration %s", f->co.node_id[i],
-                     og_report_axis(i), rep);
-            return die("%s", msg);
-        }
-    }
-    og_co_nmt(&f->co, &f->m, OG_CO_NMT_START, 0, &f->tx);
-    flush_tx(f);
-    return 0;
-}
-
-/* Faults the master and the drive state machines found, raised into the servo. */
-static void supervise(struct fw *f, const og_cia402_out out[N_AXES], int skipped, og_real t)
-{
-    for (int i = 0; i < N_AXES; i++) {
-        const og_co_node *n = &f->m.node[i];
-        if (n->hb.lost || n->rebooted) {
-            og_servo_raise(&f->ss, OG_SERVO_HEARTBEAT_LOST, i, 0, t);
-        } else if (n->emcy.fault) {
-            og_servo_raise(&f->ss, OG_SERVO_EMCY, i, (og_real)n->emcy.fault_emcy.code, t);
-        } else if (n->tpdo_missing) {
-            og_servo_raise(&f->ss, OG_SERVO_TPDO_MISSING, i, (og_real)n->tpdo_missed, t);
-        } else if (out[i].events & (OG_CIA402_EV_LEFT_OE | OG_CIA402_EV_FAULT | OG_CIA402_EV_MODE)) {
-            og_servo_raise(&f->ss, OG_SERVO_STATUSWORD, i, (og_real)n->statusword, t);
-        }
-    }
-    if (skipped >= f->cfg.overrun_fault_periods) {
-        og_servo_raise(&f->ss, OG_SERVO_OVERRUN, -1, (og_real)skipped, t);
-    }
-    if (f->can.status.state == HAL_CAN_BUS_OFF || f->can.status.state == HAL_CAN_ERROR_PASSIVE) {
-        og_servo_raise(&f->ss, OG_SERVO_BUS, -1, (og_real)f->can.status.state, t);
-    }
-    if (hal_periodic_stop_requested()) {
-        og_servo_raise(&f->ss, OG_SERVO_STOP_REQUEST, -1, (og_real)hal_periodic_stop_signal(), t);
     }
 }
 
@@ -282,22 +145,20 @@ static void log_row(FILE *log, double t, int phase, const og_traj_sample *d, con
 }
 
 /* One JSON line of status for the MDI '?' request. */
-static void status_json(char *buf, size_t n, const char *phase, const og_mot *mo,
-                        const og_servo_state *ss, const og_traj_sample *d,
-                        const og_servo_command *c, const og_real p_meas[3],
-                        const int32_t position_inc[3], long cycles)
+static void status_json(char *buf, size_t n, const og_app *app)
 {
+    og_app_status st;
+    og_app_status_get(app, &st);
     snprintf(buf, n,
              "{\"state\": \"%s\", \"phase\": \"%s\", \"line\": %d, "
              "\"p_m\": [%.9g, %.9g, %.9g], \"q_m\": [%.9g, %.9g, %.9g], "
              "\"position_inc\": [%ld, %ld, %ld], "
-             "\"following_error_m\": [%.4e, %.4e, %.4e], \"fault\": \"%s\", \"cycles\": %ld}",
-             og_mot_state_name(mo->state), phase, og_mot_line(mo), (double)p_meas[0],
-             (double)p_meas[1], (double)p_meas[2], (double)c->q_m[0], (double)c->q_m[1],
-             (double)c->q_m[2], (long)position_inc[0], (long)position_inc[1],
-             (long)position_inc[2], (double)(d->q_m[0] - c->q_m[0]), (double)(d->q_m[1] - c->q_m[1]),
-             (double)(d->q_m[2] - c->q_m[2]), ss->faulted ? og_servo_fault_name(ss->fault) : "",
-             cycles);
+             "\"following_error_m\": [%.4e, %.4e, %.4e], \"fault\": \"%s\", \"cycles\": %lu}",
+             st.state, st.phase, st.line, (double)st.p_m[0], (double)st.p_m[1], (double)st.p_m[2],
+             (double)st.q_m[0], (double)st.q_m[1], (double)st.q_m[2], (long)st.position_inc[0],
+             (long)st.position_inc[1], (long)st.position_inc[2], (double)st.following_error_m[0],
+             (double)st.following_error_m[1], (double)st.following_error_m[2], st.fault,
+             (unsigned long)st.cycles);
 }
 
 /* The configuration and the bus budget: everything checked before anything is sent. */
@@ -336,23 +197,28 @@ static int load_config(struct fw *f, const char *config_path, struct figures *fi
     return 0;
 }
 
-/* Serve the MDI requests waiting on the socket (one cycle's worth). */
-static void serve_mdi(hal_mdi *sock, og_mdi *md, og_mot *mo, const og_machine *m,
-                      const char *not_ready, const char *status)
+/* The MDI socket: requests waiting (one cycle's worth) to the controller, '?' answered here;
+ * the controller's replies back to their clients. */
+static void serve_mdi(hal_mdi *sock, struct fw *f)
 {
     hal_mdi_request r;
-    char reply[OG_MDI_REPLY_MAX];
+    char text[OG_MDI_REPLY_MAX];
+    int who;
+    while (og_app_mdi_reply(&f->app, &who, text, sizeof(text))) {
+        hal_mdi_reply(sock, who, text);
+    }
     for (int k = 0; k < 8 && hal_mdi_poll(sock, &r) == 1; k++) {
         if (og_mdi_is_status(r.text, r.len)) {
+            char status[512];
+            status_json(status, sizeof(status), &f->app);
             hal_mdi_reply(sock, r.client, status);
         } else if (r.overlong) {
             hal_mdi_reply(sock, r.client, "error: request longer than 255 bytes");
-        } else if (not_ready != NULL) {
-            snprintf(reply, sizeof(reply), "error: %s", not_ready);
-            hal_mdi_reply(sock, r.client, reply);
-        } else if (og_mdi_request(md, mo, m, r.client, r.text, r.len, reply, sizeof(reply)) ==
-                   OG_MDI_REPLIED) {
-            hal_mdi_reply(sock, r.client, reply);
+        } else {
+            og_app_mdi(&f->cfg.machine, &f->p, &f->app, r.client, r.text, r.len);
+        }
+        while (og_app_mdi_reply(&f->app, &who, text, sizeof(text))) {
+            hal_mdi_reply(sock, who, text);
         }
     }
 }
@@ -360,12 +226,10 @@ static void serve_mdi(hal_mdi *sock, og_mdi *md, og_mot *mo, const og_machine *m
 int main(int argc, char **argv)
 {
     static struct fw f;
-    static og_mot mo;
-    static og_mdi md;
     static hal_mdi sock;
     static og_program prog;
-    static og_plan_entry approach_st[2], path_st[2];
-    static og_plan approach_plan, path_plan;
+    static og_plan_entry path_st[2];
+    static og_plan path_plan;
     struct figures fig;
     const char *config_path = NULL, *log_path = NULL, *summary_path = NULL;
     const char *path_name = NULL, *program_path = NULL, *check_path = NULL, *mdi_path = NULL;
@@ -460,12 +324,6 @@ int main(int argc, char **argv)
     }
     const og_machine *mach = &f.cfg.machine;
     const double period = (double)mach->servo_period_s;
-    f.tpdo1_slot = -1;
-    for (int k = 0; k < f.co.n_pdos; k++) {
-        if (f.co.pdo[k] == &og_co_tpdo1_pos_vel) {
-            f.tpdo1_slot = k;
-        }
-    }
     og_violation viol;
     const og_plan *run_plan = NULL;
     if (thesis) {
@@ -504,10 +362,20 @@ int main(int argc, char **argv)
         }
         run_plan = &prog.plan;
     }
-    og_check_options mdi_opt;
-    og_check_options_defaults(&mdi_opt);
-    mdi_opt.bus_load = (og_real)fig.bus_load;
-    og_mdi_init(&md, &mdi_opt);
+    /* The controller's parameters: the configuration, the run asked for. */
+    og_app_params *P = &f.p;
+    og_app_params_defaults(mach, f.cfg.omega_rad_s, f.cfg.sat_budget_s, P);
+    P->co = f.co;
+    P->servo.following_error_max_m = f.cfg.following_error_max_m;
+    P->servo.tpdo_missing_max = (unsigned)f.cfg.tpdo_missing_max;
+    P->overrun_fault_periods = (uint16_t)f.cfg.overrun_fault_periods;
+    P->plan = run_plan;
+    P->path_mode = thesis;
+    P->mdi = mdi_path != NULL;
+    P->duration_cycles = duration_s > 0 ? (uint32_t)llround(duration_s / period) : 0;
+    P->boot_timeout_us = (uint32_t)llround(boot_timeout_s * 1e6);
+    P->enable_timeout_cycles = (uint32_t)llround(boot_timeout_s / period);
+    P->mdi_check.bus_load = (og_real)fig.bus_load;
 
     FILE *log = NULL, *sj = NULL;
     if (log_path != NULL && (log = fopen(log_path, "w")) == NULL) {
@@ -558,331 +426,125 @@ int main(int argc, char **argv)
     hal_periodic_rt_info rt;
     hal_periodic_rt(rt_prio, rt_prio > 0, &rt);
 
-    int exit_code = 0;
     const int64_t t_boot0 = hal_periodic_now_ns();
-    if (boot_and_configure(&f, boot_timeout_s) != 0) {
+    og_app *app = &f.app;
+    int exit_code = 0;
+    if (og_app_start(mach, P, app, now_us(), &f.tx) != OG_OK) {
+        die("%s", "the controller refused its parameters");
         exit_code = 1;
         goto out;
     }
-
-    /* The servo loop, from enable to the end of the stop. */
-    og_servo_config_defaults(mach, f.cfg.omega_rad_s, f.cfg.sat_budget_s, &f.scfg);
-    f.scfg.following_error_max_m = f.cfg.following_error_max_m;
-    f.scfg.tpdo_missing_max = (unsigned)f.cfg.tpdo_missing_max;
-    og_servo_init(&f.ss);
-    og_cia402_cfg_defaults(&f.c4cfg);
-    for (int i = 0; i < N_AXES; i++) {
-        og_cia402_init(&f.c4[i], now_us());
-    }
+    flush_tx(&f);
     hal_periodic_init(&f.clk, (int64_t)llround(period * 1e9));
-    enum phase ph = PH_HOLD0;
-    double t_phase = 0, t_enabled = -1, t_run_end = -1, settle_s = 0;
-    bool have_hold = false, stop_asked = false, mdi_faulted = false;
     double qd_prev[3] = {0, 0, 0};
-    og_servo_command cmd;
-    memset(&cmd, 0, sizeof(cmd));
-    og_real p_meas[3] = {0, 0, 0};
-    og_traj_sample d;
-    memset(&d, 0, sizeof(d));
 
-    while (ph != PH_DONE) {
-        /* Sleep to the master's next SYNC deadline. A late wake-up (host stall, overrun) sends
-         * one SYNC and drops the periods that passed (og_co_tick): they are counted (overruns,
-         * late_cycles) and a lag of overrun_fault_periods is a servo fault. */
-        const uint32_t due_us = f.m.t_sync_us;
+    while (!og_app_done(app)) {
+        if (hal_periodic_stop_requested()) {
+            og_app_request_stop(app, hal_periodic_stop_signal());
+        }
+        const uint32_t wake_us = og_app_next_wake_us(P, app, now_us());
+        if (!og_app_cyclic(app)) {
+            /* Boot and configuration: frames handled as they come, up to the next wake-up. */
+            const int32_t left_us = (int32_t)(wake_us - now_us());
+            take_frames(&f, left_us > 0 ? left_us : 0, false);
+            og_app_tick(mach, P, app, now_us(), &f.tx);
+            flush_tx(&f);
+            continue;
+        }
+        /* Sleep to the next SYNC deadline. A late wake-up (host stall, overrun) sends one SYNC
+         * and drops the periods that passed: they are counted (late_cycles, skipped_syncs) and a
+         * lag of overrun_fault_periods is a servo fault (the controller's). */
         const int64_t t_ns = hal_periodic_now_ns();
-        f.clk.next_ns = t_ns + (int64_t)(int32_t)(due_us - (uint32_t)(t_ns / 1000)) * 1000 + 1000;
+        f.clk.next_ns = t_ns + (int64_t)(int32_t)(wake_us - (uint32_t)(t_ns / 1000)) * 1000 + 1000;
         if (hal_periodic_wait(&f.clk) == -EINTR) {
             continue;
         }
-        const int32_t lag_us = (int32_t)(now_us() - due_us);
-        const int skipped = lag_us > 0 ? (int)(lag_us / (int32_t)f.co.sync_period_us) : 0;
+        const int32_t lag_us = (int32_t)(now_us() - wake_us);
         const double late_us = lag_us > 0 ? (double)lag_us : 0.0;
         if (2 * (double)lag_us > period * 1e6) {
             fig.late_cycles++;
         }
-        fig.skipped_syncs += skipped;
-        /* SYNC, then the drives' TPDO1 (and whatever else arrives). One cycle per SYNC sent:
-         * the lockstep drives advance one period per SYNC, so the motion's time must too (a
-         * wake-up before the deadline sends none: sleep again). */
         /* Frames that came in since the last cycle (a TPDO later than the wait, after a host
          * stall) are taken now, before the SYNC: else the next cycle would take the previous
          * SYNC's TPDO as its own and run one period behind from then on. */
-        pump(&f, 0, NULL);
-        const uint32_t syncs = f.m.sync_count;
-        og_co_tick(&f.co, &f.m, now_us(), &f.tx);
+        take_frames(&f, 0, false);
+        og_app_set_bus_fault(app,
+                             f.can.status.state == HAL_CAN_BUS_OFF ||
+                                 f.can.status.state == HAL_CAN_ERROR_PASSIVE,
+                             (int)f.can.status.state);
+        const unsigned ticked = og_app_tick(mach, P, app, now_us(), &f.tx);
         flush_tx(&f);
-        if (f.m.sync_count == syncs) {
-            continue;
+        if (!(ticked & OG_APP_SYNC_SENT)) {
+            continue; /* one cycle per SYNC sent: the lockstep drives advance one per SYNC */
         }
-        pump(&f, (int)(period * 1e6 * TPDO_WAIT_FRAC), all_tpdo1);
+        take_frames(&f, (int)(period * 1e6 * TPDO_WAIT_FRAC), true);
         const int64_t t_c1 = hal_periodic_now_ns();
-
-        og_servo_feedback fb;
-        bool all_ready = true;
-        og_cia402_out c4out[N_AXES];
-        for (int i = 0; i < N_AXES; i++) {
-            const og_co_node *n = &f.m.node[i];
-            fb.position_inc[i] = n->position_inc;
-            fb.velocity_inc_s[i] = n->velocity_inc_s;
-            fb.fresh[i] = (n->sync_rx_mask & (1u << f.tpdo1_slot)) != 0;
-        }
-        /* Where the machine is: the first feedback is the pose held, and the approach goes from
-         * there to the start of the path or program. */
-        if (!have_hold && fb.fresh[0] && fb.fresh[1] && fb.fresh[2]) {
-            og_real hold_q[3];
-            for (int i = 0; i < N_AXES; i++) {
-                hold_q[i] = og_drive_inc_to_m(mach, fb.position_inc[i]);
-            }
-            have_hold = true;
-            int aerr = og_mot_init(&mo, mach, hold_q);
-            if (aerr == OG_OK && run_plan != NULL) {
-                og_traj_sample s0;
-                aerr = og_plan_sample_at(mach, run_plan, 0, &s0, NULL);
-                if (aerr == OG_OK) {
-                    aerr = og_mot_plan_joint_move(mach, hold_q, s0.q_m, APPROACH_SLOWDOWN,
-                                                  &approach_plan, approach_st, 2, &viol);
-                }
-            }
-            if (aerr != OG_OK) {
-                char msg[256];
-                die("the approach to the start is not legal: %s",
-                    og_report_violation(msg, sizeof(msg), aerr, &viol));
-                og_servo_raise(&f.ss, OG_SERVO_CONTROL, -1, (og_real)aerr, 0);
-            }
-        }
-
-        /* Drive state machines: enable, or quick stop / disable once stopping. */
-        enum og_cia402_request req = OG_CIA402_REQ_ENABLE;
-        if (ph == PH_STOP) {
-            req = t_phase < STOP_S ? OG_CIA402_REQ_QUICK_STOP : OG_CIA402_REQ_DISABLE;
-        } else if (f.ss.faulted) {
-            req = OG_CIA402_REQ_QUICK_STOP;
-        }
-        for (int i = 0; i < N_AXES; i++) {
-            const og_co_node *n = &f.m.node[i];
-            /* Before the first enable, a drive left in Fault or Quick stop active by an earlier
-             * session is reset first (a rising edge of bit 7), then enabled. */
-            enum og_cia402_request r = req;
-            const enum og_cia402_state st4 = og_cia402_decode(n->statusword);
-            if (req == OG_CIA402_REQ_ENABLE && t_enabled < 0 && n->status_seen &&
-                (st4 == OG_CIA402_FAULT || st4 == OG_CIA402_FAULT_REACTION_ACTIVE ||
-                 st4 == OG_CIA402_QUICK_STOP_ACTIVE || f.c4[i].latched)) {
-                r = OG_CIA402_REQ_FAULT_RESET;
-            }
-            f.controlword[i] = og_cia402_step(&f.c4cfg, &f.c4[i], n->statusword,
-                                              n->mode_display, r, now_us(), &c4out[i]);
-            all_ready = all_ready && c4out[i].ready;
-        }
-        const og_real t_now = (og_real)((double)fig.cycles * period);
-        if (ph != PH_STOP && t_enabled >= 0) {
-            supervise(&f, c4out, skipped, t_now);
-        }
-
-        /* Desired state: the motion supervisor (holding, approach, path, program, MDI); while
-         * stopping, where the motion was, at rest (the drives quick-stop anyway). */
-        if (ph == PH_STOP) {
-            for (int i = 0; i < N_AXES; i++) {
-                d.qd_m_s[i] = d.qdd_m_s2[i] = 0;
-                d.pd_m_s[i] = d.pdd_m_s2[i] = 0;
-            }
-        } else if (have_hold) {
-            og_mot_step(&mo, mach, (og_real)period, &d);
-        }
-
-        /* The servo cycle. Its torque goes out from the start: a drive applies it only in
-         * Operation enabled, so the z axis is held from the moment its brake opens. */
-        if (have_hold) {
-            og_servo_cycle(mach, &f.scfg, &f.ss, &d, &fb, t_now, (og_real)period, &cmd);
-        }
-        const int16_t *torque = cmd.torque_permille;
-        if (!all_ready && ph != PH_STOP && !f.ss.faulted) {
-            og_ctl_init(&f.ss.ctl); /* no integral wind-up while enabling */
-        } else if (t_enabled < 0) {
-            t_enabled = (double)(hal_periodic_now_ns() - t_boot0) * 1e-9;
-            fig.boot_s = t_enabled;
-        }
-        og_co_send_rpdos(&f.co, &f.m, now_us(), torque, f.controlword, &f.tx);
+        const bool was_enabled = app->enabled;
+        og_app_cycle(mach, P, app, now_us(), &f.tx);
         flush_tx(&f);
         const int64_t t_c2 = hal_periodic_now_ns();
         const double compute_us = (double)(t_c2 - t_c1) / 1e3;
         fig.compute_max_us = fmax(fig.compute_max_us, compute_us);
         fig.compute_sum_us += compute_us;
-
-        /* MDI replies: moves that ended, or every waiting request once faulted. */
-        if (mdi_path != NULL) {
-            char reply[OG_MDI_REPLY_MAX];
-            int who;
-            if (f.ss.faulted && !mdi_faulted) {
-                mdi_faulted = true;
-                char why[96];
-                snprintf(why, sizeof(why), "fault: %s", og_servo_fault_name(f.ss.fault));
-                while (og_mdi_abort(&md, why, &who, reply, sizeof(reply))) {
-                    hal_mdi_reply(&sock, who, reply);
-                }
-            }
-            bool in_pos = true;
-            double fe_max = 0;
-            for (int i = 0; i < N_AXES; i++) {
-                const double fe = fabs((double)(d.q_m[i] - cmd.q_m[i]));
-                fe_max = fmax(fe_max, fe);
-                in_pos = in_pos && fe <= IN_POSITION_M &&
-                         fabs((double)cmd.qd_m_s[i]) <= IN_POSITION_M_S;
-            }
-            settle_s = og_mdi_settling(&md, &mo) ? settle_s + period : 0;
-            if (settle_s > IN_POSITION_TIMEOUT_S) {
-                char why[128];
-                snprintf(why, sizeof(why), "not in position %.1f s after the move: following "
-                         "error %.1f um", IN_POSITION_TIMEOUT_S, fe_max * 1e6);
-                if (og_mdi_abort(&md, why, &who, reply, sizeof(reply))) {
-                    hal_mdi_reply(&sock, who, reply);
-                }
-                settle_s = 0;
-            }
-            while (!f.ss.faulted && og_mdi_poll(&md, &mo, in_pos, &who, reply, sizeof(reply))) {
-                hal_mdi_reply(&sock, who, reply);
-            }
+        if (!was_enabled && app->enabled) {
+            fig.boot_s = (double)(t_c2 - t_boot0) * 1e-9;
         }
-
-        /* Figures and log. */
-        og_kin_mgd(mach, cmd.q_m, p_meas);
         /* MDI requests, once the cycle's RPDOs are out: planning and pre-checking a line takes
          * a few 100 us (og-bench mdi_request_us) and must not delay the torque; a move accepted
          * now starts with the next cycle. */
-        if (mdi_path != NULL && have_hold) {
-            char status[512];
-            status_json(status, sizeof(status), phase_name[ph], &mo, &f.ss, &d, &cmd, p_meas,
-                        fb.position_inc, fig.cycles);
-            const char *not_ready = NULL;
-            if (f.ss.faulted) {
-                not_ready = "fault latched: the drives are stopping";
-            } else if (ph != PH_PATH) {
-                not_ready = ph == PH_STOP ? "stopping" : "not ready: the machine is enabling";
-            }
-            serve_mdi(&sock, &md, &mo, mach, not_ready, status);
+        if (mdi_path != NULL) {
+            serve_mdi(&sock, &f);
         }
 
+        /* Figures and log. */
+        const og_servo_command *cmd = &app->cmd;
         double qdd_meas[3];
         for (int i = 0; i < N_AXES; i++) {
-            qdd_meas[i] = ((double)cmd.qd_m_s[i] - qd_prev[i]) / period;
-            qd_prev[i] = (double)cmd.qd_m_s[i];
-            fig.peak_force = fmax(fig.peak_force, fabs((double)cmd.ctl.force_n[i]));
+            qdd_meas[i] = ((double)cmd->qd_m_s[i] - qd_prev[i]) / period;
+            qd_prev[i] = (double)cmd->qd_m_s[i];
+            fig.peak_force = fmax(fig.peak_force, fabs((double)cmd->ctl.force_n[i]));
         }
-        if (ph == PH_PATH && t_phase >= SETTLE_S && !f.ss.faulted) {
+        const bool in_run = app->cycle_phase == OG_APP_RUN;
+        const double t_phase = (double)app->cycle_phase_cycles * period;
+        if (in_run && t_phase >= SETTLE_S && !app->ss.faulted) {
             double q_d[3], q[3], p_d[3], p[3];
             for (int i = 0; i < N_AXES; i++) {
-                q_d[i] = (double)d.q_m[i];
-                q[i] = (double)cmd.q_m[i];
-                p_d[i] = (double)d.p_m[i];
-                p[i] = (double)p_meas[i];
+                q_d[i] = (double)app->d.q_m[i];
+                q[i] = (double)cmd->q_m[i];
+                p_d[i] = (double)app->d.p_m[i];
+                p[i] = (double)app->p_m[i];
             }
-            og_track_add_line(&fig.track, og_mot_line(&mo), q_d, q, p_d, p);
+            og_track_add_line(&fig.track, og_mot_line(&app->mo), q_d, q, p_d, p);
         }
-        if (log && all_ready) {
-            log_row(log, ph == PH_PATH ? t_phase : -1.0, (int)ph, &d, p_meas, &cmd, qdd_meas,
-                    compute_us, late_us, (int)f.ss.fault);
-        }
-        fig.cycles++;
-        fig.path_cycles += ph == PH_PATH;
-
-        /* Phase sequencing. */
-        t_phase += period;
-        if (f.ss.faulted && ph != PH_STOP) {
-            ph = PH_STOP;
-            t_phase = 0;
-        } else if (ph == PH_HOLD0 && all_ready && have_hold && t_phase >= HOLD_S) {
-            if (run_plan != NULL) {
-                og_mot_start(&mo, mach, &approach_plan, (og_real)START_TOL_M);
-                ph = PH_APPROACH;
-            } else {
-                ph = PH_PATH; /* MDI alone: from where the machine is */
-            }
-            t_phase = 0;
-        } else if (ph == PH_APPROACH && mo.state == OG_MOT_IDLE) {
-            ph = PH_HOLD1;
-            t_phase = 0;
-        } else if (ph == PH_HOLD1 && t_phase >= HOLD_S) {
-            if (og_mot_start(&mo, mach, run_plan, (og_real)START_TOL_M) != OG_OK) {
-                og_servo_raise(&f.ss, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_now);
-            }
-            ph = PH_PATH;
-            t_phase = 0;
-        } else if (ph == PH_PATH) {
-            /* The path runs for the duration; a program to its end (then held HOLD_S), cut
-             * short by --duration with a controlled stop; MDI until a stop signal. */
-            const bool over = duration_s > 0 && t_phase >= duration_s - 0.5 * period;
-            if (thesis) {
-                if (over) {
-                    /* Cut short while moving: stop as on an operator's stop request. */
-                    if (mo.state != OG_MOT_IDLE) {
-                        og_servo_raise(&f.ss, OG_SERVO_STOP_REQUEST, -1, 0, t_now);
-                    }
-                    ph = PH_STOP;
-                    t_phase = 0;
-                }
-            } else {
-                if (over && mo.state != OG_MOT_IDLE && !stop_asked) {
-                    og_mot_stop(&mo);
-                    stop_asked = true;
-                }
-                /* With --duration the run lasts that long (a program that ended is held);
-                 * without, a program ends HOLD_S after its END. */
-                bool end_now = false;
-                if (duration_s > 0) {
-                    end_now = over && mo.state == OG_MOT_IDLE;
-                } else if (run_plan != NULL && mdi_path == NULL && mo.state == OG_MOT_IDLE &&
-                           mo.ended >= 2) {
-                    if (t_run_end < 0) {
-                        t_run_end = t_phase;
-                    }
-                    end_now = t_phase >= t_run_end + HOLD_S;
-                }
-                if (end_now) {
-                    ph = PH_STOP;
-                    t_phase = 0;
-                }
-            }
-        } else if (ph == PH_STOP && t_phase >= 2 * STOP_S) {
-            ph = PH_DONE;
-        } else if (ph == PH_HOLD0 && !all_ready && t_phase > boot_timeout_s) {
-            char buf[128] = "";
-            for (int i = 0; i < N_AXES; i++) {
-                if (!c4out[i].ready) {
-                    size_t len = strlen(buf);
-                    snprintf(buf + len, sizeof(buf) - len, "%snode %d: %s", len ? ", " : "",
-                             f.co.node_id[i], og_cia402_state_name(c4out[i].state));
-                }
-            }
-            die("drives not in Operation enabled: %s", buf);
-            exit_code = 1;
-            ph = PH_STOP;
-            t_phase = 0;
+        if (log && app->all_ready) {
+            log_row(log, in_run ? t_phase : -1.0, (int)app->cycle_phase - OG_APP_ENABLE, &app->d,
+                    app->p_m, cmd, qdd_meas, compute_us, late_us, (int)app->ss.fault);
         }
     }
-    if (f.ss.faulted && f.ss.fault != OG_SERVO_STOP_REQUEST) {
-        char msg[160];
-        snprintf(msg, sizeof(msg), "%s (axis %c, value %g) at t = %.3f s",
-                 og_servo_fault_name(f.ss.fault), og_report_axis(f.ss.fault_axis),
-                 (double)f.ss.fault_value, (double)f.ss.fault_time_s);
-        die("fault: %s; every drive quick-stopped, then disabled", msg);
-        for (int i = 0; i < N_AXES; i++) {
-            const og_co_node *n = &f.m.node[i];
-            fprintf(stderr,
-                    "og-firmware: node %d: TPDO1 %u received, %u missed in a row, statusword "
-                    "0x%04x, NMT state 0x%02x, %u malformed frames\n",
-                    f.co.node_id[i], (unsigned)n->tpdo_count[f.tpdo1_slot],
-                    (unsigned)n->tpdo_missed, n->statusword, n->hb.state, (unsigned)n->rx_bad);
-        }
+    flush_tx(&f);
+    if (app->exit_code != 0) {
         exit_code = 1;
+        die("%s", app->error);
+        if (app->ss.faulted && app->ss.fault != OG_SERVO_STOP_REQUEST) {
+            for (int i = 0; i < N_AXES; i++) {
+                const og_co_node *n = &app->m.node[i];
+                fprintf(stderr,
+                        "og-firmware: node %d: TPDO1 %u received, %u missed in a row, statusword "
+                        "0x%04x, NMT state 0x%02x, %u malformed frames\n",
+                        f.co.node_id[i], (unsigned)n->tpdo_count[app->tpdo1_slot],
+                        (unsigned)n->tpdo_missed, n->statusword, n->hb.state,
+                        (unsigned)n->rx_bad);
+            }
+        }
     }
 
 out:
-    og_co_nmt(&f.co, &f.m, OG_CO_NMT_PREOP, 0, &f.tx);
-    flush_tx(&f);
     hal_can_status st;
     hal_can_get_status(&f.can, &st);
     hal_can_close(&f.can);
-    unsigned long lost = (unsigned long)(st.rx_dropped + st.tx_dropped) + f.ss.tpdo_lost +
+    const og_app *app_end = &f.app;
+    const long cycles = (long)app_end->cycles, path_cycles = (long)app_end->run_cycles;
+    unsigned long lost = (unsigned long)(st.rx_dropped + st.tx_dropped) + app_end->ss.tpdo_lost +
                          (unsigned long)f.tx_errors;
     char lines[4096], json[6144];
     og_track_lines_json(&fig.track, lines, sizeof(lines));
@@ -895,17 +557,23 @@ out:
              "\"cycle_compute_max_us\": %.1f, \"cycle_compute_mean_us\": %.2f, "
              "\"lateness_mean_us\": %.1f, \"lateness_max_us\": %.1f, \"fault\": \"%s\", "
              "\"sched_fifo\": %s, \"by_line\": %s}",
-             fig.cycles, fig.path_cycles, (double)fig.path_cycles * period,
+             cycles, path_cycles, (double)path_cycles * period,
              fig.track.max_joint_error_m, og_track_rms_m(&fig.track),
              fig.track.max_cartesian_error_m, fig.peak_force,
-             fig.late_cycles, fig.skipped_syncs, lost, f.ss.tpdo_lost,
+             fig.late_cycles, (long)app_end->skipped_syncs, lost, app_end->ss.tpdo_lost,
              fig.bus_load, fig.boot_s, fig.compute_max_us,
-             fig.cycles ? fig.compute_sum_us / (double)fig.cycles : 0.0,
+             cycles ? fig.compute_sum_us / (double)cycles : 0.0,
              hal_periodic_mean_lateness_ns(&f.clk.stats) / 1e3,
              (double)f.clk.stats.lateness_max_ns / 1e3,
-             f.ss.faulted ? og_servo_fault_name(f.ss.fault) : "", rt.fifo ? "true" : "false",
+             app_end->ss.faulted ? og_servo_fault_name(app_end->ss.fault) : "",
+             rt.fifo ? "true" : "false",
              lines);
     if (mdi_path != NULL) {
+        char text[OG_MDI_REPLY_MAX];
+        int who;
+        while (og_app_mdi_reply(&f.app, &who, text, sizeof(text))) {
+            hal_mdi_reply(&sock, who, text);
+        }
         hal_mdi_flush(&sock, 100);
         hal_mdi_close(&sock);
     }

@@ -1,0 +1,637 @@
+/* app.c - the machine controller as a non-blocking state machine (app.h). */
+#include "app.h"
+
+#include <string.h>
+
+#include "drive.h"
+#include "kinematics.h"
+#include "og_error.h"
+#include "og_text.h"
+
+static const char *const phase_names[] = {"booting", "configuring", "enabling", "approach",
+                                          "hold",    "run",         "stopping", "done"};
+
+const char *og_app_phase_name(enum og_app_phase ph)
+{
+    return (unsigned)ph < sizeof(phase_names) / sizeof(phase_names[0]) ? phase_names[ph] : "?";
+}
+
+/* Whole servo periods in t_s (rounded), at least 1. */
+static uint32_t cycles_of(const og_machine *m, og_real t_s)
+{
+    const og_real n = t_s / m->servo_period_s + (og_real)0.5;
+    return n < (og_real)1 ? 1u : (uint32_t)n;
+}
+
+void og_app_params_defaults(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
+                            og_app_params *p)
+{
+    memset(p, 0, sizeof(*p));
+    og_co_cfg_defaults(&p->co);
+    p->co.sync_period_us = (uint32_t)(m->servo_period_s * (og_real)1e6 + (og_real)0.5);
+    p->co.max_torque_permille = (uint16_t)m->force_max_permille;
+    og_servo_config_defaults(m, omega_rad_s, sat_budget_s, &p->servo);
+    og_cia402_cfg_defaults(&p->cia402);
+    p->boot_timeout_us = 5000000u;
+    p->configure_timeout_us = 5000000u;
+    p->enable_timeout_cycles = cycles_of(m, (og_real)5);
+    p->hold_cycles = cycles_of(m, (og_real)0.5);
+    p->stop_cycles = cycles_of(m, (og_real)0.3);
+    p->settle_timeout_cycles = cycles_of(m, (og_real)2);
+    p->overrun_fault_periods = 3;
+    p->approach_slowdown = (og_real)2;
+    p->start_tol_m = (og_real)1e-5;
+    p->in_position_m = (og_real)10e-6;
+    p->in_position_m_s = (og_real)1e-3;
+    og_check_options_defaults(&p->mdi_check);
+}
+
+/* Queue an MDI reply; the oldest is dropped when the port has not read the queue. */
+static void reply(og_app *a, int client, const char *text)
+{
+    if (a->n_reply == OG_APP_REPLIES) {
+        memmove(&a->reply[0], &a->reply[1], sizeof(a->reply[0]) * (OG_APP_REPLIES - 1));
+        a->n_reply--;
+    }
+    og_app_reply *r = &a->reply[a->n_reply++];
+    r->client = client;
+    og_sbuf b;
+    og_sb_init(&b, r->text, sizeof(r->text));
+    og_sb_puts(&b, text);
+}
+
+/* End with an error (exit code 1); the first error is kept. */
+static void set_error(og_app *a, const char *what, const char *detail)
+{
+    a->exit_code = 1;
+    if (a->error[0] != '\0') {
+        return;
+    }
+    og_sbuf b;
+    og_sb_init(&b, a->error, sizeof(a->error));
+    og_sb_puts(&b, what);
+    og_sb_puts(&b, detail);
+}
+
+/* Append "1 (x), 3 (z)" for the nodes i with bad[i]. */
+static void put_nodes(og_sbuf *b, const og_app_params *p, const bool bad[OG_APP_AXES])
+{
+    bool first = true;
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        if (bad[i]) {
+            og_sb_puts(b, first ? "" : ", ");
+            og_sb_putu(b, p->co.node_id[i]);
+            og_sb_puts(b, " (");
+            og_sb_putc(b, "xyz"[i]);
+            og_sb_putc(b, ')');
+            first = false;
+        }
+    }
+}
+
+static void enter(og_app *a, enum og_app_phase ph, uint32_t now_us)
+{
+    a->phase = ph;
+    a->phase_cycles = 0;
+    a->t_phase_us = now_us;
+}
+
+/* DONE: the drives go back to pre-operational (their heartbeat consumers stay quiet). */
+static void finish(const og_app_params *p, og_app *a, uint32_t now_us, og_co_tx *tx)
+{
+    og_co_nmt(&p->co, &a->m, OG_CO_NMT_PREOP, 0, tx);
+    if (a->ss.faulted && a->ss.fault != OG_SERVO_STOP_REQUEST) {
+        char why[120];
+        og_sbuf b;
+        og_sb_init(&b, why, sizeof(why));
+        og_sb_puts(&b, og_servo_fault_name(a->ss.fault));
+        og_sb_puts(&b, " (axis ");
+        og_sb_putc(&b, (a->ss.fault_axis >= 0 && a->ss.fault_axis < 3) ? "xyz"[a->ss.fault_axis]
+                                                                       : '-');
+        og_sb_puts(&b, ", value ");
+        og_sb_putr(&b, a->ss.fault_value);
+        og_sb_puts(&b, ") at t = ");
+        og_sb_putr(&b, a->ss.fault_time_s);
+        og_sb_puts(&b, " s; every drive quick-stopped, then disabled");
+        set_error(a, "fault: ", why);
+    }
+    enter(a, OG_APP_DONE, now_us);
+}
+
+int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
+                 og_co_tx *tx)
+{
+    memset(a, 0, sizeof(*a));
+    if (og_co_cfg_validate(&p->co) != OG_OK || p->co.sync_period_us == 0 ||
+        !(m->servo_period_s > 0)) {
+        return OG_EINVAL;
+    }
+    a->tpdo1_slot = -1;
+    for (int k = 0; k < p->co.n_pdos; k++) {
+        if (p->co.pdo[k] == &og_co_tpdo1_pos_vel) {
+            a->tpdo1_slot = k;
+        }
+    }
+    if (a->tpdo1_slot < 0) {
+        return OG_EINVAL;
+    }
+    og_servo_init(&a->ss);
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        og_cia402_init(&a->c4[i], now_us);
+    }
+    og_mdi_init(&a->md, &p->mdi_check);
+    a->run_end_cycle = -1;
+    enter(a, OG_APP_BOOT, now_us);
+    og_co_master_init(&p->co, &a->m, now_us);
+    return og_co_nmt(&p->co, &a->m, OG_CO_NMT_RESET_COMM, 0, tx);
+}
+
+void og_app_rx(const og_app_params *p, og_app *a, const og_co_frame *f, uint32_t now_us,
+               og_co_tx *tx)
+{
+    if (f->flags & OG_CO_FLAG_ERR) {
+        return; /* error frames: the port decodes them into og_app_set_bus_fault */
+    }
+    og_co_rx(&p->co, &a->m, f, now_us, tx);
+}
+
+void og_app_request_stop(og_app *a, int value)
+{
+    if (!a->stop_requested) {
+        a->stop_requested = true;
+        a->stop_value = value;
+    }
+}
+
+void og_app_set_bus_fault(og_app *a, bool fault, int state)
+{
+    a->bus_fault = fault;
+    if (fault) {
+        a->bus_state = state;
+    }
+}
+
+/* BOOT: every boot-up in, then the configuration scripts start. */
+static void tick_boot(const og_app_params *p, og_app *a, uint32_t now_us, og_co_tx *tx)
+{
+    bool missing[OG_APP_AXES], any = false;
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        missing[i] = !a->m.node[i].hb.bootup_seen;
+        any = any || missing[i];
+    }
+    if (a->stop_requested) {
+        set_error(a, "stopped by request while waiting for the drives' boot-up", "");
+        finish(p, a, now_us, tx);
+        return;
+    }
+    if (any) {
+        if (now_us - a->t_phase_us >= p->boot_timeout_us) {
+            char buf[96];
+            og_sbuf b;
+            og_sb_init(&b, buf, sizeof(buf));
+            put_nodes(&b, p, missing);
+            og_sb_puts(&b, ": check the bus and the drive's power");
+            set_error(a, "no boot-up from drive node ", buf);
+            finish(p, a, now_us, tx);
+        }
+        return;
+    }
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        if (og_co_configure(&p->co, &a->m, i, now_us, tx) != OG_OK) {
+            set_error(a, "cannot start the configuration of the drives", "");
+            finish(p, a, now_us, tx);
+            return;
+        }
+    }
+    enter(a, OG_APP_CONFIGURE, now_us);
+}
+
+/* CONFIGURE: the scripts run in og_co_rx / og_co_tick; when all are done, NMT start. */
+static void tick_configure(const og_app_params *p, og_app *a, uint32_t now_us, og_co_tx *tx)
+{
+    bool running = false;
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        running = running || a->m.node[i].script.status == OG_CO_SCRIPT_RUNNING;
+    }
+    const bool late = now_us - a->t_phase_us >= p->configure_timeout_us;
+    if (running && !late && !a->stop_requested) {
+        return;
+    }
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        if (a->m.node[i].script.status != OG_CO_SCRIPT_DONE) {
+            char rep[160], msg[190];
+            og_co_script_report(&a->m.node[i].script, rep, sizeof(rep));
+            og_sbuf b;
+            og_sb_init(&b, msg, sizeof(msg));
+            og_sb_putu(&b, p->co.node_id[i]);
+            og_sb_puts(&b, " (");
+            og_sb_putc(&b, "xyz"[i]);
+            og_sb_puts(&b, "): configuration ");
+            og_sb_puts(&b, rep);
+            set_error(a, "drive node ", msg);
+            finish(p, a, now_us, tx);
+            return;
+        }
+    }
+    og_co_nmt(&p->co, &a->m, OG_CO_NMT_START, 0, tx);
+    enter(a, OG_APP_ENABLE, now_us);
+}
+
+unsigned og_app_tick(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
+                     og_co_tx *tx)
+{
+    (void)m;
+    switch (a->phase) {
+    case OG_APP_DONE:
+        return 0;
+    case OG_APP_BOOT:
+        tick_boot(p, a, now_us, tx);
+        return 0;
+    case OG_APP_CONFIGURE:
+        og_co_tick(&p->co, &a->m, now_us, tx);
+        tick_configure(p, a, now_us, tx);
+        return 0;
+    default:
+        break;
+    }
+    /* A wake-up a period late or more sends one SYNC and drops the periods that passed: they
+     * are counted, and overrun_fault_periods of them is a fault. */
+    const int32_t lag_us = (int32_t)(now_us - a->m.t_sync_us);
+    a->lag_us = lag_us > 0 ? lag_us : 0;
+    a->skipped_now = (uint16_t)(lag_us > 0 ? (uint32_t)lag_us / p->co.sync_period_us : 0u);
+    const uint32_t syncs = a->m.sync_count;
+    og_co_tick(&p->co, &a->m, now_us, tx);
+    if (a->m.sync_count == syncs) {
+        return 0;
+    }
+    a->skipped_syncs += a->skipped_now;
+    return OG_APP_SYNC_SENT;
+}
+
+bool og_app_feedback_complete(const og_app_params *p, const og_app *a)
+{
+    (void)p;
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        if (!(a->m.node[i].sync_rx_mask & (1u << a->tpdo1_slot))) {
+            return false;
+        }
+    }
+    return true;
+}
+
+uint32_t og_app_next_wake_us(const og_app_params *p, const og_app *a, uint32_t now_us)
+{
+    if (a->phase == OG_APP_BOOT || a->phase == OG_APP_CONFIGURE || a->phase == OG_APP_DONE) {
+        const uint32_t step = p->co.sync_period_us < 2000u ? p->co.sync_period_us : 2000u;
+        return now_us + step;
+    }
+    return a->m.t_sync_us;
+}
+
+/* The first complete feedback: the pose found is held, and the approach planned from it. */
+static void take_hold(const og_machine *m, const og_app_params *p, og_app *a)
+{
+    og_real hold_q[3];
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        hold_q[i] = og_drive_inc_to_m(m, a->fb.position_inc[i]);
+    }
+    a->have_hold = true;
+    og_violation viol;
+    memset(&viol, 0, sizeof(viol));
+    int err = og_mot_init(&a->mo, m, hold_q);
+    if (err == OG_OK && p->plan != NULL) {
+        og_traj_sample s0;
+        err = og_plan_sample_at(m, p->plan, 0, &s0, NULL);
+        if (err == OG_OK) {
+            err = og_mot_plan_joint_move(m, hold_q, s0.q_m, p->approach_slowdown, &a->approach,
+                                         a->approach_st, 2, &viol);
+        }
+    }
+    if (err != OG_OK) {
+        char msg[120];
+        og_sbuf b;
+        og_sb_init(&b, msg, sizeof(msg));
+        og_sb_puts(&b, og_strerror(err));
+        if (viol.constraint != OG_CONSTRAINT_NONE) {
+            og_sb_puts(&b, ": ");
+            og_sb_puts(&b, og_constraint_name(viol.constraint));
+            og_sb_puts(&b, " on ");
+            og_sb_putc(&b, (viol.axis >= 0 && viol.axis < 3) ? "xyz"[viol.axis] : '-');
+            og_sb_puts(&b, ": value ");
+            og_sb_putr(&b, viol.value);
+            og_sb_puts(&b, ", limit ");
+            og_sb_putr(&b, viol.limit);
+        }
+        set_error(a, "the approach to the start is not legal: ", msg);
+        og_servo_raise(&a->ss, OG_SERVO_CONTROL, -1, (og_real)err, 0);
+    }
+}
+
+/* Faults the master and the drive state machines found, raised into the servo. */
+static void supervise(const og_app_params *p, og_app *a, og_real t_s)
+{
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        const og_co_node *n = &a->m.node[i];
+        if (n->hb.lost || n->rebooted) {
+            og_servo_raise(&a->ss, OG_SERVO_HEARTBEAT_LOST, i, 0, t_s);
+        } else if (n->emcy.fault) {
+            og_servo_raise(&a->ss, OG_SERVO_EMCY, i, (og_real)n->emcy.fault_emcy.code, t_s);
+        } else if (n->tpdo_missing) {
+            og_servo_raise(&a->ss, OG_SERVO_TPDO_MISSING, i, (og_real)n->tpdo_missed, t_s);
+        } else if (a->c4out[i].events &
+                   (OG_CIA402_EV_LEFT_OE | OG_CIA402_EV_FAULT | OG_CIA402_EV_MODE)) {
+            og_servo_raise(&a->ss, OG_SERVO_STATUSWORD, i, (og_real)n->statusword, t_s);
+        }
+    }
+    if (a->skipped_now >= p->overrun_fault_periods) {
+        og_servo_raise(&a->ss, OG_SERVO_OVERRUN, -1, (og_real)a->skipped_now, t_s);
+    }
+    if (a->bus_fault) {
+        og_servo_raise(&a->ss, OG_SERVO_BUS, -1, (og_real)a->bus_state, t_s);
+    }
+    if (a->stop_requested) {
+        og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, (og_real)a->stop_value, t_s);
+    }
+}
+
+/* Each drive's state machine toward the phase's request. */
+static void step_drives(const og_app_params *p, og_app *a, uint32_t now_us)
+{
+    enum og_cia402_request req = OG_CIA402_REQ_ENABLE;
+    if (a->phase == OG_APP_STOP) {
+        req = a->phase_cycles < p->stop_cycles ? OG_CIA402_REQ_QUICK_STOP : OG_CIA402_REQ_DISABLE;
+    } else if (a->ss.faulted) {
+        req = OG_CIA402_REQ_QUICK_STOP;
+    }
+    a->all_ready = true;
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        const og_co_node *n = &a->m.node[i];
+        /* Before the first enable, a drive left in Fault or Quick stop active by an earlier
+         * session is reset first (a rising edge of bit 7), then enabled. */
+        enum og_cia402_request r = req;
+        const enum og_cia402_state st = og_cia402_decode(n->statusword);
+        if (req == OG_CIA402_REQ_ENABLE && !a->enabled && n->status_seen &&
+            (st == OG_CIA402_FAULT || st == OG_CIA402_FAULT_REACTION_ACTIVE ||
+             st == OG_CIA402_QUICK_STOP_ACTIVE || a->c4[i].latched)) {
+            r = OG_CIA402_REQ_FAULT_RESET;
+        }
+        a->controlword[i] = og_cia402_step(&p->cia402, &a->c4[i], n->statusword, n->mode_display,
+                                           r, now_us, &a->c4out[i]);
+        a->all_ready = a->all_ready && a->c4out[i].ready;
+    }
+}
+
+/* MDI: answers for moves that ended (in position), or for every waiting request once faulted
+ * or when a move does not settle. */
+static void mdi_answers(const og_app_params *p, og_app *a)
+{
+    char text[OG_MDI_REPLY_MAX];
+    int who;
+    if (a->ss.faulted && !a->mdi_faulted) {
+        a->mdi_faulted = true;
+        char why[96];
+        og_sbuf b;
+        og_sb_init(&b, why, sizeof(why));
+        og_sb_puts(&b, "fault: ");
+        og_sb_puts(&b, og_servo_fault_name(a->ss.fault));
+        while (og_mdi_abort(&a->md, why, &who, text, sizeof(text))) {
+            reply(a, who, text);
+        }
+    }
+    bool in_pos = true;
+    og_real fe_max = 0;
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        og_real fe = a->d.q_m[i] - a->cmd.q_m[i];
+        fe = fe < 0 ? -fe : fe;
+        const og_real v = a->cmd.qd_m_s[i] < 0 ? -a->cmd.qd_m_s[i] : a->cmd.qd_m_s[i];
+        fe_max = fe > fe_max ? fe : fe_max;
+        in_pos = in_pos && fe <= p->in_position_m && v <= p->in_position_m_s;
+    }
+    a->settle_cycles = og_mdi_settling(&a->md, &a->mo) ? a->settle_cycles + 1 : 0;
+    if (a->settle_cycles > p->settle_timeout_cycles) {
+        char why[128];
+        og_sbuf b;
+        og_sb_init(&b, why, sizeof(why));
+        og_sb_puts(&b, "not in position ");
+        og_sb_putr(&b, (og_real)p->settle_timeout_cycles * (og_real)p->co.sync_period_us * (og_real)1e-6);
+        og_sb_puts(&b, " s after the move: following error ");
+        og_sb_putr(&b, fe_max * (og_real)1e6);
+        og_sb_puts(&b, " um");
+        if (og_mdi_abort(&a->md, why, &who, text, sizeof(text))) {
+            reply(a, who, text);
+        }
+        a->settle_cycles = 0;
+    }
+    while (!a->ss.faulted && og_mdi_poll(&a->md, &a->mo, in_pos, &who, text, sizeof(text))) {
+        reply(a, who, text);
+    }
+}
+
+/* The drives that are not in Operation enabled: "node 1: Switch on disabled, ...". */
+static void enable_timeout(const og_app_params *p, og_app *a)
+{
+    char buf[160];
+    og_sbuf b;
+    og_sb_init(&b, buf, sizeof(buf));
+    bool first = true;
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        if (!a->c4out[i].ready) {
+            og_sb_puts(&b, first ? "node " : ", node ");
+            og_sb_putu(&b, p->co.node_id[i]);
+            og_sb_puts(&b, ": ");
+            og_sb_puts(&b, og_cia402_state_name(a->c4out[i].state));
+            first = false;
+        }
+    }
+    set_error(a, "drives not in Operation enabled: ", buf);
+}
+
+/* Phase sequencing at the end of a cycle. */
+static void sequence(const og_machine *m, const og_app_params *p, og_app *a, og_real t_s,
+                     uint32_t now_us, og_co_tx *tx)
+{
+    a->phase_cycles++;
+    const uint32_t pc = a->phase_cycles;
+    if (a->ss.faulted && a->phase != OG_APP_STOP) {
+        enter(a, OG_APP_STOP, now_us);
+    } else if (a->phase == OG_APP_ENABLE && a->all_ready && a->have_hold && pc >= p->hold_cycles) {
+        if (p->plan != NULL) {
+            og_mot_start(&a->mo, m, &a->approach, p->start_tol_m);
+            enter(a, OG_APP_APPROACH, now_us);
+        } else {
+            enter(a, OG_APP_RUN, now_us); /* MDI alone: from where the machine is */
+        }
+    } else if (a->phase == OG_APP_APPROACH && a->mo.state == OG_MOT_IDLE) {
+        enter(a, OG_APP_HOLD, now_us);
+    } else if (a->phase == OG_APP_HOLD && pc >= p->hold_cycles) {
+        if (og_mot_start(&a->mo, m, p->plan, p->start_tol_m) != OG_OK) {
+            og_servo_raise(&a->ss, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_s);
+        }
+        enter(a, OG_APP_RUN, now_us);
+    } else if (a->phase == OG_APP_RUN) {
+        /* The path runs for the duration; a program to its end (then held), cut short by the
+         * duration with a controlled stop; MDI until a stop request. */
+        const bool over = p->duration_cycles > 0 && pc >= p->duration_cycles;
+        if (p->path_mode) {
+            if (over) {
+                /* Cut short while moving: stop as on an operator's stop request. */
+                if (a->mo.state != OG_MOT_IDLE) {
+                    og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, 0, t_s);
+                }
+                enter(a, OG_APP_STOP, now_us);
+            }
+            return;
+        }
+        if (over && a->mo.state != OG_MOT_IDLE && !a->stop_asked) {
+            og_mot_stop(&a->mo);
+            a->stop_asked = true;
+        }
+        bool end_now = false;
+        if (p->duration_cycles > 0) {
+            end_now = over && a->mo.state == OG_MOT_IDLE;
+        } else if (p->plan != NULL && !p->mdi && a->mo.state == OG_MOT_IDLE && a->mo.ended >= 2) {
+            if (a->run_end_cycle < 0) {
+                a->run_end_cycle = (int32_t)pc;
+            }
+            end_now = pc >= (uint32_t)a->run_end_cycle + p->hold_cycles;
+        }
+        if (end_now) {
+            enter(a, OG_APP_STOP, now_us);
+        }
+    } else if (a->phase == OG_APP_STOP && pc >= 2 * p->stop_cycles) {
+        finish(p, a, now_us, tx);
+    } else if (a->phase == OG_APP_ENABLE && !a->all_ready && pc > p->enable_timeout_cycles) {
+        enable_timeout(p, a);
+        enter(a, OG_APP_STOP, now_us);
+    }
+}
+
+void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
+                  og_co_tx *tx)
+{
+    if (a->phase < OG_APP_ENABLE || a->phase == OG_APP_DONE) {
+        return;
+    }
+    a->cycle_phase = a->phase;
+    a->cycle_phase_cycles = a->phase_cycles;
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        const og_co_node *n = &a->m.node[i];
+        a->fb.position_inc[i] = n->position_inc;
+        a->fb.velocity_inc_s[i] = n->velocity_inc_s;
+        a->fb.fresh[i] = (n->sync_rx_mask & (1u << a->tpdo1_slot)) != 0;
+    }
+    if (!a->have_hold && a->fb.fresh[0] && a->fb.fresh[1] && a->fb.fresh[2]) {
+        take_hold(m, p, a);
+    }
+
+    step_drives(p, a, now_us);
+    const og_real t_s = (og_real)a->cycles * m->servo_period_s;
+    if (a->phase != OG_APP_STOP && a->enabled) {
+        supervise(p, a, t_s);
+    } else if (a->phase == OG_APP_ENABLE && a->stop_requested) {
+        og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, (og_real)a->stop_value, t_s);
+    }
+
+    /* Desired state: the motion supervisor (holding, approach, path, program, MDI); while
+     * stopping, where the motion was, at rest (the drives quick-stop anyway). */
+    if (a->phase == OG_APP_STOP) {
+        for (int i = 0; i < OG_APP_AXES; i++) {
+            a->d.qd_m_s[i] = a->d.qdd_m_s2[i] = 0;
+            a->d.pd_m_s[i] = a->d.pdd_m_s2[i] = 0;
+        }
+    } else if (a->have_hold) {
+        og_mot_step(&a->mo, m, m->servo_period_s, &a->d);
+    }
+
+    /* The servo cycle. Its torque goes out from the start: a drive applies it only in
+     * Operation enabled, so the z axis is held from the moment its brake opens. */
+    if (a->have_hold) {
+        og_servo_cycle(m, &p->servo, &a->ss, &a->d, &a->fb, t_s, m->servo_period_s, &a->cmd);
+    }
+    if (!a->all_ready && a->phase != OG_APP_STOP && !a->ss.faulted) {
+        og_ctl_init(&a->ss.ctl); /* no integral wind-up while enabling */
+    } else if (!a->enabled) {
+        a->enabled = true;
+        a->enabled_cycle = a->cycles;
+    }
+    og_co_send_rpdos(&p->co, &a->m, now_us, a->cmd.torque_permille, a->controlword, tx);
+
+    if (p->mdi) {
+        mdi_answers(p, a);
+    }
+    og_kin_mgd(m, a->cmd.q_m, a->p_m);
+    a->cycles++;
+    a->run_cycles += a->phase == OG_APP_RUN;
+    sequence(m, p, a, t_s, now_us, tx);
+}
+
+void og_app_mdi(const og_machine *m, const og_app_params *p, og_app *a, int client,
+                const char *line, size_t len)
+{
+    char text[OG_MDI_REPLY_MAX];
+    const char *not_ready = NULL;
+    if (len > OG_MDI_LINE_MAX) {
+        reply(a, client, "error: request longer than 255 bytes");
+        return;
+    }
+    if (!p->mdi) {
+        not_ready = "not ready: MDI is not served";
+    } else if (a->ss.faulted) {
+        not_ready = "fault latched: the drives are stopping";
+    } else if (a->phase == OG_APP_STOP || a->phase == OG_APP_DONE) {
+        not_ready = "stopping";
+    } else if (a->phase != OG_APP_RUN) {
+        not_ready = "not ready: the machine is enabling";
+    }
+    if (not_ready != NULL) {
+        og_sbuf b;
+        og_sb_init(&b, text, sizeof(text));
+        og_sb_puts(&b, "error: ");
+        og_sb_puts(&b, not_ready);
+        reply(a, client, text);
+        return;
+    }
+    if (og_mdi_request(&a->md, &a->mo, m, client, line, len, text, sizeof(text)) ==
+        OG_MDI_REPLIED) {
+        reply(a, client, text);
+    }
+}
+
+int og_app_mdi_reply(og_app *a, int *client, char *text, size_t n)
+{
+    if (a->n_reply == 0) {
+        return 0;
+    }
+    *client = a->reply[0].client;
+    og_sbuf b;
+    og_sb_init(&b, text, n);
+    og_sb_puts(&b, a->reply[0].text);
+    a->n_reply--;
+    memmove(&a->reply[0], &a->reply[1], sizeof(a->reply[0]) * a->n_reply);
+    return 1;
+}
+
+void og_app_status_get(const og_app *a, og_app_status *st)
+{
+    st->state = og_mot_state_name(a->mo.state);
+    st->phase = og_app_phase_name(a->phase);
+    st->line = og_mot_line(&a->mo);
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        st->p_m[i] = a->p_m[i];
+        st->q_m[i] = a->cmd.q_m[i];
+        st->position_inc[i] = a->fb.position_inc[i];
+        st->following_error_m[i] = a->d.q_m[i] - a->cmd.q_m[i];
+    }
+    st->fault = a->ss.faulted ? og_servo_fault_name(a->ss.fault) : "";
+    st->cycles = a->cycles;
+}
+
+bool og_app_done(const og_app *a)
+{
+    return a->phase == OG_APP_DONE;
+}
+
+bool og_app_cyclic(const og_app *a)
+{
+    return a->phase >= OG_APP_ENABLE && a->phase < OG_APP_DONE;
+}
