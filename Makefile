@@ -53,7 +53,7 @@ STAMP := $(OUT)/.setup-done
 VENV := $(OUT)/venv
 
 FIRMWARE_SRC := $(wildcard firmware/*.c)
-HAL_SRC := $(filter-out hal/linux/cmd_%.c,$(wildcard hal/linux/*.c))
+HAL_SRC := $(filter-out hal/linux/cmd_%.c,$(wildcard hal/linux/*.c)) hal/port.c
 PROGRAMS := og-kin og-bench og-sim og-firmware og-plant
 PLANT_SRC := $(filter-out sim_plant/cmd_%.cpp,$(wildcard sim_plant/*.cpp))
 TEST_SRC := $(wildcard tests/firmware/test_*.c) $(wildcard tests/hal/test_*.c)

@@ -34,6 +34,7 @@
 #include "firmware/motion.h"
 #include "firmware/servo.h"
 #include "firmware/trajectory.h"
+#include "hal/hal.h"
 #include "hal/linux/can_socket.h"
 #include "hal/linux/mdi_socket.h"
 #include "hal/linux/og_config.h"
@@ -52,27 +53,30 @@ static const char usage[] =
     "                   [--boot-timeout S] [--rt PRIO]\n"
     "       og-firmware --check PROG.ngc [--config F]\n";
 
-/* The port: the controller (firmware/app.h) and what it runs on. */
-struct fw {
-    og_config cfg;
-    og_co_cfg co;
-    og_app_params p;
-    og_app app;
-    og_co_tx tx;
-    hal_can can;
-    hal_periodic clk;
-    int tx_errors;
-    const char *ifname;
-};
-
 /* Figures of the run (the og-sim summary keys plus the bus and timing ones). */
 struct figures {
-    long late_cycles;
     og_track track;
     double peak_force;
     double compute_max_us, compute_sum_us;
     double boot_s;
     double bus_load;
+};
+
+/* The Linux port: the controller (firmware/app.h) and what it runs on (hal/hal.h). */
+struct fw {
+    og_config cfg;
+    og_co_cfg co;
+    og_app_params p;
+    og_app app;
+    hal_can can;
+    hal_periodic clk;
+    hal_mdi sock;
+    const char *ifname;
+    struct figures fig;
+    FILE *log;
+    int64_t t_boot0_ns, t_cycle_ns;
+    bool was_enabled;
+    double qd_prev[3];
 };
 
 static uint32_t now_us(void)
@@ -86,37 +90,6 @@ static int die(const char *fmt, const char *a)
     fprintf(stderr, fmt, a);
     fputc('\n', stderr);
     return 1;
-}
-
-/* Send every frame the controller queued. */
-static void flush_tx(struct fw *f)
-{
-    for (int i = 0; i < f->tx.n; i++) {
-        if (hal_can_send(&f->can, &f->tx.frame[i]) < 0) {
-            f->tx_errors++;
-        }
-    }
-    og_co_tx_clear(&f->tx);
-}
-
-/* Receive and hand frames to the controller for up to timeout_us (0: only what is queued);
- * returns early once every TPDO1 of the cycle is in when feedback is true. */
-static void take_frames(struct fw *f, int timeout_us, bool feedback)
-{
-    const int64_t end_ns = hal_periodic_now_ns() + (int64_t)timeout_us * 1000;
-    for (;;) {
-        if (feedback && og_app_feedback_complete(&f->p, &f->app)) {
-            return;
-        }
-        int64_t left_ns = end_ns - hal_periodic_now_ns();
-        og_co_frame fr;
-        int r = hal_can_recv(&f->can, &fr, left_ns > 0 ? (int)(left_ns / 1000) : 0, NULL);
-        if (r <= 0) {
-            return;
-        }
-        og_app_rx(&f->p, &f->app, &fr, now_us(), &f->tx);
-        flush_tx(f);
-    }
 }
 
 static void log_header(FILE *log)
@@ -197,47 +170,129 @@ static int load_config(struct fw *f, const char *config_path, struct figures *fi
     return 0;
 }
 
-/* The MDI socket: requests waiting (one cycle's worth) to the controller, '?' answered here;
- * the controller's replies back to their clients. */
-static void serve_mdi(hal_mdi *sock, struct fw *f)
+/* ---- the HAL table (hal/hal.h) over SocketCAN, the periodic clock and the MDI socket ---- */
+
+static uint32_t lx_now_us(void *ctx)
 {
+    (void)ctx;
+    return now_us();
+}
+
+static int lx_wait_until_us(void *ctx, uint32_t t_us)
+{
+    struct fw *f = ctx;
+    const int64_t t_ns = hal_periodic_now_ns();
+    f->clk.next_ns = t_ns + (int64_t)(int32_t)(t_us - (uint32_t)(t_ns / 1000)) * 1000 + 1000;
+    return hal_periodic_wait(&f->clk);
+}
+
+static int lx_can_send(void *ctx, const og_co_frame *fr)
+{
+    return hal_can_send(&((struct fw *)ctx)->can, fr);
+}
+
+static int lx_can_recv(void *ctx, og_co_frame *fr, uint32_t timeout_us)
+{
+    return hal_can_recv(&((struct fw *)ctx)->can, fr, (int)timeout_us, NULL);
+}
+
+static bool lx_can_bus_fault(void *ctx, int *state)
+{
+    const struct fw *f = ctx;
+    *state = (int)f->can.status.state;
+    return f->can.status.state == HAL_CAN_BUS_OFF || f->can.status.state == HAL_CAN_ERROR_PASSIVE;
+}
+
+static bool lx_stop_requested(void *ctx, int *value)
+{
+    (void)ctx;
+    *value = hal_periodic_stop_signal();
+    return hal_periodic_stop_requested();
+}
+
+static int lx_mdi_poll(void *ctx, int *client, char *line, size_t n, bool *overlong)
+{
+    struct fw *f = ctx;
     hal_mdi_request r;
-    char text[OG_MDI_REPLY_MAX];
-    int who;
-    while (og_app_mdi_reply(&f->app, &who, text, sizeof(text))) {
-        hal_mdi_reply(sock, who, text);
+    if (hal_mdi_poll(&f->sock, &r) != 1) {
+        return 0;
     }
-    for (int k = 0; k < 8 && hal_mdi_poll(sock, &r) == 1; k++) {
-        if (og_mdi_is_status(r.text, r.len)) {
-            char status[512];
-            status_json(status, sizeof(status), &f->app);
-            hal_mdi_reply(sock, r.client, status);
-        } else if (r.overlong) {
-            hal_mdi_reply(sock, r.client, "error: request longer than 255 bytes");
-        } else {
-            og_app_mdi(&f->cfg.machine, &f->p, &f->app, r.client, r.text, r.len);
+    const size_t len = r.len < n - 1 ? r.len : n - 1;
+    memcpy(line, r.text, len);
+    line[len] = '\0';
+    *client = r.client;
+    *overlong = r.overlong;
+    return 1;
+}
+
+static void lx_mdi_reply(void *ctx, int client, const char *text)
+{
+    hal_mdi_reply(&((struct fw *)ctx)->sock, client, text);
+}
+
+static void lx_mdi_status(void *ctx, int client, const og_app *app)
+{
+    char status[512];
+    status_json(status, sizeof(status), app);
+    lx_mdi_reply(ctx, client, status);
+}
+
+/* Figures and the log row of each cycle. */
+static void lx_cycle_hook(void *ctx, const og_app *app, enum og_hal_hook when)
+{
+    struct fw *f = ctx;
+    struct figures *fig = &f->fig;
+    const double period = (double)f->cfg.machine.servo_period_s;
+    const int64_t t_ns = hal_periodic_now_ns();
+    if (when == OG_HAL_CYCLE_BEGIN) {
+        f->t_cycle_ns = t_ns;
+        f->was_enabled = app->enabled;
+        return;
+    }
+    const double compute_us = (double)(t_ns - f->t_cycle_ns) / 1e3;
+    fig->compute_max_us = fmax(fig->compute_max_us, compute_us);
+    fig->compute_sum_us += compute_us;
+    if (!f->was_enabled && app->enabled) {
+        fig->boot_s = (double)(t_ns - f->t_boot0_ns) * 1e-9;
+    }
+    const og_servo_command *cmd = &app->cmd;
+    double qdd_meas[3];
+    for (int i = 0; i < N_AXES; i++) {
+        qdd_meas[i] = ((double)cmd->qd_m_s[i] - f->qd_prev[i]) / period;
+        f->qd_prev[i] = (double)cmd->qd_m_s[i];
+        fig->peak_force = fmax(fig->peak_force, fabs((double)cmd->ctl.force_n[i]));
+    }
+    const bool in_run = app->cycle_phase == OG_APP_RUN;
+    const double t_phase = (double)app->cycle_phase_cycles * period;
+    if (in_run && t_phase >= SETTLE_S && !app->ss.faulted) {
+        double q_d[3], q[3], p_d[3], p[3];
+        for (int i = 0; i < N_AXES; i++) {
+            q_d[i] = (double)app->d.q_m[i];
+            q[i] = (double)cmd->q_m[i];
+            p_d[i] = (double)app->d.p_m[i];
+            p[i] = (double)app->p_m[i];
         }
-        while (og_app_mdi_reply(&f->app, &who, text, sizeof(text))) {
-            hal_mdi_reply(sock, who, text);
-        }
+        og_track_add_line(&fig->track, og_mot_line(&app->mo), q_d, q, p_d, p);
+    }
+    if (f->log && app->all_ready) {
+        log_row(f->log, in_run ? t_phase : -1.0, (int)app->cycle_phase - OG_APP_ENABLE, &app->d,
+                app->p_m, cmd, qdd_meas, compute_us, (double)app->lag_us, (int)app->ss.fault);
     }
 }
 
 int main(int argc, char **argv)
 {
     static struct fw f;
-    static hal_mdi sock;
     static og_program prog;
     static og_plan_entry path_st[2];
     static og_plan path_plan;
-    struct figures fig;
     const char *config_path = NULL, *log_path = NULL, *summary_path = NULL;
     const char *path_name = NULL, *program_path = NULL, *check_path = NULL, *mdi_path = NULL;
     double duration_s = -1, boot_timeout_s = 5.0;
     int rt_prio = 0;
 
-    memset(&fig, 0, sizeof(fig));
-    og_track_init(&fig.track);
+    memset(&f.fig, 0, sizeof(f.fig));
+    og_track_init(&f.fig.track);
     for (int a = 1; a < argc; a++) {
         if (strcmp(argv[a], "--help") == 0 || strcmp(argv[a], "-h") == 0) {
             fputs(usage, stdout);
@@ -291,11 +346,11 @@ int main(int argc, char **argv)
     }
     if (check_path != NULL) {
         /* The pre-check alone: no CAN. */
-        if (load_config(&f, config_path, &fig) != 0) {
+        if (load_config(&f, config_path, &f.fig) != 0) {
             return 1;
         }
         char err[512];
-        int rc = og_program_load(&prog, check_path, &f.cfg.machine, fig.bus_load, err,
+        int rc = og_program_load(&prog, check_path, &f.cfg.machine, f.fig.bus_load, err,
                                  sizeof(err));
         if (rc < 0 || (rc == 1 && prog.plan.count == 0)) {
             og_program_free(&prog);
@@ -319,7 +374,7 @@ int main(int argc, char **argv)
 
     /* Configuration, the bus budget, the path or the program: all checked before anything is
      * sent. */
-    if (load_config(&f, config_path, &fig) != 0) {
+    if (load_config(&f, config_path, &f.fig) != 0) {
         return 1;
     }
     const og_machine *mach = &f.cfg.machine;
@@ -339,7 +394,7 @@ int main(int argc, char **argv)
         run_plan = &path_plan;
     } else if (program_path != NULL) {
         char err[512];
-        int rc = og_program_load(&prog, program_path, mach, fig.bus_load, err, sizeof(err));
+        int rc = og_program_load(&prog, program_path, mach, f.fig.bus_load, err, sizeof(err));
         if (rc != 0) {
             if (rc == 1 && prog.plan.count > 0) {
                 og_program_print_check(stderr, &prog);
@@ -375,7 +430,7 @@ int main(int argc, char **argv)
     P->duration_cycles = duration_s > 0 ? (uint32_t)llround(duration_s / period) : 0;
     P->boot_timeout_us = (uint32_t)llround(boot_timeout_s * 1e6);
     P->enable_timeout_cycles = (uint32_t)llround(boot_timeout_s / period);
-    P->mdi_check.bus_load = (og_real)fig.bus_load;
+    P->mdi_check.bus_load = (og_real)f.fig.bus_load;
 
     FILE *log = NULL, *sj = NULL;
     if (log_path != NULL && (log = fopen(log_path, "w")) == NULL) {
@@ -393,7 +448,7 @@ int main(int argc, char **argv)
         log_header(log);
     }
     int rc = 0;
-    if (mdi_path != NULL && (rc = hal_mdi_open(&sock, mdi_path)) < 0) {
+    if (mdi_path != NULL && (rc = hal_mdi_open(&f.sock, mdi_path)) < 0) {
         if (log) {
             fclose(log);
         }
@@ -415,7 +470,7 @@ int main(int argc, char **argv)
             fclose(sj);
         }
         if (mdi_path != NULL) {
-            hal_mdi_close(&sock);
+            hal_mdi_close(&f.sock);
         }
         og_program_free(&prog);
         char msg[128];
@@ -426,103 +481,31 @@ int main(int argc, char **argv)
     hal_periodic_rt_info rt;
     hal_periodic_rt(rt_prio, rt_prio > 0, &rt);
 
-    const int64_t t_boot0 = hal_periodic_now_ns();
-    og_app *app = &f.app;
-    int exit_code = 0;
-    if (og_app_start(mach, P, app, now_us(), &f.tx) != OG_OK) {
+    /* The controller over the Linux HAL, from boot to the end of the stop. */
+    const og_hal hal = {
+        .ctx = &f,
+        .now_us = lx_now_us,
+        .wait_until_us = lx_wait_until_us,
+        .can_send = lx_can_send,
+        .can_recv = lx_can_recv,
+        .can_bus_fault = lx_can_bus_fault,
+        .stop_requested = lx_stop_requested,
+        .mdi_poll = mdi_path != NULL ? lx_mdi_poll : NULL,
+        .mdi_reply = lx_mdi_reply,
+        .mdi_status = lx_mdi_status,
+        .cycle_hook = lx_cycle_hook,
+        .tpdo_wait_us = (uint32_t)(period * 1e6 * TPDO_WAIT_FRAC),
+    };
+    f.log = log;
+    hal_periodic_init(&f.clk, (int64_t)llround(period * 1e9));
+    f.t_boot0_ns = hal_periodic_now_ns();
+    og_port_stats pst;
+    int exit_code = og_port_run(&hal, mach, P, &f.app, &pst);
+    const og_app *app = &f.app;
+    if (exit_code < 0) {
         die("%s", "the controller refused its parameters");
         exit_code = 1;
-        goto out;
-    }
-    flush_tx(&f);
-    hal_periodic_init(&f.clk, (int64_t)llround(period * 1e9));
-    double qd_prev[3] = {0, 0, 0};
-
-    while (!og_app_done(app)) {
-        if (hal_periodic_stop_requested()) {
-            og_app_request_stop(app, hal_periodic_stop_signal());
-        }
-        const uint32_t wake_us = og_app_next_wake_us(P, app, now_us());
-        if (!og_app_cyclic(app)) {
-            /* Boot and configuration: frames handled as they come, up to the next wake-up. */
-            const int32_t left_us = (int32_t)(wake_us - now_us());
-            take_frames(&f, left_us > 0 ? left_us : 0, false);
-            og_app_tick(mach, P, app, now_us(), &f.tx);
-            flush_tx(&f);
-            continue;
-        }
-        /* Sleep to the next SYNC deadline. A late wake-up (host stall, overrun) sends one SYNC
-         * and drops the periods that passed: they are counted (late_cycles, skipped_syncs) and a
-         * lag of overrun_fault_periods is a servo fault (the controller's). */
-        const int64_t t_ns = hal_periodic_now_ns();
-        f.clk.next_ns = t_ns + (int64_t)(int32_t)(wake_us - (uint32_t)(t_ns / 1000)) * 1000 + 1000;
-        if (hal_periodic_wait(&f.clk) == -EINTR) {
-            continue;
-        }
-        const int32_t lag_us = (int32_t)(now_us() - wake_us);
-        const double late_us = lag_us > 0 ? (double)lag_us : 0.0;
-        if (2 * (double)lag_us > period * 1e6) {
-            fig.late_cycles++;
-        }
-        /* Frames that came in since the last cycle (a TPDO later than the wait, after a host
-         * stall) are taken now, before the SYNC: else the next cycle would take the previous
-         * SYNC's TPDO as its own and run one period behind from then on. */
-        take_frames(&f, 0, false);
-        og_app_set_bus_fault(app,
-                             f.can.status.state == HAL_CAN_BUS_OFF ||
-                                 f.can.status.state == HAL_CAN_ERROR_PASSIVE,
-                             (int)f.can.status.state);
-        const unsigned ticked = og_app_tick(mach, P, app, now_us(), &f.tx);
-        flush_tx(&f);
-        if (!(ticked & OG_APP_SYNC_SENT)) {
-            continue; /* one cycle per SYNC sent: the lockstep drives advance one per SYNC */
-        }
-        take_frames(&f, (int)(period * 1e6 * TPDO_WAIT_FRAC), true);
-        const int64_t t_c1 = hal_periodic_now_ns();
-        const bool was_enabled = app->enabled;
-        og_app_cycle(mach, P, app, now_us(), &f.tx);
-        flush_tx(&f);
-        const int64_t t_c2 = hal_periodic_now_ns();
-        const double compute_us = (double)(t_c2 - t_c1) / 1e3;
-        fig.compute_max_us = fmax(fig.compute_max_us, compute_us);
-        fig.compute_sum_us += compute_us;
-        if (!was_enabled && app->enabled) {
-            fig.boot_s = (double)(t_c2 - t_boot0) * 1e-9;
-        }
-        /* MDI requests, once the cycle's RPDOs are out: planning and pre-checking a line takes
-         * a few 100 us (og-bench mdi_request_us) and must not delay the torque; a move accepted
-         * now starts with the next cycle. */
-        if (mdi_path != NULL) {
-            serve_mdi(&sock, &f);
-        }
-
-        /* Figures and log. */
-        const og_servo_command *cmd = &app->cmd;
-        double qdd_meas[3];
-        for (int i = 0; i < N_AXES; i++) {
-            qdd_meas[i] = ((double)cmd->qd_m_s[i] - qd_prev[i]) / period;
-            qd_prev[i] = (double)cmd->qd_m_s[i];
-            fig.peak_force = fmax(fig.peak_force, fabs((double)cmd->ctl.force_n[i]));
-        }
-        const bool in_run = app->cycle_phase == OG_APP_RUN;
-        const double t_phase = (double)app->cycle_phase_cycles * period;
-        if (in_run && t_phase >= SETTLE_S && !app->ss.faulted) {
-            double q_d[3], q[3], p_d[3], p[3];
-            for (int i = 0; i < N_AXES; i++) {
-                q_d[i] = (double)app->d.q_m[i];
-                q[i] = (double)cmd->q_m[i];
-                p_d[i] = (double)app->d.p_m[i];
-                p[i] = (double)app->p_m[i];
-            }
-            og_track_add_line(&fig.track, og_mot_line(&app->mo), q_d, q, p_d, p);
-        }
-        if (log && app->all_ready) {
-            log_row(log, in_run ? t_phase : -1.0, (int)app->cycle_phase - OG_APP_ENABLE, &app->d,
-                    app->p_m, cmd, qdd_meas, compute_us, late_us, (int)app->ss.fault);
-        }
-    }
-    flush_tx(&f);
-    if (app->exit_code != 0) {
+    } else if (exit_code != 0) {
         exit_code = 1;
         die("%s", app->error);
         if (app->ss.faulted && app->ss.fault != OG_SERVO_STOP_REQUEST) {
@@ -538,16 +521,15 @@ int main(int argc, char **argv)
         }
     }
 
-out:
     hal_can_status st;
     hal_can_get_status(&f.can, &st);
     hal_can_close(&f.can);
-    const og_app *app_end = &f.app;
+    const og_app *app_end = app;
     const long cycles = (long)app_end->cycles, path_cycles = (long)app_end->run_cycles;
     unsigned long lost = (unsigned long)(st.rx_dropped + st.tx_dropped) + app_end->ss.tpdo_lost +
-                         (unsigned long)f.tx_errors;
+                         (unsigned long)pst.tx_errors;
     char lines[4096], json[6144];
-    og_track_lines_json(&fig.track, lines, sizeof(lines));
+    og_track_lines_json(&f.fig.track, lines, sizeof(lines));
     snprintf(json, sizeof(json),
              "{\"cycles\": %ld, \"path_cycles\": %ld, \"duration_s\": %.6g, "
              "\"max_joint_error_m\": %.6e, \"rms_joint_error_m\": %.6e, "
@@ -558,24 +540,19 @@ out:
              "\"lateness_mean_us\": %.1f, \"lateness_max_us\": %.1f, \"fault\": \"%s\", "
              "\"sched_fifo\": %s, \"by_line\": %s}",
              cycles, path_cycles, (double)path_cycles * period,
-             fig.track.max_joint_error_m, og_track_rms_m(&fig.track),
-             fig.track.max_cartesian_error_m, fig.peak_force,
-             fig.late_cycles, (long)app_end->skipped_syncs, lost, app_end->ss.tpdo_lost,
-             fig.bus_load, fig.boot_s, fig.compute_max_us,
-             cycles ? fig.compute_sum_us / (double)cycles : 0.0,
+             f.fig.track.max_joint_error_m, og_track_rms_m(&f.fig.track),
+             f.fig.track.max_cartesian_error_m, f.fig.peak_force,
+             (long)pst.late_cycles, (long)app_end->skipped_syncs, lost, app_end->ss.tpdo_lost,
+             f.fig.bus_load, f.fig.boot_s, f.fig.compute_max_us,
+             cycles ? f.fig.compute_sum_us / (double)cycles : 0.0,
              hal_periodic_mean_lateness_ns(&f.clk.stats) / 1e3,
              (double)f.clk.stats.lateness_max_ns / 1e3,
              app_end->ss.faulted ? og_servo_fault_name(app_end->ss.fault) : "",
              rt.fifo ? "true" : "false",
              lines);
     if (mdi_path != NULL) {
-        char text[OG_MDI_REPLY_MAX];
-        int who;
-        while (og_app_mdi_reply(&f.app, &who, text, sizeof(text))) {
-            hal_mdi_reply(&sock, who, text);
-        }
-        hal_mdi_flush(&sock, 100);
-        hal_mdi_close(&sock);
+        hal_mdi_flush(&f.sock, 100);
+        hal_mdi_close(&f.sock);
     }
     og_program_free(&prog);
     printf("%s\n", json);

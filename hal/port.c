@@ -1,0 +1,144 @@
+/* port.c - the one loop of every port (hal.h): the controller stepped over a HAL table. */
+#include "hal/hal.h"
+
+#include <string.h>
+
+/* Send every frame the controller queued. */
+static void flush(const og_hal *h, og_co_tx *tx, og_port_stats *st)
+{
+    for (int i = 0; i < tx->n; i++) {
+        if (h->can_send(h->ctx, &tx->frame[i]) < 0) {
+            st->tx_errors++;
+        }
+    }
+    og_co_tx_clear(tx);
+}
+
+/* Hand received frames to the controller for up to timeout_us (0: only what is queued); stop
+ * early once every TPDO1 of the cycle is in when feedback is true. */
+static void take(const og_hal *h, const og_app_params *p, og_app *a, og_co_tx *tx,
+                 uint32_t timeout_us, bool feedback, og_port_stats *st)
+{
+    const uint32_t t0 = h->now_us(h->ctx);
+    for (;;) {
+        if (feedback && og_app_feedback_complete(p, a)) {
+            return;
+        }
+        const uint32_t spent = h->now_us(h->ctx) - t0;
+        og_co_frame f;
+        const int r = h->can_recv(h->ctx, &f, spent < timeout_us ? timeout_us - spent : 0);
+        if (r <= 0) {
+            st->rx_errors += r < 0;
+            return;
+        }
+        og_app_rx(p, a, &f, h->now_us(h->ctx), tx);
+        flush(h, tx, st);
+    }
+}
+
+/* MDI: replies the controller queued, then the requests waiting (a cycle's worth). */
+static void serve_mdi(const og_hal *h, const og_machine *m, const og_app_params *p, og_app *a)
+{
+    char text[OG_MDI_REPLY_MAX];
+    int who;
+    while (og_app_mdi_reply(a, &who, text, sizeof(text))) {
+        h->mdi_reply(h->ctx, who, text);
+    }
+    char line[OG_MDI_LINE_MAX + 1];
+    bool overlong = false;
+    for (int k = 0; k < 8 && h->mdi_poll(h->ctx, &who, line, sizeof(line), &overlong) == 1; k++) {
+        const size_t len = strlen(line);
+        if (!overlong && og_mdi_is_status(line, len)) {
+            h->mdi_status(h->ctx, who, a);
+        } else if (overlong) {
+            h->mdi_reply(h->ctx, who, "error: request longer than 255 bytes");
+        } else {
+            og_app_mdi(m, p, a, who, line, len);
+        }
+        while (og_app_mdi_reply(a, &who, text, sizeof(text))) {
+            h->mdi_reply(h->ctx, who, text);
+        }
+    }
+}
+
+int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og_app *a,
+                og_port_stats *stats)
+{
+    og_port_stats local;
+    og_port_stats *st = stats != NULL ? stats : &local;
+    memset(st, 0, sizeof(*st));
+    static og_co_tx tx;
+    og_co_tx_clear(&tx);
+    const int rc = og_app_start(m, p, a, h->now_us(h->ctx), &tx);
+    flush(h, &tx, st);
+    if (rc != OG_OK) {
+        return rc;
+    }
+    const bool mdi = h->mdi_poll != NULL;
+    while (!og_app_done(a)) {
+        int value = 0;
+        if (h->stop_requested != NULL && h->stop_requested(h->ctx, &value)) {
+            og_app_request_stop(a, value);
+        }
+        const uint32_t wake_us = og_app_next_wake_us(p, a, h->now_us(h->ctx));
+        if (!og_app_cyclic(a)) {
+            /* Boot and configuration: frames handled as they come, up to the next wake-up. */
+            const int32_t left_us = (int32_t)(wake_us - h->now_us(h->ctx));
+            take(h, p, a, &tx, left_us > 0 ? (uint32_t)left_us : 0u, false, st);
+            og_app_tick(m, p, a, h->now_us(h->ctx), &tx);
+            flush(h, &tx, st);
+            if (mdi) {
+                serve_mdi(h, m, p, a);
+            }
+            continue;
+        }
+        /* Sleep to the next SYNC deadline. A late wake-up (host stall, overrun) sends one SYNC
+         * and drops the periods that passed: the controller counts them, and a lag of
+         * overrun_fault_periods is a servo fault. */
+        if (h->wait_until_us(h->ctx, wake_us) < 0) {
+            continue; /* a signal: look at the stop request first */
+        }
+        st->wakeups++;
+        const int32_t lag_us = (int32_t)(h->now_us(h->ctx) - wake_us);
+        if (lag_us > 0 && 2u * (uint32_t)lag_us > p->co.sync_period_us) {
+            st->late_cycles++;
+        }
+        /* Frames that came in since the last cycle (a TPDO later than the wait, after a host
+         * stall) are taken before the SYNC: else the next cycle would take the previous SYNC's
+         * TPDO as its own and run one period behind from then on. */
+        take(h, p, a, &tx, 0, false, st);
+        if (h->can_bus_fault != NULL) {
+            int state = 0;
+            const bool fault = h->can_bus_fault(h->ctx, &state);
+            og_app_set_bus_fault(a, fault, state);
+        }
+        const unsigned ticked = og_app_tick(m, p, a, h->now_us(h->ctx), &tx);
+        flush(h, &tx, st);
+        if (!(ticked & OG_APP_SYNC_SENT)) {
+            continue; /* one cycle per SYNC sent: lockstep drives advance one period per SYNC */
+        }
+        take(h, p, a, &tx, h->tpdo_wait_us, true, st);
+        if (h->cycle_hook != NULL) {
+            h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_BEGIN);
+        }
+        og_app_cycle(m, p, a, h->now_us(h->ctx), &tx);
+        flush(h, &tx, st);
+        if (h->cycle_hook != NULL) {
+            h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_END);
+        }
+        /* MDI once the cycle's RPDOs are out: planning a line takes a few 100 us (og-bench
+         * mdi_request_us) and must not delay the torque; a move accepted now starts next cycle. */
+        if (mdi) {
+            serve_mdi(h, m, p, a);
+        }
+    }
+    flush(h, &tx, st);
+    if (mdi) {
+        char text[OG_MDI_REPLY_MAX];
+        int who;
+        while (og_app_mdi_reply(a, &who, text, sizeof(text))) {
+            h->mdi_reply(h->ctx, who, text);
+        }
+    }
+    return a->exit_code;
+}
