@@ -134,6 +134,9 @@ $(B)/tests/firmware/%: $(B)/tests/firmware/%.o $(B)/tests/og_test.o $(LIBCORE)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) $^ -lcmocka -lm -o $@
 
+# The controller's tests run it through the port loop over three fake drives.
+$(B)/tests/firmware/test_app: $(B)/tests/firmware/fake_drives.o $(B)/hal/port.o
+
 $(B)/tests/hal/%: $(B)/tests/hal/%.o $(B)/tests/og_test.o $(LIBHAL) $(LIBCORE)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  LD      $@")

@@ -327,8 +327,9 @@ static void take_hold(const og_machine *m, const og_app_params *p, og_app *a)
     }
 }
 
-/* Faults the master and the drive state machines found, raised into the servo. */
-static void supervise(const og_app_params *p, og_app *a, og_real t_s)
+/* Faults the master found (communication, timing, bus, stop request), raised into the servo
+ * before the drives' state machines step, so that the quick stop goes out in this cycle. */
+static void supervise_comm(const og_app_params *p, og_app *a, og_real t_s)
 {
     for (int i = 0; i < OG_APP_AXES; i++) {
         const og_co_node *n = &a->m.node[i];
@@ -338,9 +339,6 @@ static void supervise(const og_app_params *p, og_app *a, og_real t_s)
             og_servo_raise(&a->ss, OG_SERVO_EMCY, i, (og_real)n->emcy.fault_emcy.code, t_s);
         } else if (n->tpdo_missing) {
             og_servo_raise(&a->ss, OG_SERVO_TPDO_MISSING, i, (og_real)n->tpdo_missed, t_s);
-        } else if (a->c4out[i].events &
-                   (OG_CIA402_EV_LEFT_OE | OG_CIA402_EV_FAULT | OG_CIA402_EV_MODE)) {
-            og_servo_raise(&a->ss, OG_SERVO_STATUSWORD, i, (og_real)n->statusword, t_s);
         }
     }
     if (a->skipped_now >= p->overrun_fault_periods) {
@@ -351,6 +349,16 @@ static void supervise(const og_app_params *p, og_app *a, og_real t_s)
     }
     if (a->stop_requested) {
         og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, (og_real)a->stop_value, t_s);
+    }
+}
+
+/* A drive that left Operation enabled, faulted or changed mode (seen by its state machine). */
+static void supervise_drives(og_app *a, og_real t_s)
+{
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        if (a->c4out[i].events & (OG_CIA402_EV_LEFT_OE | OG_CIA402_EV_FAULT | OG_CIA402_EV_MODE)) {
+            og_servo_raise(&a->ss, OG_SERVO_STATUSWORD, i, (og_real)a->m.node[i].statusword, t_s);
+        }
     }
 }
 
@@ -524,12 +532,19 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
         take_hold(m, p, a);
     }
 
-    step_drives(p, a, now_us);
+    /* Supervision, then the drives' state machines: a fault seen here sends the quick stop of
+     * every drive in this cycle. */
     const og_real t_s = (og_real)a->cycles * m->servo_period_s;
-    if (a->phase != OG_APP_STOP && a->enabled) {
-        supervise(p, a, t_s);
+    const bool supervised = a->phase != OG_APP_STOP && a->enabled;
+    if (supervised) {
+        supervise_comm(p, a, t_s);
     } else if (a->phase == OG_APP_ENABLE && a->stop_requested) {
         og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, (og_real)a->stop_value, t_s);
+    }
+    const bool faulted_before = a->ss.faulted;
+    step_drives(p, a, now_us);
+    if (supervised) {
+        supervise_drives(a, t_s);
     }
 
     /* Desired state: the motion supervisor (holding, approach, path, program, MDI); while
@@ -547,6 +562,12 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
      * Operation enabled, so the z axis is held from the moment its brake opens. */
     if (a->have_hold) {
         og_servo_cycle(m, &p->servo, &a->ss, &a->d, &a->fb, t_s, m->servo_period_s, &a->cmd);
+    }
+    /* A fault latched in this cycle after the drives stepped (a drive's own state change, the
+     * servo's following error, missing feedback, saturation): every drive is stepped again
+     * toward quick stop, so that it goes out with this cycle's RPDOs. */
+    if (!faulted_before && a->ss.faulted) {
+        step_drives(p, a, now_us);
     }
     if (!a->all_ready && a->phase != OG_APP_STOP && !a->ss.faulted) {
         og_ctl_init(&a->ss.ctl); /* no integral wind-up while enabling */

@@ -51,10 +51,14 @@ const char *og_constraint_name(enum og_constraint c)
         [OG_CONSTRAINT_FORCE] = "force saturation time",
         [OG_CONSTRAINT_ASSEMBLY] = "no platform pose for these joints",
     };
-    if ((int)c < 0 || (size_t)c >= sizeof(names) / sizeof(names[0]) || names[c] == NULL) {
+    /* One unsigned test covers both ends: a negative value (int-sized enums) wraps far above
+     * the table, and with -fshort-enums (arm-none-eabi's default) the enum is unsigned already,
+     * where a "< 0" test would be always false (-Wtype-limits). */
+    const unsigned idx = (unsigned)c;
+    if (idx >= sizeof(names) / sizeof(names[0]) || names[idx] == NULL) {
         return "unknown constraint";
     }
-    return names[c];
+    return names[idx];
 }
 
 const char *og_constraint_unit(enum og_constraint c)

@@ -92,6 +92,64 @@ static void test_position_and_velocity_saturate_at_int32(void **state)
     assert_near(og_drive_inc_s_to_m_s(&m, -1152000), -1.2, OG_TOL(1e-15, 1e-6));
 }
 
+/* The edges of the rounding, through a unit scale (1 increment per m: x reaches the rounding
+ * unchanged): ties go away from zero, the value just below a tie does not round up (x + 0.5
+ * would, in float), odd integers above 2^23 stay themselves (x + 0.5 rounds to even in float),
+ * the INT32 bounds and the force limit saturate exactly there, NaN gives 0 and saturates. */
+static void test_rounding_edges_ties_limits_and_nan(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    m.encoder_inc_per_m = 1;
+    bool sat = true;
+    assert_int_equal(og_drive_m_to_inc(&m, 0.5, &sat), 1);
+    assert_false(sat);
+    assert_int_equal(og_drive_m_to_inc(&m, -0.5, NULL), -1);
+    assert_int_equal(og_drive_m_to_inc(&m, 1.5, NULL), 2);
+    assert_int_equal(og_drive_m_to_inc(&m, 2.5, NULL), 3);
+    assert_int_equal(og_drive_m_to_inc(&m, -2.5, NULL), -3);
+    const og_real below_half = OG_R(0.5) - OG_R(0.25) * OG_REAL_EPS; /* the next value down */
+    assert_true(below_half < OG_R(0.5));
+    assert_int_equal(og_drive_m_to_inc(&m, below_half, NULL), 0);
+    assert_int_equal(og_drive_m_to_inc(&m, -below_half, NULL), 0);
+    assert_int_equal(og_drive_m_to_inc(&m, OG_R(8388609.0), NULL), 8388609);   /* 2^23 + 1 */
+    assert_int_equal(og_drive_m_to_inc(&m, OG_R(-8388609.0), NULL), -8388609);
+    assert_int_equal(og_drive_m_to_inc(&m, OG_R(8388607.5), NULL), 8388608);
+    assert_int_equal(og_drive_m_s_to_inc_s(&m, OG_R(-8388607.5), NULL), -8388608);
+
+    /* INT32 limits: -2^31 is exact in both precisions; 2147483520 is the largest float below
+     * 2^31 and exact in double too. */
+    assert_int_equal(og_drive_m_to_inc(&m, OG_R(-2147483648.0), &sat), INT32_MIN);
+    assert_false(sat);
+    assert_int_equal(og_drive_m_to_inc(&m, OG_R(2147483520.0), &sat), 2147483520);
+    assert_false(sat);
+    assert_int_equal(og_drive_m_to_inc(&m, OG_R(3e9), &sat), INT32_MAX);
+    assert_true(sat);
+    assert_int_equal(og_drive_m_s_to_inc_s(&m, OG_R(-3e9), &sat), INT32_MIN);
+    assert_true(sat);
+    assert_int_equal(og_drive_m_to_inc(&m, (og_real)INFINITY, &sat), INT32_MAX);
+    assert_true(sat);
+    assert_int_equal(og_drive_m_to_inc(&m, -(og_real)INFINITY, &sat), INT32_MIN);
+    assert_true(sat);
+    assert_int_equal(og_drive_m_to_inc(&m, (og_real)NAN, &sat), 0);
+    assert_true(sat);
+    assert_int_equal(og_drive_m_s_to_inc_s(&m, (og_real)NAN, &sat), 0);
+    assert_true(sat);
+
+    /* Torque: 3.75 N is exactly 2.5 permille of 1500 N; the limit 3000 is reached without
+     * saturating, 3000.5 permille saturates. */
+    og_machine d = machine();
+    assert_int_equal(og_drive_force_to_permille(&d, OG_R(3.75), &sat), 3);
+    assert_false(sat);
+    assert_int_equal(og_drive_force_to_permille(&d, OG_R(-3.75), NULL), -3);
+    assert_int_equal(og_drive_force_to_permille(&d, OG_R(4500.0), &sat), 3000);
+    assert_false(sat);
+    assert_int_equal(og_drive_force_to_permille(&d, OG_R(-4500.75), &sat), -3000);
+    assert_true(sat);
+    assert_int_equal(og_drive_force_to_permille(&d, -(og_real)NAN, &sat), 0);
+    assert_true(sat);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -100,6 +158,7 @@ int main(void)
         cmocka_unit_test(test_every_permille_round_trips_through_newtons),
         cmocka_unit_test(test_position_converts_at_960_increments_per_mm),
         cmocka_unit_test(test_position_and_velocity_saturate_at_int32),
+        cmocka_unit_test(test_rounding_edges_ties_limits_and_nan),
     };
     return cmocka_run_group_tests_name("drive", tests, NULL, NULL);
 }

@@ -26,6 +26,7 @@ from ogtool.calib.geometry import AXES, CONFIGURATIONS, commanded_pose_m
 from ogtool.calib.measurements import Reading, format_csv
 from ogtool.errors import OgCanError, OgToolError
 from ogtool.mdi import MdiClient
+from ogtool.offsets import SDO_TIMEOUT_S
 
 DEFAULT_INDICATOR_EDS = Path(__file__).resolve().parents[2] / "config" / "indicator.eds"
 PLACEMENT_INDEX = 0x2100  # sub 1: 0x10 * axis + lateral (og-plant's indicator, docs/drive-sim.md)
@@ -199,6 +200,7 @@ def read_home_offsets(network: canopen.Network, eds: Path) -> tuple[int, int, in
     for n in DRIVE_NODES:
         try:
             node = network.add_node(n, str(eds))
+            node.sdo.RESPONSE_TIMEOUT = SDO_TIMEOUT_S
             raw = node.sdo.upload(HOME_OFFSET_INDEX, 0)
         except _BUS_ERRORS as e:
             raise OgCanError(f"drive node {n}: cannot read 0x607C: {e}") from e

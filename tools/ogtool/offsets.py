@@ -222,11 +222,16 @@ class DriveState:
         return drive_state(self.statusword)[1]
 
 
+# The SDO response timeout of ogtool's requests to the drives (python canopen's default, 0.3 s,
+# is shorter than the stalls of a loaded HIL guest).
+SDO_TIMEOUT_S = 1.0
+
+
 class Drives:
     """The three drives (nodes 1, 2, 3) as canopen RemoteNodes from the drive EDS on a network."""
 
     def __init__(
-        self, network: canopen.Network, eds: Path = DEFAULT_EDS, timeout_s: float = 1.0
+        self, network: canopen.Network, eds: Path = DEFAULT_EDS, timeout_s: float = SDO_TIMEOUT_S
     ) -> None:
         if not eds.is_file():
             raise OffsetsError(f"{eds}: no such EDS file (the drives' object dictionary)")

@@ -1,0 +1,529 @@
+/* test_app.c - the controller (firmware/app.c) run by the port loop (hal/port.c) over a fake HAL:
+ * a virtual microsecond clock and three scripted CiA 402 drives with the machine behind them
+ * (fake_drives.h). No OS, no vcan: every run is deterministic.
+ *
+ * What is checked: the whole sequence boot -> enabled -> approach -> path -> stop; the node named
+ * when it is missing at boot or its configuration fails; the fault reset before the first
+ * enable; every supervised fault latching the quick stop of every drive in the cycle where it is
+ * seen; MDI: in position, settle timeout, abort on fault, not ready.
+ */
+#include <stdio.h>
+#include <string.h>
+
+#include "firmware/app.h"
+#include "firmware/kinematics.h"
+#include "firmware/motion.h"
+#include "firmware/servo.h"
+#include "firmware/trajectory.h"
+#include "hal/hal.h"
+#include "tests/firmware/fake_drives.h"
+#include "tests/og_test.h"
+
+enum inject {
+    INJ_NONE = 0,
+    INJ_HEARTBEAT,
+    INJ_EMCY,
+    INJ_STATUSWORD,
+    INJ_TPDO,
+    INJ_STUCK,
+    INJ_OVERRUN,
+    INJ_BUS,
+    INJ_STOP,
+};
+
+/* One test's machine, controller, bus and records. */
+typedef struct rig {
+    og_machine m;
+    og_app_params p;
+    og_app a;
+    fake_bus bus;
+    og_traj path;
+    og_plan plan;
+    og_plan_entry plan_st[2];
+    uint32_t now_us;
+    /* injection: what, at which RUN cycle, on which drive */
+    enum inject inj;
+    uint32_t inj_run_cycle;
+    int inj_axis;
+    bool injected;
+    uint32_t late_us;   /* the next wake-up comes this late */
+    bool bus_off;
+    bool stop;
+    /* records */
+    uint32_t phases_seen;          /* bit per og_app_phase */
+    uint32_t fault_cycle;          /* the cycle in which the fault latched (0: none) */
+    bool qs_sent[3];               /* controlword with quick stop sent in that cycle */
+    bool cw_this_cycle[3];
+    uint16_t cw_value[3];
+    og_real max_fe_run_m;          /* largest |q_d - q| in RUN before any fault */
+    /* MDI: one scripted request at a RUN cycle, the replies */
+    const char *mdi_line;
+    uint32_t mdi_run_cycle;
+    bool mdi_at_enable;            /* send it in ENABLE instead */
+    bool mdi_sent;
+    char reply[4][OG_MDI_REPLY_MAX];
+    int n_reply;
+    og_real fe_at_ok_m;            /* following error when "ok" came */
+    uint32_t ok_cycle;
+    int32_t dither_after_mdi;      /* position dither switched on once the request is sent */
+} rig;
+
+/* ---- the fake HAL ----------------------------------------------------------------------------- */
+
+static uint32_t f_now_us(void *ctx)
+{
+    return ((rig *)ctx)->now_us;
+}
+
+static void advance(rig *r, uint32_t t_us)
+{
+    if ((int32_t)(t_us - r->now_us) > 0) {
+        r->now_us = t_us;
+    }
+    fake_bus_advance(&r->bus, r->now_us);
+}
+
+static int f_wait_until_us(void *ctx, uint32_t t_us)
+{
+    rig *r = ctx;
+    advance(r, t_us + r->late_us);
+    r->late_us = 0;
+    return 0;
+}
+
+static int f_can_send(void *ctx, const og_co_frame *f)
+{
+    rig *r = ctx;
+    for (int i = 0; i < 3; i++) {
+        if (f->id == 0x300u + (uint32_t)(i + 1) && f->len == 2) {
+            r->cw_this_cycle[i] = true;
+            r->cw_value[i] = (uint16_t)(f->data[0] | (f->data[1] << 8));
+        }
+    }
+    r->bus.now_us = r->now_us;
+    fake_bus_send(&r->bus, f);
+    return 0;
+}
+
+static int f_can_recv(void *ctx, og_co_frame *f, uint32_t timeout_us)
+{
+    rig *r = ctx;
+    if (fake_bus_recv(&r->bus, f)) {
+        return 1;
+    }
+    advance(r, r->now_us + timeout_us);
+    return fake_bus_recv(&r->bus, f);
+}
+
+static bool f_bus_fault(void *ctx, int *state)
+{
+    *state = 3;
+    return ((rig *)ctx)->bus_off;
+}
+
+static bool f_stop(void *ctx, int *value)
+{
+    *value = 15;
+    return ((rig *)ctx)->stop;
+}
+
+static int f_mdi_poll(void *ctx, int *client, char *line, size_t n, bool *overlong)
+{
+    rig *r = ctx;
+    const bool now = r->mdi_at_enable ? r->a.phase == OG_APP_ENABLE && r->a.have_hold
+                                      : r->a.phase == OG_APP_RUN &&
+                                            r->a.phase_cycles >= r->mdi_run_cycle;
+    if (r->mdi_line == NULL || r->mdi_sent || !now) {
+        return 0;
+    }
+    r->mdi_sent = true;
+    snprintf(line, n, "%s", r->mdi_line);
+    *client = 7;
+    *overlong = false;
+    if (r->dither_after_mdi) {
+        for (int i = 0; i < 3; i++) {
+            r->bus.d[i].dither_inc = r->dither_after_mdi;
+        }
+    }
+    return 1;
+}
+
+static void f_mdi_reply(void *ctx, int client, const char *text)
+{
+    rig *r = ctx;
+    assert_int_equal(client, 7);
+    if (r->n_reply < 4) {
+        snprintf(r->reply[r->n_reply++], OG_MDI_REPLY_MAX, "%s", text);
+    }
+    if (strcmp(text, "ok") == 0) {
+        og_real fe = 0;
+        for (int i = 0; i < 3; i++) {
+            og_real e = r->a.d.q_m[i] - r->a.cmd.q_m[i];
+            fe = e < 0 ? (e > -fe ? fe : -e) : (e > fe ? e : fe);
+        }
+        r->fe_at_ok_m = fe;
+        r->ok_cycle = r->a.cycles;
+    }
+}
+
+static void f_mdi_status(void *ctx, int client, const og_app *a)
+{
+    (void)a;
+    f_mdi_reply(ctx, client, "status");
+}
+
+/* Injections before the cycle, records after it. */
+static void f_hook(void *ctx, const og_app *a, enum og_hal_hook when)
+{
+    rig *r = ctx;
+    if (when == OG_HAL_CYCLE_BEGIN) {
+        memset(r->cw_this_cycle, 0, sizeof(r->cw_this_cycle));
+        if (r->inj != INJ_NONE && !r->injected && a->phase == OG_APP_RUN &&
+            a->phase_cycles == r->inj_run_cycle) {
+            r->injected = true;
+            fake_drive *d = &r->bus.d[r->inj_axis];
+            switch (r->inj) {
+            case INJ_HEARTBEAT:
+                d->no_heartbeat = true;
+                break;
+            case INJ_EMCY:
+                fake_bus_fault(&r->bus, r->inj_axis, 0x2310);
+                break;
+            case INJ_STATUSWORD:
+                fake_bus_set_state(&r->bus, r->inj_axis, OG_CIA402_SWITCH_ON_DISABLED);
+                break;
+            case INJ_TPDO:
+                d->no_tpdo1 = true;
+                break;
+            case INJ_STUCK:
+                d->stuck = true;
+                break;
+            case INJ_OVERRUN:
+                r->late_us = 5 * r->p.co.sync_period_us;
+                break;
+            case INJ_BUS:
+                r->bus_off = true;
+                break;
+            case INJ_STOP:
+                r->stop = true;
+                break;
+            default:
+                break;
+            }
+        }
+        return;
+    }
+    r->phases_seen |= 1u << a->cycle_phase;
+    if (a->cycle_phase == OG_APP_RUN && !a->ss.faulted) {
+        for (int i = 0; i < 3; i++) {
+            og_real e = a->d.q_m[i] - a->cmd.q_m[i];
+            e = e < 0 ? -e : e;
+            r->max_fe_run_m = e > r->max_fe_run_m ? e : r->max_fe_run_m;
+        }
+    }
+    if (a->ss.faulted && r->fault_cycle == 0) {
+        r->fault_cycle = a->cycles;
+        for (int i = 0; i < 3; i++) {
+            r->qs_sent[i] = r->cw_this_cycle[i] && (r->cw_value[i] & 0x86u) == 0x02u;
+        }
+    }
+}
+
+/* ---- set-up and run ----------------------------------------------------------------------------- */
+
+static void rig_init(rig *r, bool with_path)
+{
+    memset(r, 0, sizeof(*r));
+    og_machine_defaults(&r->m);
+    og_app_params_defaults(&r->m, 50, (og_real)0.05, &r->p);
+    r->p.co.hb_consumer_ms = 300;
+    /* Start away from the path so that the approach moves. */
+    const og_real p0[3] = {(og_real)0.02, (og_real)-0.015, (og_real)0.01};
+    og_real q0[3];
+    assert_int_equal(og_kin_mgi(&r->m, p0, q0), OG_OK);
+    fake_bus_init(&r->bus, &r->m, q0);
+    if (with_path) {
+        og_thesis_circle c;
+        og_thesis_circle_defaults(&c);
+        assert_int_equal(og_traj_thesis_circle(&r->m, &c, &r->path, NULL), OG_OK);
+        assert_int_equal(og_mot_plan_single(&r->m, &r->path, &r->plan, r->plan_st, 2), OG_OK);
+        r->p.plan = &r->plan;
+        r->p.path_mode = true;
+        r->p.duration_cycles = 2000; /* 2 s: the 1.5 s path, then held */
+    }
+    r->now_us = 1000000u;
+    r->bus.now_us = r->now_us;
+}
+
+static int rig_run(rig *r)
+{
+    const og_hal h = {
+        .ctx = r,
+        .now_us = f_now_us,
+        .wait_until_us = f_wait_until_us,
+        .can_send = f_can_send,
+        .can_recv = f_can_recv,
+        .can_bus_fault = f_bus_fault,
+        .stop_requested = f_stop,
+        .mdi_poll = r->p.mdi ? f_mdi_poll : NULL,
+        .mdi_reply = f_mdi_reply,
+        .mdi_status = f_mdi_status,
+        .cycle_hook = f_hook,
+        .tpdo_wait_us = 850,
+    };
+    return og_port_run(&h, &r->m, &r->p, &r->a, NULL);
+}
+
+static bool drives_disabled(const rig *r)
+{
+    for (int i = 0; i < 3; i++) {
+        const int ds = r->bus.d[i].ds;
+        if (ds == OG_CIA402_OPERATION_ENABLED || ds == OG_CIA402_QUICK_STOP_ACTIVE) {
+            return false;
+        }
+    }
+    return true;
+}
+
+/* ---- the sequence -------------------------------------------------------------------------------- */
+
+static void test_app_runs_boot_enable_approach_path_stop(void **state)
+{
+    (void)state;
+    static rig r;
+    rig_init(&r, true);
+    assert_int_equal(rig_run(&r), 0);
+    assert_true(og_app_done(&r.a));
+    assert_string_equal(r.a.error, "");
+    assert_false(r.a.ss.faulted);
+    const uint32_t want = (1u << OG_APP_ENABLE) | (1u << OG_APP_APPROACH) | (1u << OG_APP_HOLD) |
+                          (1u << OG_APP_RUN) | (1u << OG_APP_STOP);
+    assert_int_equal(r.phases_seen, want);
+    assert_int_equal(r.a.run_cycles, 2000);
+    /* Plant = the controller's model (Euler, 4 substeps, 1 ms), after an approach and a 0.5 s
+     * hold: the path is tracked within 40 um (measured 22.7 um double, 22.5 um float; og-sim from the
+     * idealised start: 11 um; the difference is the integrator's stiction after the hold and
+     * the feedforward's timing, issue 13). */
+    assert_true(r.max_fe_run_m < (og_real)40e-6);
+    assert_true(r.max_fe_run_m > 0);
+    /* It ended where the path ends, every drive disabled, the drives told to go pre-op. */
+    og_traj_sample end;
+    og_traj_sample_at(&r.m, &r.path, r.path.t_f_s, &end);
+    for (int i = 0; i < 3; i++) {
+        assert_near(r.bus.q_m[i], end.q_m[i], 50e-6);
+        assert_int_equal(r.bus.d[i].nmt, 0x7F);
+        assert_true(r.bus.d[i].sdo_writes > 10);
+        assert_int_equal(r.bus.d[i].period_us, 1000);
+        assert_int_equal(r.bus.d[i].mode, 10);
+    }
+    assert_true(drives_disabled(&r));
+    assert_int_equal(r.bus.preop_cmds, 3);
+    assert_int_equal(r.a.skipped_syncs, 0);
+    assert_int_equal(r.bus.dropped, 0);
+}
+
+static void test_app_names_the_node_missing_at_boot(void **state)
+{
+    (void)state;
+    static rig r;
+    rig_init(&r, true);
+    r.bus.d[1].off = true;
+    assert_int_equal(rig_run(&r), 1);
+    assert_non_null(strstr(r.a.error, "no boot-up from drive node 2 (y)"));
+    assert_null(strstr(r.a.error, "node 1"));
+    assert_int_equal(r.bus.syncs, 0);
+    assert_int_equal(r.a.cycles, 0);
+    /* The boot-up wait is the 5 s timeout, counted on the clock passed in. */
+    assert_true(r.now_us - 1000000u >= 5000000u && r.now_us - 1000000u < 5100000u);
+}
+
+static void test_app_names_the_node_whose_configuration_fails(void **state)
+{
+    (void)state;
+    static rig r;
+    rig_init(&r, true);
+    r.bus.d[2].sdo_abort_index = 0x6060;
+    assert_int_equal(rig_run(&r), 1);
+    assert_non_null(strstr(r.a.error, "drive node 3 (z): configuration"));
+    assert_non_null(strstr(r.a.error, "6060"));
+    assert_int_equal(r.a.cycles, 0);
+    for (int i = 0; i < 3; i++) {
+        assert_int_not_equal(r.bus.d[i].ds, OG_CIA402_OPERATION_ENABLED);
+    }
+}
+
+static void test_app_resets_a_drive_left_in_fault_before_enabling(void **state)
+{
+    (void)state;
+    static rig r;
+    rig_init(&r, true);
+    r.bus.d[0].start_in_fault = true;
+    assert_int_equal(rig_run(&r), 0);
+    assert_false(r.a.ss.faulted);
+    assert_int_equal(r.a.run_cycles, 2000);
+}
+
+/* ---- supervised faults ------------------------------------------------------------------------ */
+
+/* Inject at RUN cycle 300 (mid-path) on axis; the fault is fault, latched with the quick stop of
+ * every drive still enabled in the very cycle, then the run ends with every drive disabled. */
+static void expect_fault(enum inject inj, int axis, enum og_servo_fault fault, int exit_code)
+{
+    static rig r;
+    rig_init(&r, true);
+    r.inj = inj;
+    r.inj_run_cycle = 300;
+    r.inj_axis = axis;
+    assert_int_equal(rig_run(&r), exit_code);
+    assert_true(r.injected);
+    assert_true(r.a.ss.faulted);
+    if (r.a.ss.fault != fault) {
+        fail_msg("fault %s, expected %s", og_servo_fault_name(r.a.ss.fault),
+                 og_servo_fault_name(fault));
+    }
+    assert_true(r.fault_cycle > 0);
+    for (int i = 0; i < 3; i++) {
+        if (inj == INJ_EMCY || inj == INJ_STATUSWORD ? i != axis : true) {
+            if (!r.qs_sent[i]) {
+                fail_msg("drive %d: no quick stop in the fault's cycle %u (controlword 0x%04x)",
+                         i + 1, (unsigned)r.fault_cycle, r.cw_value[i]);
+            }
+        }
+    }
+    assert_true(drives_disabled(&r));
+    assert_int_equal(r.bus.preop_cmds, 3);
+    if (exit_code != 0) {
+        assert_non_null(strstr(r.a.error, og_servo_fault_name(fault)));
+    }
+}
+
+static void test_app_heartbeat_lost_stops_every_drive_in_its_cycle(void **state)
+{
+    (void)state;
+    expect_fault(INJ_HEARTBEAT, 1, OG_SERVO_HEARTBEAT_LOST, 1);
+}
+
+static void test_app_emcy_stops_every_drive_in_its_cycle(void **state)
+{
+    (void)state;
+    expect_fault(INJ_EMCY, 2, OG_SERVO_EMCY, 1);
+}
+
+static void test_app_drive_leaving_operation_enabled_stops_the_others_in_its_cycle(void **state)
+{
+    (void)state;
+    expect_fault(INJ_STATUSWORD, 0, OG_SERVO_STATUSWORD, 1);
+}
+
+static void test_app_missing_tpdo_stops_every_drive_in_its_cycle(void **state)
+{
+    (void)state;
+    expect_fault(INJ_TPDO, 0, OG_SERVO_TPDO_MISSING, 1);
+}
+
+static void test_app_following_error_stops_every_drive_in_its_cycle(void **state)
+{
+    (void)state;
+    expect_fault(INJ_STUCK, 1, OG_SERVO_FOLLOWING_ERROR, 1);
+}
+
+static void test_app_overrun_stops_every_drive_in_its_cycle(void **state)
+{
+    (void)state;
+    expect_fault(INJ_OVERRUN, 0, OG_SERVO_OVERRUN, 1);
+}
+
+static void test_app_bus_off_stops_every_drive_in_its_cycle(void **state)
+{
+    (void)state;
+    expect_fault(INJ_BUS, 0, OG_SERVO_BUS, 1);
+}
+
+static void test_app_stop_request_stops_every_drive_and_exits_zero(void **state)
+{
+    (void)state;
+    expect_fault(INJ_STOP, 0, OG_SERVO_STOP_REQUEST, 0);
+}
+
+/* ---- MDI ---------------------------------------------------------------------------------------- */
+
+static void mdi_rig(rig *r, const char *line)
+{
+    rig_init(r, false);
+    r->p.mdi = true;
+    r->p.duration_cycles = 3000;
+    r->mdi_line = line;
+    r->mdi_run_cycle = 10;
+}
+
+static void test_app_mdi_move_answers_ok_once_in_position(void **state)
+{
+    (void)state;
+    static rig r;
+    mdi_rig(&r, "G91 G1 X10 F3000");
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.n_reply, 1);
+    assert_string_equal(r.reply[0], "ok");
+    assert_true(r.fe_at_ok_m <= r.p.in_position_m);
+    assert_true(r.ok_cycle > 200); /* 10 mm at 50 mm/s take 0.2 s at least */
+}
+
+static void test_app_mdi_move_that_does_not_settle_times_out(void **state)
+{
+    (void)state;
+    static rig r;
+    mdi_rig(&r, "G91 G1 Y5 F3000");
+    r.dither_after_mdi = 30; /* +-31 um of reported position: never within 10 um */
+    r.p.duration_cycles = 4000;
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.n_reply, 1);
+    assert_non_null(strstr(r.reply[0], "error: not in position 2 s after the move"));
+    assert_false(r.a.ss.faulted);
+}
+
+static void test_app_mdi_move_is_answered_with_the_fault(void **state)
+{
+    (void)state;
+    static rig r;
+    mdi_rig(&r, "G91 G1 X20 F1200");
+    r.inj = INJ_EMCY;
+    r.inj_run_cycle = 200;
+    r.inj_axis = 0;
+    assert_int_equal(rig_run(&r), 1);
+    assert_int_equal(r.n_reply, 1);
+    assert_string_equal(r.reply[0], "error: fault: drive emergency");
+}
+
+static void test_app_mdi_before_the_machine_is_enabled_is_refused(void **state)
+{
+    (void)state;
+    static rig r;
+    mdi_rig(&r, "G91 G1 X1");
+    r.mdi_at_enable = true;
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.n_reply, 1);
+    assert_string_equal(r.reply[0], "error: not ready: the machine is enabling");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_app_runs_boot_enable_approach_path_stop),
+        cmocka_unit_test(test_app_names_the_node_missing_at_boot),
+        cmocka_unit_test(test_app_names_the_node_whose_configuration_fails),
+        cmocka_unit_test(test_app_resets_a_drive_left_in_fault_before_enabling),
+        cmocka_unit_test(test_app_heartbeat_lost_stops_every_drive_in_its_cycle),
+        cmocka_unit_test(test_app_emcy_stops_every_drive_in_its_cycle),
+        cmocka_unit_test(test_app_drive_leaving_operation_enabled_stops_the_others_in_its_cycle),
+        cmocka_unit_test(test_app_missing_tpdo_stops_every_drive_in_its_cycle),
+        cmocka_unit_test(test_app_following_error_stops_every_drive_in_its_cycle),
+        cmocka_unit_test(test_app_overrun_stops_every_drive_in_its_cycle),
+        cmocka_unit_test(test_app_bus_off_stops_every_drive_in_its_cycle),
+        cmocka_unit_test(test_app_stop_request_stops_every_drive_and_exits_zero),
+        cmocka_unit_test(test_app_mdi_move_answers_ok_once_in_position),
+        cmocka_unit_test(test_app_mdi_move_that_does_not_settle_times_out),
+        cmocka_unit_test(test_app_mdi_move_is_answered_with_the_fault),
+        cmocka_unit_test(test_app_mdi_before_the_machine_is_enabled_is_refused),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
