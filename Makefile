@@ -95,6 +95,11 @@ $(B)/tests/%.o: tests/%.c | $(STAMP)
 	@$(if $(Q),echo "  CC      $@")
 	$(Q)$(CC) $(CFLAGS) $(CFLAGS_HAL) -Itests -c $< -o $@
 
+$(B)/cmd/%.o: cmd/%.c | $(STAMP)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  CC      $@")
+	$(Q)$(CC) $(CFLAGS) $(CFLAGS_HAL) -c $< -o $@
+
 $(B)/sim_plant/%.o: sim_plant/%.cpp | $(STAMP)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  CXX     $@")
@@ -114,12 +119,18 @@ $(LIBCORE): $(FIRMWARE_OBJ)
 $(LIBHAL): $(HAL_OBJ)
 	$(Q)rm -f $@ && ar rcs $@ $^
 
-$(BIN)/og-%: $(B)/hal/linux/cmd_%.o $(LIBHAL) $(LIBCORE)
+# og-firmware is the Linux port's program; og-kin and og-bench are host tools over the core (cmd/).
+$(BIN)/og-firmware: $(B)/hal/linux/cmd_firmware.o $(LIBHAL) $(LIBCORE)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
 
-$(BIN)/og-bench: $(B)/hal/linux/cmd_bench.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
+$(BIN)/og-kin: $(B)/cmd/og_kin.o $(LIBHAL) $(LIBCORE)
+	@mkdir -p $(@D)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
+
+$(BIN)/og-bench: $(B)/cmd/og_bench.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CXX) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
@@ -237,7 +248,7 @@ fuzz-run: $(FUZZ_BIN)
 	grep -E '^Done|number_of_executed_units|peak_rss' $(OUT)/fuzz.log | sed 's/^/[fuzz] /'
 
 format:
-	clang-format -i firmware/*.[ch] hal/linux/*.[ch] tests/*.[ch] tests/*/*.c
+	clang-format -i firmware/*.[ch] hal/*.[ch] hal/linux/*.[ch] cmd/*.c tests/*.[ch] tests/*/*.[ch]
 
 clean:
 	rm -rf $(OUT)
