@@ -2,6 +2,7 @@
 #include "servo.h"
 
 #include "drive.h"
+#include "dynamics.h"
 
 #include <stddef.h>
 
@@ -11,6 +12,10 @@ void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real 
     og_ctl_params_from_omega(m, omega_rad_s, sat_budget_s, &c->ctl);
     c->following_error_max_m = OG_R(1e-3);
     c->tpdo_missing_max = 3;
+    for (int i = 0; i < 3; i++) {
+        c->stop_force_max_n[i] = m->rated_force_n * OG_R(0.4);
+        c->stop_zero[i] = false;
+    }
 }
 
 void og_servo_init(og_servo_state *s)
@@ -30,6 +35,12 @@ void og_servo_init(og_servo_state *s)
     s->fault_value = 0;
     s->cycles = 0;
     s->max_following_error_m = 0;
+    s->stop_ready = false;
+    for (int i = 0; i < 3; i++) {
+        s->stop_gravity_n[i] = s->stop_damping_n_s_m[i] = 0;
+        s->last_torque_permille[i] = 0;
+        s->last_force_n[i] = 0;
+    }
 }
 
 void og_servo_raise(og_servo_state *s, enum og_servo_fault f, int axis, og_real value,
@@ -55,7 +66,49 @@ void og_servo_reset(og_servo_state *s)
     for (int i = 0; i < 3; i++) {
         s->tpdo_missing[i] = 0;
     }
+    s->stop_ready = false;
     og_ctl_reset(&s->ctl);
+}
+
+/* The safe stop's gravity and damping, once, at the pose of the last fresh feedback. */
+static void stop_prepare(const og_machine *m, const og_servo_config *c, og_servo_state *s)
+{
+    og_real q_hold[3];
+    const og_real zero[3] = {0, 0, 0};
+    for (int i = 0; i < 3; i++) {
+        q_hold[i] = og_drive_inc_to_m(m, s->last_position_inc[i]);
+    }
+    og_dyn_terms t;
+    const bool ok = og_dyn_terms_eval(m, q_hold, zero, &t) == OG_OK;
+    const og_real two_omega_h = OG_R(2) * c->ctl.hold_omega_rad_s;
+    for (int i = 0; i < 3; i++) {
+        s->stop_gravity_n[i] = ok ? t.gravity_n[i] : 0;
+        s->stop_damping_n_s_m[i] = ok ? two_omega_h * t.a[i][i] : 0;
+    }
+    s->stop_ready = true;
+}
+
+/* The safe-stop command of the cycle (law in servo.h). */
+static void safe_stop(const og_machine *m, const og_servo_config *c, og_servo_state *s,
+                      const og_servo_feedback *fb, og_servo_command *cmd)
+{
+    if (!s->stop_ready) {
+        stop_prepare(m, c, s);
+    }
+    for (int i = 0; i < 3; i++) {
+        const og_real v = fb->fresh[i] ? cmd->qd_m_s[i] : 0;
+        og_real f = c->stop_zero[i] ? 0 : s->stop_gravity_n[i] - s->stop_damping_n_s_m[i] * v;
+        const og_real lim = c->stop_force_max_n[i];
+        cmd->ctl.force_raw_n[i] = f;
+        cmd->ctl.saturated[i] = f > lim || f < -lim;
+        f = f > lim ? lim : (f < -lim ? -lim : f);
+        if (!(f == f)) {
+            f = 0; /* NaN from a non-finite velocity */
+        }
+        cmd->ctl.force_n[i] = f;
+        cmd->ctl.error_m[i] = 0;
+        cmd->torque_permille[i] = og_drive_force_to_permille(m, f, NULL);
+    }
 }
 
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
@@ -101,14 +154,33 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
         }
     }
 
-    int rc = og_ctl_step(m, &c->ctl, &s->ctl, d->q_m, d->qd_m_s, d->qdd_m_s2, cmd->q_m, cmd->qd_m_s,
-                         dt_s, &cmd->ctl);
-    if (rc != OG_OK && !s->faulted) {
-        og_servo_raise(s, s->ctl.fault_code == OG_EFORCE ? OG_SERVO_FORCE : OG_SERVO_CONTROL, -1,
-                       (og_real)s->ctl.fault_code, t_s);
+    /* The law while every feedback is fresh; the last command held while one is missing. */
+    bool fresh = true;
+    for (int i = 0; i < 3; i++) {
+        fresh = fresh && fb->fresh[i];
+    }
+    if (!s->faulted && fresh) {
+        int rc = og_ctl_step(m, &c->ctl, &s->ctl, d->q_m, d->qd_m_s, d->qdd_m_s2, cmd->q_m,
+                             cmd->qd_m_s, dt_s, &cmd->ctl);
+        if (rc != OG_OK && !s->faulted) {
+            og_servo_raise(s, s->ctl.fault_code == OG_EFORCE ? OG_SERVO_FORCE : OG_SERVO_CONTROL,
+                           -1, (og_real)s->ctl.fault_code, t_s);
+        }
+        for (int i = 0; i < 3; i++) {
+            cmd->torque_permille[i] = og_drive_force_to_permille(m, cmd->ctl.force_n[i], NULL);
+        }
+    } else if (!s->faulted) {
+        for (int i = 0; i < 3; i++) {
+            cmd->torque_permille[i] = s->last_torque_permille[i];
+            cmd->ctl.force_n[i] = cmd->ctl.force_raw_n[i] = s->last_force_n[i];
+        }
+    }
+    if (s->faulted) {
+        safe_stop(m, c, s, fb, cmd);
     }
     for (int i = 0; i < 3; i++) {
-        cmd->torque_permille[i] = og_drive_force_to_permille(m, cmd->ctl.force_n[i], NULL);
+        s->last_torque_permille[i] = cmd->torque_permille[i];
+        s->last_force_n[i] = cmd->ctl.force_n[i];
     }
     cmd->quick_stop = s->faulted;
     return s->faulted ? OG_EFAULT : OG_OK;

@@ -6,8 +6,17 @@
  * own faults (force saturation beyond its budget, non-finite input). Faults found outside the
  * cycle (heartbeat lost, EMCY, statusword leaving Operation enabled, overrun, bus-off, a stop
  * signal) are raised with og_servo_raise. Any fault latches: from then on every cycle asks all
- * drives for a quick stop and outputs the controller's safe-stop torque, until og_servo_reset.
+ * drives for a quick stop and outputs the safe-stop command and only that, until og_servo_reset.
  * og-firmware and og-sim share this cycle.
+ *
+ * Safe-stop law (docs/controller.md), per axis i, from the cycle the fault latches:
+ *   F_i = clamp(G_i - D_i v_i, +-stop_force_max_n[i])     (or 0 where stop_zero[i]: the drive brakes)
+ * G the gravity force at the pose held (the last joints measured with fresh feedback when the
+ * fault latched), D_i = 2 omega_h A_ii there (omega_h = ctl.hold_omega_rad_s), v_i the measured
+ * velocity when drive i's feedback is fresh this cycle, else 0. No integral, no position term:
+ * a dead or stalled plant cannot make it grow, and it never exceeds the bound on the bus.
+ * Feedback missing for fewer than tpdo_missing_max cycles (before any fault): the last command
+ * is held unchanged and the integral frozen, never a jump.
  */
 #ifndef OG_SERVO_H
 #define OG_SERVO_H
@@ -43,6 +52,8 @@ typedef struct og_servo_config {
     og_ctl_params ctl;
     og_real following_error_max_m; /* per-axis joint following error limit */
     unsigned tpdo_missing_max;     /* consecutive cycles without feedback before a fault */
+    og_real stop_force_max_n[3];   /* safe stop: bound of each axis's command (N) */
+    bool stop_zero[3];             /* safe stop: zero torque on this axis (its drive brakes) */
 } og_servo_config;
 
 /* Feedback of one cycle, in drive units. fresh[i] is false when drive i's TPDO1 did not arrive
@@ -77,10 +88,18 @@ typedef struct og_servo_state {
     og_real fault_value;       /* e.g. the following error (m) that tripped */
     unsigned long cycles;
     og_real max_following_error_m;
+    /* the safe stop, computed once when the fault latched */
+    bool stop_ready;
+    og_real stop_gravity_n[3];
+    og_real stop_damping_n_s_m[3];
+    /* the last command sent, held while feedback is missing */
+    int16_t last_torque_permille[3];
+    og_real last_force_n[3];
 } og_servo_state;
 
 /* Defaults: control gains from omega_rad_s and m's drive limit, saturation budget sat_budget_s,
- * following error limit 1 mm, 3 missing TPDOs. */
+ * following error limit 1 mm, 3 missing TPDOs, safe stop held on every axis within 400 permille
+ * of the rated force (600 N with the default drive: the gravity hold of z is 420-530 N). */
 void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
                               og_servo_config *c);
 
@@ -89,7 +108,7 @@ void og_servo_init(og_servo_state *s);
 
 /* One cycle at time t_s (s, for the fault record) of period dt_s: desired state d, feedback fb
  * -> cmd. Returns OG_OK, or OG_EFAULT when faulted (now or before): cmd->quick_stop is then
- * true and the torque is the safe-stop output. */
+ * true and the torque is the safe-stop command (law above). */
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                    const og_traj_sample *d, const og_servo_feedback *fb, og_real t_s,
                    og_real dt_s, og_servo_command *cmd);

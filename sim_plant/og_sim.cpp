@@ -128,7 +128,7 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
 
     og_servo_config servo_cfg;
     og_servo_state st;
-    og_servo_config_defaults(&m, cfg.omega_rad_s, cfg.sat_budget_s, &servo_cfg);
+    og_config_servo(&cfg, &servo_cfg);
     og_servo_init(&st);
 
     // Start at rest where the controller believes the motion starts.

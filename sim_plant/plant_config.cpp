@@ -89,6 +89,8 @@ const Key kKeys[] = {
     {"servo", "tpdo_missing_max", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},
     {"servo", "overrun_fault_periods", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},
     {"servo", "heartbeat_timeout_ms", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},
+    {"servo", "stop_force_max_permille", Shape::per_axis, -kInf, kInf, false, 1.0, nullptr},
+    {"servo", "stop_zero_torque", Shape::per_axis, -kInf, kInf, false, 1.0, nullptr},
     {"integration", "substeps", Shape::scalar, 1.0, 10000.0, true, 1.0,
      [](PlantParams &p, const double *v) { p.substeps = static_cast<int>(v[0]); }},
     {"errors", "encoder_offset_m", Shape::per_axis, -0.05, 0.05, false, 1.0,

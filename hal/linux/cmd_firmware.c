@@ -421,8 +421,7 @@ int main(int argc, char **argv)
     og_app_params *P = &f.p;
     og_app_params_defaults(mach, f.cfg.omega_rad_s, f.cfg.sat_budget_s, P);
     P->co = f.co;
-    P->servo.following_error_max_m = f.cfg.following_error_max_m;
-    P->servo.tpdo_missing_max = (unsigned)f.cfg.tpdo_missing_max;
+    og_config_servo(&f.cfg, &P->servo);
     P->overrun_fault_periods = (uint16_t)f.cfg.overrun_fault_periods;
     P->plan = run_plan;
     P->path_mode = thesis;

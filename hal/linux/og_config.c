@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "firmware/control.h"
+#include "firmware/servo.h"
 
 #define OG_PI_D 3.14159265358979323846
 
@@ -26,6 +27,8 @@ struct key {
 #define K(sec, name, field, n, lo, hi, sc) {sec, name, offsetof(og_config, field), n, lo, hi, sc, 0}
 /* An integer key (whole numbers only). */
 #define KI(sec, name, field, lo, hi) {sec, name, offsetof(og_config, field), 1, lo, hi, 1.0, 1}
+/* A per-axis integer key (int[3]). */
+#define KI3(sec, name, field, lo, hi) {sec, name, offsetof(og_config, field), 3, lo, hi, 1.0, 1}
 
 static const struct key keys[] = {
     K("geometry", "leg_length_m", machine.leg_length_m, 1, 0.05, 10.0, 1.0),
@@ -54,6 +57,8 @@ static const struct key keys[] = {
     KI("servo", "tpdo_missing_max", tpdo_missing_max, 1, 1000),
     KI("servo", "overrun_fault_periods", overrun_fault_periods, 1, 100000),
     KI("servo", "heartbeat_timeout_ms", heartbeat_timeout_ms, 200, 60000),
+    K("servo", "stop_force_max_permille", stop_force_max_permille, 3, 0.0, 32767.0, 1.0),
+    KI3("servo", "stop_zero_torque", stop_zero_torque, 0, 1),
     K("path.thesis_circle", "centre_m", circle.centre_m, 3, -10.0, 10.0, 1.0),
     K("path.thesis_circle", "radius_m", circle.radius_m, 1, 1e-4, 10.0, 1.0),
     K("path.thesis_circle", "angle0_deg", circle.angle0_rad, 1, -360.0, 360.0, OG_PI_D / 180),
@@ -93,6 +98,10 @@ void og_config_defaults(og_config *c)
     c->tpdo_missing_max = 3;
     c->overrun_fault_periods = 3;
     c->heartbeat_timeout_ms = 300;
+    for (int i = 0; i < 3; i++) {
+        c->stop_force_max_permille[i] = 400;
+        c->stop_zero_torque[i] = 0;
+    }
 }
 
 /* Parser state: the copy being filled, the first error, the keys already seen. */
@@ -179,10 +188,15 @@ static int handler(void *user, const char *section, const char *name, const char
             }
         }
         if (key->integer) {
-            if (v[0] != floor(v[0])) {
-                return fail(ps, fmt, section, name, value, "expects a whole number");
+            int *idst = (int *)((char *)&ps->cfg + key->offset);
+            for (int i = 0; i < n; i++) {
+                if (v[i] != floor(v[i])) {
+                    return fail(ps, fmt, section, name, value, "expects a whole number");
+                }
             }
-            *(int *)((char *)&ps->cfg + key->offset) = (int)v[0];
+            for (int i = 0; i < key->count; i++) {
+                idst[i] = (int)v[n == 1 ? 0 : i];
+            }
             return 1;
         }
         og_real *dst = (og_real *)((char *)&ps->cfg + key->offset);
@@ -243,4 +257,16 @@ int og_config_load(const char *path, og_config *c, char *err, size_t err_len)
         *c = ps->cfg;
     }
     return rc;
+}
+
+void og_config_servo(const og_config *c, og_servo_config *s)
+{
+    og_servo_config_defaults(&c->machine, c->omega_rad_s, c->sat_budget_s, s);
+    s->following_error_max_m = c->following_error_max_m;
+    s->tpdo_missing_max = (unsigned)c->tpdo_missing_max;
+    for (int i = 0; i < 3; i++) {
+        s->stop_force_max_n[i] =
+            c->machine.rated_force_n * c->stop_force_max_permille[i] / (og_real)1000;
+        s->stop_zero[i] = c->stop_zero_torque[i] != 0;
+    }
 }

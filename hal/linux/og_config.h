@@ -6,6 +6,7 @@
 #include <stddef.h>
 
 #include "firmware/machine.h"
+#include "firmware/servo.h"
 #include "firmware/trajectory.h"
 
 #ifdef __cplusplus
@@ -22,6 +23,9 @@ typedef struct og_config {
     int overrun_fault_periods;     /* a cycle this many periods late: servo overrun fault */
     int heartbeat_timeout_ms;      /* heartbeat consumer time of the master (each drive) and of
                                     * each drive (the master), 0x1016; producers at 100 ms */
+    og_real stop_force_max_permille[3]; /* safe stop after a fault: bound of each axis's command */
+    int stop_zero_torque[3];       /* 1: zero torque on that axis after a fault (its drive brakes)
+                                    * instead of the gravity hold with damping (servo.h) */
 } og_config;
 
 /* Fill c with the built-in defaults (the same values as config/orthoglide.ini). */
@@ -33,6 +37,9 @@ void og_config_defaults(og_config *c);
  * Returns 0, -ENOENT/-EACCES... (cannot open), -EINVAL (syntax, unknown section or key, bad
  * number, out of range, duplicate key, inconsistent machine). */
 int og_config_load(const char *path, og_config *c, char *err, size_t err_len);
+
+/* The servo's configuration from c: gains, supervision limits, the safe stop. */
+void og_config_servo(const og_config *c, og_servo_config *s);
 
 /* Number of INI keys the loader knows. */
 size_t og_config_key_count(void);

@@ -55,6 +55,9 @@ typedef struct rig {
     bool qs_sent[3];               /* controlword with quick stop sent in that cycle */
     bool cw_this_cycle[3];
     uint16_t cw_value[3];
+    int16_t torque_this_cycle[3];  /* RPDO1 sent in this cycle */
+    int max_torque_after_fault;    /* largest |RPDO1| from the fault's cycle on (permille) */
+    uint32_t rpdo1_after_fault;    /* how many of them */
     og_real max_fe_run_m;          /* largest |q_d - q| in RUN before any fault */
     /* MDI: one scripted request at a RUN cycle, the replies */
     const char *mdi_line;
@@ -98,6 +101,9 @@ static int f_can_send(void *ctx, const og_co_frame *f)
         if (f->id == 0x300u + (uint32_t)(i + 1) && f->len == 2) {
             r->cw_this_cycle[i] = true;
             r->cw_value[i] = (uint16_t)(f->data[0] | (f->data[1] << 8));
+        }
+        if (f->id == 0x200u + (uint32_t)(i + 1) && f->len == 2) {
+            r->torque_this_cycle[i] = (int16_t)(f->data[0] | (f->data[1] << 8));
         }
     }
     r->bus.now_us = r->now_us;
@@ -178,6 +184,7 @@ static void f_hook(void *ctx, const og_app *a, enum og_hal_hook when)
     rig *r = ctx;
     if (when == OG_HAL_CYCLE_BEGIN) {
         memset(r->cw_this_cycle, 0, sizeof(r->cw_this_cycle));
+        memset(r->torque_this_cycle, 0, sizeof(r->torque_this_cycle));
         if (r->inj != INJ_NONE && !r->injected && a->phase == OG_APP_RUN &&
             a->phase_cycles == r->inj_run_cycle) {
             r->injected = true;
@@ -226,6 +233,14 @@ static void f_hook(void *ctx, const og_app *a, enum og_hal_hook when)
         for (int i = 0; i < 3; i++) {
             r->qs_sent[i] = r->cw_this_cycle[i] && (r->cw_value[i] & 0x86u) == 0x02u;
         }
+    }
+    if (a->ss.faulted) {
+        for (int i = 0; i < 3; i++) {
+            const int t = r->torque_this_cycle[i] < 0 ? -r->torque_this_cycle[i]
+                                                      : r->torque_this_cycle[i];
+            r->max_torque_after_fault = t > r->max_torque_after_fault ? t : r->max_torque_after_fault;
+        }
+        r->rpdo1_after_fault++;
     }
 }
 
@@ -392,6 +407,11 @@ static void expect_fault(enum inject inj, int axis, enum og_servo_fault fault, i
     }
     assert_true(drives_disabled(&r));
     assert_int_equal(r.bus.preop_cmds, 3);
+    /* Every torque command from the fault's cycle on is the safe stop, within its bound. */
+    assert_true(r.rpdo1_after_fault >= 2 * r.p.stop_cycles);
+    if (r.max_torque_after_fault > 400) {
+        fail_msg("torque %d permille after the fault (bound 400)", r.max_torque_after_fault);
+    }
     if (exit_code != 0) {
         assert_non_null(strstr(r.a.error, og_servo_fault_name(fault)));
     }

@@ -173,6 +173,129 @@ static void test_saturation_beyond_its_budget_latches_a_force_fault(void **state
     assert_true(k >= 5 && k <= 7);
 }
 
+
+/* A move in progress: desired velocity 0.2 m/s on x, the machine following it. */
+static void moving(og_traj_sample *d, og_servo_feedback *fb, og_real v_m_s)
+{
+    *d = rest();
+    d->qd_m_s[0] = v_m_s;
+    *fb = feedback(d->q_m);
+    fb->velocity_inc_s[0] = og_drive_m_s_to_inc_s(&m, v_m_s, NULL);
+}
+
+static void test_missing_feedback_holds_the_last_command_unchanged(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d;
+    og_servo_feedback fb;
+    moving(&d, &fb, OG_R(0.2));
+    for (int k = 0; k < 5; k++) {
+        assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    }
+    int16_t before[3];
+    for (int i = 0; i < 3; i++) {
+        before[i] = cmd.torque_permille[i];
+    }
+    /* Two cycles without x's TPDO (and the desired state moving on): the same command. */
+    fb.fresh[0] = false;
+    d.qdd_m_s2[0] = OG_R(5.0);
+    for (int k = 0; k < 2; k++) {
+        assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+        for (int i = 0; i < 3; i++) {
+            assert_int_equal(cmd.torque_permille[i], before[i]);
+        }
+    }
+}
+
+static void test_safe_stop_does_not_grow_when_the_feedback_is_dead(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d;
+    og_servo_feedback fb;
+    moving(&d, &fb, OG_R(0.3));
+    for (int k = 0; k < 5; k++) {
+        og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+    }
+    /* The plant dies: no TPDO from now on; the fault latches on the third cycle. From then on
+     * the command is the gravity hold at the pose of the last feedback, every cycle the same,
+     * within the bound (600 N, 400 permille). */
+    for (int i = 0; i < 3; i++) {
+        fb.fresh[i] = false;
+    }
+    int16_t first[3] = {0, 0, 0};
+    bool have = false;
+    for (int k = 0; k < 2000; k++) {
+        og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+        if (!s.faulted) {
+            continue;
+        }
+        for (int i = 0; i < 3; i++) {
+            assert_true(cmd.torque_permille[i] <= 400 && cmd.torque_permille[i] >= -400);
+            if (!have) {
+                first[i] = cmd.torque_permille[i];
+            }
+            assert_int_equal(cmd.torque_permille[i], first[i]);
+        }
+        have = true;
+    }
+    assert_true(have);
+    assert_int_equal(s.fault, OG_SERVO_TPDO_MISSING);
+    /* At the isotropic pose gravity is on z only: 421.83 N, 281 permille. */
+    assert_int_equal(first[0], 0);
+    assert_int_equal(first[2], 281);
+}
+
+static void test_safe_stop_damps_the_measured_velocity_within_its_bound(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d;
+    og_servo_feedback fb;
+    moving(&d, &fb, OG_R(0.1));
+    og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+    og_servo_raise(&s, OG_SERVO_STOP_REQUEST, -1, 0, 0);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_EFAULT);
+    /* x moves at +0.1 m/s: pushed back by D v = 2 omega_h A_xx v (omega_h 25 rad/s). */
+    assert_true(cmd.ctl.force_n[0] < 0);
+    assert_near(cmd.ctl.force_n[0], -s.stop_damping_n_s_m[0] * 0.1, OG_TOL(1e-6, 1e-2));
+    assert_true(s.stop_damping_n_s_m[0] > 0);
+    /* Fast: the bound holds. */
+    fb.velocity_inc_s[0] = og_drive_m_s_to_inc_s(&m, OG_R(2.0), NULL);
+    og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+    assert_near(cmd.ctl.force_n[0], -cfg.stop_force_max_n[0], OG_TOL(1e-9, 1e-3));
+    assert_int_equal(cmd.torque_permille[0], -400);
+    assert_true(cmd.ctl.saturated[0]);
+}
+
+static void test_safe_stop_zero_torque_axis_commands_zero(void **state)
+{
+    (void)state;
+    setup_machine();
+    cfg.stop_zero[2] = true;
+    og_servo_state s;
+    og_servo_command cmd;
+    og_servo_init(&s);
+    og_traj_sample d = rest();
+    og_servo_feedback fb = feedback(d.q_m);
+    og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+    assert_int_equal(cmd.torque_permille[2], 281);
+    og_servo_raise(&s, OG_SERVO_EMCY, 2, 0x2310, 0);
+    og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+    assert_int_equal(cmd.torque_permille[2], 0);
+    assert_true(cmd.quick_stop);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -182,6 +305,10 @@ int main(void)
         cmocka_unit_test(test_following_error_over_the_limit_latches_naming_axis_and_value),
         cmocka_unit_test(test_fault_raised_outside_keeps_the_first_and_reset_clears_it),
         cmocka_unit_test(test_saturation_beyond_its_budget_latches_a_force_fault),
+        cmocka_unit_test(test_missing_feedback_holds_the_last_command_unchanged),
+        cmocka_unit_test(test_safe_stop_does_not_grow_when_the_feedback_is_dead),
+        cmocka_unit_test(test_safe_stop_damps_the_measured_velocity_within_its_bound),
+        cmocka_unit_test(test_safe_stop_zero_torque_axis_commands_zero),
     };
     return cmocka_run_group_tests_name("servo", tests, NULL, NULL);
 }

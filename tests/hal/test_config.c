@@ -112,6 +112,30 @@ static void test_per_axis_keys_take_one_or_three_values_and_units_convert(void *
     assert_near(c.circle.sweep_rad, 3.14159265358979 / 2, OG_TOL(1e-12, 1e-6));
 }
 
+static void test_safe_stop_keys_take_per_axis_bounds_and_whole_number_flags(void **state)
+{
+    (void)state;
+    og_config c;
+    char err[512];
+    og_config_defaults(&c);
+    assert_int_equal(c.stop_force_max_permille[2], 400);
+    const char *p = write_ini("[servo]\nstop_force_max_permille = 300\nstop_zero_torque = 1 1 0\n");
+    int rc = og_config_load(p, &c, err, sizeof(err));
+    unlink(p);
+    assert_int_equal(rc, 0);
+    og_servo_config s;
+    og_config_servo(&c, &s);
+    for (int i = 0; i < 3; i++) {
+        assert_near(c.stop_force_max_permille[i], 300, 0);
+        assert_near(s.stop_force_max_n[i], 450, OG_TOL(1e-12, 1e-4)); /* of 1500 N */
+        assert_int_equal(s.stop_zero[i], i < 2);
+    }
+    expect_refused("[servo]\nstop_zero_torque = 0 0.5 1\n",
+                   (const char *const[]){"stop_zero_torque", "whole number", NULL});
+    expect_refused("[servo]\nstop_zero_torque = 2\n",
+                   (const char *const[]){"stop_zero_torque", "out of range [0, 1]", NULL});
+}
+
 static void test_missing_file_is_refused_with_its_name(void **state)
 {
     (void)state;
@@ -193,6 +217,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_shipped_config_sets_every_key_to_the_builtin_default),
         cmocka_unit_test(test_per_axis_keys_take_one_or_three_values_and_units_convert),
+        cmocka_unit_test(test_safe_stop_keys_take_per_axis_bounds_and_whole_number_flags),
         cmocka_unit_test(test_missing_file_is_refused_with_its_name),
         cmocka_unit_test(test_unknown_key_is_refused_with_line_key_and_value),
         cmocka_unit_test(test_unknown_section_is_refused),
