@@ -96,23 +96,38 @@ static void enter(og_app *a, enum og_app_phase ph, uint32_t now_us)
     a->t_phase_us = now_us;
 }
 
+/* The latched fault: "drive emergency 0x2310 (axis z) at t = 2.2 s". Codes (EMCY, statusword)
+ * in hexadecimal, other values as numbers. */
+static void put_fault(og_sbuf *b, const og_servo_state *ss, bool with_time)
+{
+    og_sb_puts(b, og_servo_fault_name(ss->fault));
+    og_sb_putc(b, ' ');
+    if (ss->fault == OG_SERVO_EMCY || ss->fault == OG_SERVO_STATUSWORD) {
+        og_sb_puthex(b, (uint32_t)ss->fault_value, 4);
+    } else {
+        og_sb_puts(b, "value ");
+        og_sb_putr(b, ss->fault_value);
+    }
+    og_sb_puts(b, " (axis ");
+    og_sb_putc(b, (ss->fault_axis >= 0 && ss->fault_axis < 3) ? "xyz"[ss->fault_axis] : '-');
+    og_sb_putc(b, ')');
+    if (with_time) {
+        og_sb_puts(b, " at t = ");
+        og_sb_putr(b, ss->fault_time_s);
+        og_sb_puts(b, " s");
+    }
+}
+
 /* DONE: the drives go back to pre-operational (their heartbeat consumers stay quiet). */
 static void finish(const og_app_params *p, og_app *a, uint32_t now_us, og_co_tx *tx)
 {
     og_co_nmt(&p->co, &a->m, OG_CO_NMT_PREOP, 0, tx);
     if (a->ss.faulted && a->ss.fault != OG_SERVO_STOP_REQUEST) {
-        char why[120];
+        char why[140];
         og_sbuf b;
         og_sb_init(&b, why, sizeof(why));
-        og_sb_puts(&b, og_servo_fault_name(a->ss.fault));
-        og_sb_puts(&b, " (axis ");
-        og_sb_putc(&b, (a->ss.fault_axis >= 0 && a->ss.fault_axis < 3) ? "xyz"[a->ss.fault_axis]
-                                                                       : '-');
-        og_sb_puts(&b, ", value ");
-        og_sb_putr(&b, a->ss.fault_value);
-        og_sb_puts(&b, ") at t = ");
-        og_sb_putr(&b, a->ss.fault_time_s);
-        og_sb_puts(&b, " s; every drive quick-stopped, then disabled");
+        put_fault(&b, &a->ss, true);
+        og_sb_puts(&b, "; every drive quick-stopped, then disabled");
         set_error(a, "fault: ", why);
     }
     enter(a, OG_APP_DONE, now_us);
@@ -397,11 +412,11 @@ static void mdi_answers(const og_app_params *p, og_app *a)
     int who;
     if (a->ss.faulted && !a->mdi_faulted) {
         a->mdi_faulted = true;
-        char why[96];
+        char why[120];
         og_sbuf b;
         og_sb_init(&b, why, sizeof(why));
         og_sb_puts(&b, "fault: ");
-        og_sb_puts(&b, og_servo_fault_name(a->ss.fault));
+        put_fault(&b, &a->ss, false);
         while (og_mdi_abort(&a->md, why, &who, text, sizeof(text))) {
             reply(a, who, text);
         }

@@ -47,6 +47,19 @@ void og_sb_putu(og_sbuf *b, uint64_t v)
     }
 }
 
+void og_sb_puthex(og_sbuf *b, uint32_t v, int digits)
+{
+    og_sb_puts(b, "0x");
+    int n = 1;
+    while (n < 8 && (v >> (4 * n)) != 0) {
+        n++;
+    }
+    n = n < digits ? (digits < 8 ? digits : 8) : n;
+    for (int k = n - 1; k >= 0; k--) {
+        og_sb_putc(b, "0123456789ABCDEF"[(v >> (4 * k)) & 0xFu]);
+    }
+}
+
 void og_sb_puti(og_sbuf *b, int64_t v)
 {
     if (v < 0) {

@@ -31,6 +31,9 @@ void og_sb_putn(og_sbuf *b, const char *s, size_t n);
 void og_sb_putu(og_sbuf *b, uint64_t v);
 void og_sb_puti(og_sbuf *b, int64_t v);
 
+/* Append v in hexadecimal, "0x" then at least digits upper-case digits ("0x2310", "0x06090030"). */
+void og_sb_puthex(og_sbuf *b, uint32_t v, int digits);
+
 /* Append x with about 5 significant digits, trailing zeros removed ("0.18267", "812.3", "1.2");
  * "nan", "inf", ">1e15" beyond. */
 void og_sb_putr(og_sbuf *b, og_real x);

@@ -511,7 +511,7 @@ static void test_app_mdi_move_is_answered_with_the_fault(void **state)
     r.inj_axis = 0;
     assert_int_equal(rig_run(&r), 1);
     assert_int_equal(r.n_reply, 1);
-    assert_string_equal(r.reply[0], "error: fault: drive emergency");
+    assert_string_equal(r.reply[0], "error: fault: drive emergency 0x2310 (axis x)");
 }
 
 static void test_app_mdi_before_the_machine_is_enabled_is_refused(void **state)
