@@ -8,8 +8,8 @@
 #include "og_error.h"
 #include "og_text.h"
 
-static const char *const phase_names[] = {"booting", "configuring", "enabling", "approach",
-                                          "hold",    "run",         "stopping", "done"};
+static const char *const phase_names[] = {"booting", "configuring", "enabling", "approach", "hold",
+                                          "run",     "stopping",    "halted",   "done"};
 
 const char *og_app_phase_name(enum og_app_phase ph)
 {
@@ -118,10 +118,10 @@ static void put_fault(og_sbuf *b, const og_servo_state *ss, bool with_time)
     }
 }
 
-/* DONE: the drives go back to pre-operational (their heartbeat consumers stay quiet). */
+/* The end of a run: HALTED (halt_on_fault, after a fault or an error, no stop request) or DONE,
+ * where the drives go back to pre-operational (their heartbeat consumers stay quiet). */
 static void finish(const og_app_params *p, og_app *a, uint32_t now_us, og_co_tx *tx)
 {
-    og_co_nmt(&p->co, &a->m, OG_CO_NMT_PREOP, 0, tx);
     if (a->ss.faulted && a->ss.fault != OG_SERVO_STOP_REQUEST) {
         char why[140];
         og_sbuf b;
@@ -130,6 +130,20 @@ static void finish(const og_app_params *p, og_app *a, uint32_t now_us, og_co_tx 
         og_sb_puts(&b, "; every drive quick-stopped, then disabled");
         set_error(a, "fault: ", why);
     }
+    if (p->halt_on_fault && a->exit_code != 0 && !a->stop_requested) {
+        if (a->reset_client >= 0) {
+            char text[OG_MDI_REPLY_MAX];
+            og_sbuf b;
+            og_sb_init(&b, text, sizeof(text));
+            og_sb_puts(&b, "error: reset failed: ");
+            og_sb_puts(&b, a->error);
+            reply(a, a->reset_client, text);
+            a->reset_client = -1;
+        }
+        enter(a, OG_APP_HALTED, now_us);
+        return;
+    }
+    og_co_nmt(&p->co, &a->m, OG_CO_NMT_PREOP, 0, tx);
     enter(a, OG_APP_DONE, now_us);
 }
 
@@ -156,6 +170,7 @@ int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_
     }
     og_mdi_init(&a->md, &p->mdi_check);
     a->run_end_cycle = -1;
+    a->reset_client = -1;
     enter(a, OG_APP_BOOT, now_us);
     og_co_master_init(&p->co, &a->m, now_us);
     return og_co_nmt(&p->co, &a->m, OG_CO_NMT_RESET_COMM, 0, tx);
@@ -259,6 +274,14 @@ unsigned og_app_tick(const og_machine *m, const og_app_params *p, og_app *a, uin
     switch (a->phase) {
     case OG_APP_DONE:
         return 0;
+    case OG_APP_HALTED:
+        /* SYNC, heartbeats and their consumers go on: the status shows the machine live. */
+        og_co_tick(&p->co, &a->m, now_us, tx);
+        if (a->stop_requested) {
+            og_co_nmt(&p->co, &a->m, OG_CO_NMT_PREOP, 0, tx);
+            enter(a, OG_APP_DONE, now_us);
+        }
+        return 0;
     case OG_APP_BOOT:
         tick_boot(p, a, now_us, tx);
         return 0;
@@ -296,31 +319,53 @@ bool og_app_feedback_complete(const og_app_params *p, const og_app *a)
 
 uint32_t og_app_next_wake_us(const og_app_params *p, const og_app *a, uint32_t now_us)
 {
-    if (a->phase == OG_APP_BOOT || a->phase == OG_APP_CONFIGURE || a->phase == OG_APP_DONE) {
+    if (!og_app_cyclic(a)) {
         const uint32_t step = p->co.sync_period_us < 2000u ? p->co.sync_period_us : 2000u;
         return now_us + step;
     }
     return a->m.t_sync_us;
 }
 
-/* The first complete feedback: the pose found is held, and the approach planned from it. */
-static void take_hold(const og_machine *m, const og_app_params *p, og_app *a)
+/* The plan of this run: none after a reset (the operator starts again). */
+static const og_plan *plan_of(const og_app_params *p, const og_app *a)
+{
+    return a->plan_dropped ? NULL : p->plan;
+}
+
+/* The first complete feedback: the pose found is held; the approach from it is planned by
+ * og_app_background, outside the cycle. */
+static void take_hold(const og_machine *m, og_app *a)
 {
     og_real hold_q[3];
     for (int i = 0; i < OG_APP_AXES; i++) {
         hold_q[i] = og_drive_inc_to_m(m, a->fb.position_inc[i]);
+        a->hold_q_m[i] = hold_q[i];
     }
     a->have_hold = true;
+    a->approach_pending = true;
+    const int err = og_mot_init(&a->mo, m, hold_q);
+    if (err != OG_OK) {
+        set_error(a, "the pose held is not legal: ", og_strerror(err));
+        og_servo_raise(&a->ss, OG_SERVO_CONTROL, -1, (og_real)err, 0);
+    }
+}
+
+bool og_app_background(const og_machine *m, const og_app_params *p, og_app *a)
+{
+    if (!a->approach_pending) {
+        return false;
+    }
+    a->approach_pending = false;
+    if (plan_of(p, a) == NULL || a->ss.faulted) {
+        return true;
+    }
     og_violation viol;
     memset(&viol, 0, sizeof(viol));
-    int err = og_mot_init(&a->mo, m, hold_q);
-    if (err == OG_OK && p->plan != NULL) {
-        og_traj_sample s0;
-        err = og_plan_sample_at(m, p->plan, 0, &s0, NULL);
-        if (err == OG_OK) {
-            err = og_mot_plan_joint_move(m, hold_q, s0.q_m, p->approach_slowdown, &a->approach,
-                                         a->approach_st, 2, &viol);
-        }
+    og_traj_sample s0;
+    int err = og_plan_sample_at(m, plan_of(p, a), 0, &s0, NULL);
+    if (err == OG_OK) {
+        err = og_mot_plan_joint_move(m, a->hold_q_m, s0.q_m, p->approach_slowdown, &a->approach,
+                                     a->approach_st, 2, &viol);
     }
     if (err != OG_OK) {
         char msg[120];
@@ -338,8 +383,10 @@ static void take_hold(const og_machine *m, const og_app_params *p, og_app *a)
             og_sb_putr(&b, viol.limit);
         }
         set_error(a, "the approach to the start is not legal: ", msg);
-        og_servo_raise(&a->ss, OG_SERVO_CONTROL, -1, (og_real)err, 0);
+        og_servo_raise(&a->ss, OG_SERVO_CONTROL, -1, (og_real)err,
+                       (og_real)a->cycles * m->servo_period_s);
     }
+    return true;
 }
 
 /* Faults the master found (communication, timing, bus, stop request), raised into the servo
@@ -477,23 +524,31 @@ static void sequence(const og_machine *m, const og_app_params *p, og_app *a, og_
     const uint32_t pc = a->phase_cycles;
     if (a->ss.faulted && a->phase != OG_APP_STOP) {
         enter(a, OG_APP_STOP, now_us);
-    } else if (a->phase == OG_APP_ENABLE && a->all_ready && a->have_hold && pc >= p->hold_cycles) {
-        if (p->plan != NULL) {
+    } else if (a->phase == OG_APP_ENABLE && a->all_ready && a->have_hold && !a->approach_pending &&
+               pc >= p->hold_cycles) {
+        if (plan_of(p, a) != NULL) {
             og_mot_start(&a->mo, m, &a->approach, p->start_tol_m);
             enter(a, OG_APP_APPROACH, now_us);
         } else {
             enter(a, OG_APP_RUN, now_us); /* MDI alone: from where the machine is */
+            if (a->reset_client >= 0) {
+                reply(a, a->reset_client, "ok");
+                a->reset_client = -1;
+            }
         }
     } else if (a->phase == OG_APP_APPROACH && a->mo.state == OG_MOT_IDLE) {
         enter(a, OG_APP_HOLD, now_us);
     } else if (a->phase == OG_APP_HOLD && pc >= p->hold_cycles) {
-        if (og_mot_start(&a->mo, m, p->plan, p->start_tol_m) != OG_OK) {
+        if (og_mot_start(&a->mo, m, plan_of(p, a), p->start_tol_m) != OG_OK) {
             og_servo_raise(&a->ss, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_s);
         }
         enter(a, OG_APP_RUN, now_us);
     } else if (a->phase == OG_APP_RUN) {
         /* The path runs for the duration; a program to its end (then held), cut short by the
          * duration with a controlled stop; MDI until a stop request. */
+        if (a->plan_dropped) {
+            return; /* after a reset: MDI until a stop request */
+        }
         const bool over = p->duration_cycles > 0 && pc >= p->duration_cycles;
         if (p->path_mode) {
             if (over) {
@@ -532,7 +587,7 @@ static void sequence(const og_machine *m, const og_app_params *p, og_app *a, og_
 void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
                   og_co_tx *tx)
 {
-    if (a->phase < OG_APP_ENABLE || a->phase == OG_APP_DONE) {
+    if (!og_app_cyclic(a)) {
         return;
     }
     a->cycle_phase = a->phase;
@@ -544,7 +599,7 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
         a->fb.fresh[i] = (n->sync_rx_mask & (1u << a->tpdo1_slot)) != 0;
     }
     if (!a->have_hold && a->fb.fresh[0] && a->fb.fresh[1] && a->fb.fresh[2]) {
-        take_hold(m, p, a);
+        take_hold(m, a);
     }
 
     /* Supervision, then the drives' state machines: a fault seen here sends the quick stop of
@@ -601,17 +656,109 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
     sequence(m, p, a, t_s, now_us, tx);
 }
 
+/* True when line (len bytes) is the request word w, blanks around it allowed. */
+static bool is_word(const char *line, size_t len, const char *w)
+{
+    size_t i = 0, n = strlen(w);
+    while (i < len && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) {
+        i++;
+    }
+    if (len - i < n || memcmp(line + i, w, n) != 0) {
+        return false;
+    }
+    for (i += n; i < len; i++) {
+        if (line[i] != ' ' && line[i] != '\t' && line[i] != '\r') {
+            return false;
+        }
+    }
+    return true;
+}
+
+/* What still shows the cause of the fault, "" when nothing does: the bus, a drive without
+ * heartbeat now. (A drive in Fault is reset by the restart; one that stays there, or does not
+ * boot, fails the restart with its reason.) */
+static void reset_blocker(const og_app_params *p, const og_app *a, uint32_t now_us, og_sbuf *b)
+{
+    if (a->bus_fault) {
+        og_sb_puts(b, "CAN bus-off or error passive (state ");
+        og_sb_puti(b, a->bus_state);
+        og_sb_putc(b, ')');
+        return;
+    }
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        const og_co_hb *hb = &a->m.node[i].hb;
+        const uint32_t silent_us = now_us - hb->last_us;
+        if (p->co.hb_consumer_ms != 0 &&
+            (!hb->armed || silent_us >= (uint32_t)p->co.hb_consumer_ms * 1000u)) {
+            og_sb_puts(b, "drive node ");
+            og_sb_putu(b, p->co.node_id[i]);
+            og_sb_puts(b, " (");
+            og_sb_putc(b, "xyz"[i]);
+            og_sb_puts(b, "): no heartbeat");
+            return;
+        }
+    }
+}
+
+/* Start again from BOOT, keeping the counters; the plan is not resumed. */
+static void restart(const og_app_params *p, og_app *a, int client, uint32_t now_us,
+                    og_co_tx *tx)
+{
+    og_servo_init(&a->ss);
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        og_cia402_init(&a->c4[i], now_us);
+    }
+    og_mdi_init(&a->md, &p->mdi_check);
+    a->have_hold = a->enabled = a->all_ready = a->approach_pending = false;
+    a->stop_asked = a->mdi_faulted = false;
+    a->run_end_cycle = -1;
+    a->settle_cycles = 0;
+    a->exit_code = 0;
+    a->error[0] = '\0';
+    a->plan_dropped = true;
+    a->reset_client = client;
+    a->resets++;
+    enter(a, OG_APP_BOOT, now_us);
+    og_co_master_init(&p->co, &a->m, now_us);
+    og_co_nmt(&p->co, &a->m, OG_CO_NMT_RESET_COMM, 0, tx);
+}
+
 void og_app_mdi(const og_machine *m, const og_app_params *p, og_app *a, int client,
-                const char *line, size_t len)
+                const char *line, size_t len, uint32_t now_us, og_co_tx *tx)
 {
     char text[OG_MDI_REPLY_MAX];
-    const char *not_ready = NULL;
+    og_sbuf b;
+    og_sb_init(&b, text, sizeof(text));
     if (len > OG_MDI_LINE_MAX) {
         reply(a, client, "error: request longer than 255 bytes");
         return;
     }
+    if (is_word(line, len, "reset")) {
+        if (a->phase != OG_APP_HALTED) {
+            og_sb_puts(&b, a->ss.faulted ? "error: the drives are stopping: reset once halted"
+                                         : "error: nothing to reset: no fault latched");
+            reply(a, client, text);
+            return;
+        }
+        og_sb_puts(&b, "error: reset refused: ");
+        const size_t head = b.len;
+        reset_blocker(p, a, now_us, &b);
+        if (b.len != head) {
+            reply(a, client, text);
+            return;
+        }
+        restart(p, a, client, now_us, tx);
+        return;
+    }
+    const char *not_ready = NULL;
     if (!p->mdi) {
         not_ready = "not ready: MDI is not served";
+    } else if (a->phase == OG_APP_HALTED) {
+        og_sb_puts(&b, "error: fault latched (");
+        og_sb_puts(&b, a->error);
+        og_sb_puts(&b, "): send 'reset' once its cause is gone");
+        reply(a, client, text);
+        return;
     } else if (a->ss.faulted) {
         not_ready = "fault latched: the drives are stopping";
     } else if (a->phase == OG_APP_STOP || a->phase == OG_APP_DONE) {
@@ -620,8 +767,6 @@ void og_app_mdi(const og_machine *m, const og_app_params *p, og_app *a, int clie
         not_ready = "not ready: the machine is enabling";
     }
     if (not_ready != NULL) {
-        og_sbuf b;
-        og_sb_init(&b, text, sizeof(text));
         og_sb_puts(&b, "error: ");
         og_sb_puts(&b, not_ready);
         reply(a, client, text);
@@ -669,5 +814,5 @@ bool og_app_done(const og_app *a)
 
 bool og_app_cyclic(const og_app *a)
 {
-    return a->phase >= OG_APP_ENABLE && a->phase < OG_APP_DONE;
+    return a->phase >= OG_APP_ENABLE && a->phase <= OG_APP_STOP;
 }

@@ -7,12 +7,15 @@
  * NMT start) -> ENABLE (CiA 402 enable, a drive left in Fault or Quick stop reset first; the pose
  * found is held) -> APPROACH (joint-space move to the start of the plan) -> HOLD -> RUN (the path,
  * the program, then MDI) -> STOP (quick stop, then disable) -> DONE (NMT pre-operational sent).
- * Any fault latches a quick stop of every drive in the cycle it is seen (servo.h).
+ * Any fault latches a quick stop of every drive in the cycle it is seen (servo.h). With
+ * halt_on_fault (an MDI session), a fault or an error ends in HALTED instead of DONE: the MDI
+ * request 'reset' then starts again from BOOT once the fault's cause is gone (docs/controller.md).
  *
  * The port's loop, once per wake-up (og_app_next_wake_us):
  *   for every received frame: og_app_rx();  og_app_tick()  -> frames out;
  *   if it returned OG_APP_SYNC_SENT: receive (og_app_rx) until og_app_feedback_complete() or the
  *   port's TPDO wait ends, then og_app_cycle() -> frames out (RPDOs);
+ *   og_app_background() (planning, outside the servo's time);
  *   MDI lines: og_app_mdi() (the port answers '?' with og_app_status()), og_app_mdi_reply().
  * Time is the port's monotonic clock in microseconds (uint32_t, wraps); phase times are counted
  * in servo cycles.
@@ -49,7 +52,9 @@ enum og_app_phase {
     OG_APP_HOLD,      /* held at the start */
     OG_APP_RUN,       /* the path, the program, MDI */
     OG_APP_STOP,      /* quick stop, then disable */
-    OG_APP_DONE,      /* ended: og_app_exit_code, og_app_error */
+    OG_APP_HALTED,    /* after a fault or an error, with halt_on_fault: drives disabled, MDI
+                         served, waiting for the 'reset' request */
+    OG_APP_DONE,      /* ended: exit_code, error */
 };
 
 /* Flags returned by og_app_tick. */
@@ -65,6 +70,7 @@ typedef struct og_app_params {
     bool path_mode;                /* the plan is a path held until duration_cycles, cut short
                                       by a stop request (og-firmware --path) */
     bool mdi;                      /* serve MDI after the plan (or from the start) */
+    bool halt_on_fault;            /* a fault or error ends in HALTED (MDI 'reset'), not DONE */
     uint32_t duration_cycles;      /* RUN lasts this long (a program ended is held); 0: a
                                       program ends hold_cycles after its end */
     uint32_t boot_timeout_us;      /* boot-ups awaited this long (5 s) */
@@ -116,6 +122,8 @@ typedef struct og_app {
     enum og_app_phase cycle_phase; /* the phase the last cycle ran in (before sequencing) */
     uint32_t cycle_phase_cycles;   /* ... and its phase_cycles then */
     bool have_hold;                /* the first complete feedback arrived: a pose is held */
+    og_real hold_q_m[3];           /* ... these joints */
+    bool approach_pending;         /* the approach from it waits for og_app_background */
     bool all_ready;                /* every drive in Operation enabled */
     bool enabled;                  /* all_ready was reached once */
     uint32_t enabled_cycle;        /* og_app_cycle count when it was */
@@ -129,6 +137,9 @@ typedef struct og_app {
     int32_t run_end_cycle;         /* phase_cycles when the program ended, -1 not yet */
     uint32_t settle_cycles;        /* an MDI move waiting to be in position */
     bool mdi_faulted;              /* pending MDI requests were answered with the fault */
+    bool plan_dropped;             /* after a reset: the plan is not resumed, MDI only */
+    int reset_client;              /* who waits for the answer of a reset, -1 none */
+    uint32_t resets;               /* resets started */
     /* MDI replies waiting for the port */
     og_app_reply reply[OG_APP_REPLIES];
     uint8_t n_reply;
@@ -190,11 +201,21 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
  * time in the cycle phases, or now_us + one period before them. */
 uint32_t og_app_next_wake_us(const og_app_params *p, const og_app *a, uint32_t now_us);
 
+/* Work that may take long and must stay out of the servo's time (planning the approach from
+ * the pose held: a pre-check of every sample, 10^6-10^7 instructions): call after og_app_cycle,
+ * outside the cycle's context (an MCU's main loop, not its servo interrupt). Returns true when
+ * it did something. ENABLE waits for it before the approach starts. */
+bool og_app_background(const og_machine *m, const og_app_params *p, og_app *a);
+
 /* One MDI request line (len bytes, no '\n', not '?') from client (>= 0): handled now or queued
  * for a later reply; replies go to the queue read by og_app_mdi_reply. Lines over
- * OG_MDI_LINE_MAX are refused. */
+ * OG_MDI_LINE_MAX are refused. 'reset' (blanks around it allowed) in HALTED starts again from
+ * BOOT once nothing shows the cause any more (bus-off, a drive without heartbeat, a stop
+ * request): "ok" once the drives are enabled again and the pose where the machine stands is
+ * held, or "error: reset refused: ..." / "error: reset failed: ..." with the reason. now_us is
+ * the port's clock; a reset's NMT command goes to tx. */
 void og_app_mdi(const og_machine *m, const og_app_params *p, og_app *a, int client,
-                const char *line, size_t len);
+                const char *line, size_t len, uint32_t now_us, og_co_tx *tx);
 
 /* Pop the oldest queued MDI reply: returns 1 and fills *client and text (n bytes), 0 if none. */
 int og_app_mdi_reply(og_app *a, int *client, char *text, size_t n);

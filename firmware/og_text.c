@@ -91,7 +91,13 @@ void og_sb_putr(og_sbuf *b, og_real x)
         scale *= 10;
     }
     og_real xs = x * (og_real)scale + OG_R(0.5);
-    uint64_t v = xs < OG_R(1.8e19) ? (uint64_t)xs : UINT64_MAX;
+    /* xs < 1e16: to an integer through two 32-bit halves (a 64-bit conversion of a float links a
+     * soft-double helper on a Cortex-M4F). */
+    const og_real two32 = OG_R(4294967296.0);
+    const uint32_t hi = (uint32_t)(xs / two32);
+    const og_real rest = xs - (og_real)hi * two32;
+    const uint32_t lo = rest > 0 ? (rest < two32 ? (uint32_t)rest : UINT32_MAX) : 0u;
+    uint64_t v = ((uint64_t)hi << 32) | lo;
     uint64_t ip = v / scale, fp = v % scale;
     og_sb_putu(b, ip);
     if (fp != 0) {

@@ -50,6 +50,10 @@ typedef struct og_hal {
     int (*mdi_poll)(void *ctx, int *client, char *line, size_t n, bool *overlong);
     /* Send one reply line to client. */
     void (*mdi_reply)(void *ctx, int client, const char *text);
+    /* The MDI request handler: og_app_mdi, or NULL for a port without MDI (then the G-code
+     * interpreter and planner are not linked in). */
+    void (*mdi_request)(const og_machine *m, const og_app_params *p, og_app *a, int client,
+                        const char *line, size_t len, uint32_t now_us, og_co_tx *tx);
     /* Answer the status request '?' from client with the controller's status (the port
      * formats it: og_app_status_get). */
     void (*mdi_status)(void *ctx, int client, const og_app *a);

@@ -37,7 +37,8 @@ static void take(const og_hal *h, const og_app_params *p, og_app *a, og_co_tx *t
 }
 
 /* MDI: replies the controller queued, then the requests waiting (a cycle's worth). */
-static void serve_mdi(const og_hal *h, const og_machine *m, const og_app_params *p, og_app *a)
+static void serve_mdi(const og_hal *h, const og_machine *m, const og_app_params *p, og_app *a,
+                      og_co_tx *tx, og_port_stats *st)
 {
     char text[OG_MDI_REPLY_MAX];
     int who;
@@ -53,7 +54,8 @@ static void serve_mdi(const og_hal *h, const og_machine *m, const og_app_params 
         } else if (overlong) {
             h->mdi_reply(h->ctx, who, "error: request longer than 255 bytes");
         } else {
-            og_app_mdi(m, p, a, who, line, len);
+            h->mdi_request(m, p, a, who, line, len, h->now_us(h->ctx), tx);
+            flush(h, tx, st);
         }
         while (og_app_mdi_reply(a, &who, text, sizeof(text))) {
             h->mdi_reply(h->ctx, who, text);
@@ -74,7 +76,7 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
     if (rc != OG_OK) {
         return rc;
     }
-    const bool mdi = h->mdi_poll != NULL;
+    const bool mdi = h->mdi_poll != NULL && h->mdi_request != NULL;
     while (!og_app_done(a)) {
         int value = 0;
         if (h->stop_requested != NULL && h->stop_requested(h->ctx, &value)) {
@@ -88,7 +90,7 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
             og_app_tick(m, p, a, h->now_us(h->ctx), &tx);
             flush(h, &tx, st);
             if (mdi) {
-                serve_mdi(h, m, p, a);
+                serve_mdi(h, m, p, a, &tx, st);
             }
             continue;
         }
@@ -126,10 +128,12 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
         if (h->cycle_hook != NULL) {
             h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_END);
         }
-        /* MDI once the cycle's RPDOs are out: planning a line takes a few 100 us (og-bench
-         * mdi_request_us) and must not delay the torque; a move accepted now starts next cycle. */
+        /* Planning and MDI once the cycle's RPDOs are out: planning a line takes a few 100 us
+         * (og-bench mdi_request_us) and must not delay the torque; a move accepted now starts
+         * with the next cycle. */
+        og_app_background(m, p, a);
         if (mdi) {
-            serve_mdi(h, m, p, a);
+            serve_mdi(h, m, p, a, &tx, st);
         }
     }
     flush(h, &tx, st);

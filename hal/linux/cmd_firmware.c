@@ -14,7 +14,9 @@
  * program (then 0.5 s held, or held until --duration; cut short by it with a controlled stop along
  * the path), and a controlled stop (quick stop, drives disabled: the z axis is
  * held by its brake). --mdi serves a Unix socket (firmware/mdi.h: G-code lines, '?', '!', '~')
- * after the program, or from the start without one, until SIGINT/SIGTERM. Every cycle: SYNC ->
+ * after the program, or from the start without one, until SIGINT/SIGTERM; after a fault it stays,
+ * the drives disabled, and the request 'reset' starts again once the cause is gone
+ * (--exit-on-fault: end instead). Every cycle: SYNC ->
  * TPDO1 of the three drives -> servo cycle -> RPDO1 (torque) and RPDO2 (controlword, on change).
  * Faults (DESIGN.md §8) latch a quick stop of every drive; SIGINT/SIGTERM stop the same way.
  * Exit status: 0 when the run completed, 1 on a fault or an error, 2 on usage errors.
@@ -50,7 +52,7 @@
 static const char usage[] =
     "usage: og-firmware --can IFACE [--config F] [--path thesis-circle | --program PROG.ngc]\n"
     "                   [--mdi SOCKET] [--duration S] [--log FILE.csv] [--summary-json FILE]\n"
-    "                   [--boot-timeout S] [--rt PRIO]\n"
+    "                   [--boot-timeout S] [--rt PRIO] [--exit-on-fault]\n"
     "       og-firmware --check PROG.ngc [--config F]\n";
 
 /* Figures of the run (the og-sim summary keys plus the bus and timing ones). */
@@ -290,6 +292,7 @@ int main(int argc, char **argv)
     const char *path_name = NULL, *program_path = NULL, *check_path = NULL, *mdi_path = NULL;
     double duration_s = -1, boot_timeout_s = 5.0;
     int rt_prio = 0;
+    bool exit_on_fault = false;
 
     memset(&f.fig, 0, sizeof(f.fig));
     og_track_init(&f.fig.track);
@@ -297,6 +300,10 @@ int main(int argc, char **argv)
         if (strcmp(argv[a], "--help") == 0 || strcmp(argv[a], "-h") == 0) {
             fputs(usage, stdout);
             return 0;
+        }
+        if (strcmp(argv[a], "--exit-on-fault") == 0) {
+            exit_on_fault = true;
+            continue;
         }
         if (a + 1 >= argc) {
             fprintf(stderr, "og-firmware: %s needs a value\n%s", argv[a], usage);
@@ -426,6 +433,8 @@ int main(int argc, char **argv)
     P->plan = run_plan;
     P->path_mode = thesis;
     P->mdi = mdi_path != NULL;
+    /* An MDI session stays after a fault, halted, until 'reset' or a stop signal. */
+    P->halt_on_fault = mdi_path != NULL && !exit_on_fault;
     P->duration_cycles = duration_s > 0 ? (uint32_t)llround(duration_s / period) : 0;
     P->boot_timeout_us = (uint32_t)llround(boot_timeout_s * 1e6);
     P->enable_timeout_cycles = (uint32_t)llround(boot_timeout_s / period);
@@ -490,6 +499,7 @@ int main(int argc, char **argv)
         .can_bus_fault = lx_can_bus_fault,
         .stop_requested = lx_stop_requested,
         .mdi_poll = mdi_path != NULL ? lx_mdi_poll : NULL,
+        .mdi_request = og_app_mdi,
         .mdi_reply = lx_mdi_reply,
         .mdi_status = lx_mdi_status,
         .cycle_hook = lx_cycle_hook,

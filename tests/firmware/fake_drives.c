@@ -107,7 +107,7 @@ static void controlword(fake_drive *d, uint16_t cw)
         break;
     case OG_CIA402_FAULT_REACTION_ACTIVE:
     case OG_CIA402_FAULT:
-        if (reset_edge) {
+        if (reset_edge && !d->fault_sticky) {
             d->ds = OG_CIA402_SWITCH_ON_DISABLED;
         }
         break;
@@ -176,7 +176,13 @@ static void boot(fake_bus *b, fake_drive *d)
     d->hb_ms = 0;
     d->status_sent = false;
     d->torque_rx = d->torque_active = 0;
-    d->ds = d->start_in_fault ? OG_CIA402_FAULT : OG_CIA402_SWITCH_ON_DISABLED;
+    /* A communication reset leaves a drive fault in place (only the fault-reset edge clears it)
+     * and disables a drive that was enabled. */
+    if (d->ds == OG_CIA402_NOT_READY_TO_SWITCH_ON) {
+        d->ds = d->start_in_fault ? OG_CIA402_FAULT : OG_CIA402_SWITCH_ON_DISABLED;
+    } else if (d->ds != OG_CIA402_FAULT && d->ds != OG_CIA402_FAULT_REACTION_ACTIVE) {
+        d->ds = OG_CIA402_SWITCH_ON_DISABLED;
+    }
     queue(b, 0x700u + d->node, &state, 1);
 }
 

@@ -44,6 +44,7 @@ typedef struct fake_drive {
     int32_t dither_inc;     /* reported position alternates +-dither_inc around the true one */
     uint16_t sdo_abort_index; /* an SDO download of this object is aborted (0: none) */
     bool start_in_fault;    /* boots in Fault (left there by an earlier session) */
+    bool fault_sticky;      /* a fault that the fault-reset edge does not clear */
 } fake_drive;
 
 typedef struct fake_bus {

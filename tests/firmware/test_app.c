@@ -59,12 +59,18 @@ typedef struct rig {
     int max_torque_after_fault;    /* largest |RPDO1| from the fault's cycle on (permille) */
     uint32_t rpdo1_after_fault;    /* how many of them */
     og_real max_fe_run_m;          /* largest |q_d - q| in RUN before any fault */
-    /* MDI: one scripted request at a RUN cycle, the replies */
-    const char *mdi_line;
-    uint32_t mdi_run_cycle;
-    bool mdi_at_enable;            /* send it in ENABLE instead */
-    bool mdi_sent;
-    char reply[4][OG_MDI_REPLY_MAX];
+    /* MDI: scripted requests, each sent once the controller is in its phase for its cycles
+     * and every earlier request was answered; the replies */
+    struct mdi_step {
+        enum og_app_phase phase;
+        uint32_t after; /* cycles in the phase (HALTED: ms) */
+        const char *line;
+    } script[4];
+    int n_script, next_step;
+    int stop_after_replies;        /* a stop request once this many replies came (0: never) */
+    int heal_after_replies;        /* the injected heartbeat loss ends after this many (0: never) */
+    uint32_t t_reset_us, t_reset_ok_us;
+    char reply[6][OG_MDI_REPLY_MAX];
     int n_reply;
     og_real fe_at_ok_m;            /* following error when "ok" came */
     uint32_t ok_cycle;
@@ -136,14 +142,22 @@ static bool f_stop(void *ctx, int *value)
 static int f_mdi_poll(void *ctx, int *client, char *line, size_t n, bool *overlong)
 {
     rig *r = ctx;
-    const bool now = r->mdi_at_enable ? r->a.phase == OG_APP_ENABLE && r->a.have_hold
-                                      : r->a.phase == OG_APP_RUN &&
-                                            r->a.phase_cycles >= r->mdi_run_cycle;
-    if (r->mdi_line == NULL || r->mdi_sent || !now) {
+    if (r->next_step >= r->n_script || r->n_reply < r->next_step) {
         return 0;
     }
-    r->mdi_sent = true;
-    snprintf(line, n, "%s", r->mdi_line);
+    const struct mdi_step *st = &r->script[r->next_step];
+    /* after: cycles in the phase; in HALTED, which runs no cycle, milliseconds. */
+    const uint32_t in_phase = r->a.phase == OG_APP_HALTED ? (r->now_us - r->a.t_phase_us) / 1000u
+                                                          : r->a.phase_cycles;
+    if (r->a.phase != st->phase || in_phase < st->after ||
+        (st->phase == OG_APP_ENABLE && !r->a.have_hold)) {
+        return 0;
+    }
+    r->next_step++;
+    snprintf(line, n, "%s", st->line);
+    if (strcmp(st->line, "reset") == 0) {
+        r->t_reset_us = r->now_us;
+    }
     *client = 7;
     *overlong = false;
     if (r->dither_after_mdi) {
@@ -158,8 +172,17 @@ static void f_mdi_reply(void *ctx, int client, const char *text)
 {
     rig *r = ctx;
     assert_int_equal(client, 7);
-    if (r->n_reply < 4) {
+    if (r->n_reply < 6) {
         snprintf(r->reply[r->n_reply++], OG_MDI_REPLY_MAX, "%s", text);
+    }
+    if (r->n_reply == r->stop_after_replies) {
+        r->stop = true;
+    }
+    if (r->n_reply == r->heal_after_replies) {
+        r->bus.d[r->inj_axis].no_heartbeat = false;
+    }
+    if (strcmp(text, "ok") == 0 && r->t_reset_us != 0 && r->t_reset_ok_us == 0) {
+        r->t_reset_ok_us = r->now_us;
     }
     if (strcmp(text, "ok") == 0) {
         og_real fe = 0;
@@ -281,6 +304,7 @@ static int rig_run(rig *r)
         .can_bus_fault = f_bus_fault,
         .stop_requested = f_stop,
         .mdi_poll = r->p.mdi ? f_mdi_poll : NULL,
+        .mdi_request = og_app_mdi,
         .mdi_reply = f_mdi_reply,
         .mdi_status = f_mdi_status,
         .cycle_hook = f_hook,
@@ -472,8 +496,8 @@ static void mdi_rig(rig *r, const char *line)
     rig_init(r, false);
     r->p.mdi = true;
     r->p.duration_cycles = 3000;
-    r->mdi_line = line;
-    r->mdi_run_cycle = 10;
+    r->script[0] = (struct mdi_step){OG_APP_RUN, 10, line};
+    r->n_script = 1;
 }
 
 static void test_app_mdi_move_answers_ok_once_in_position(void **state)
@@ -519,10 +543,94 @@ static void test_app_mdi_before_the_machine_is_enabled_is_refused(void **state)
     (void)state;
     static rig r;
     mdi_rig(&r, "G91 G1 X1");
-    r.mdi_at_enable = true;
+    r.script[0].phase = OG_APP_ENABLE;
     assert_int_equal(rig_run(&r), 0);
     assert_int_equal(r.n_reply, 1);
     assert_string_equal(r.reply[0], "error: not ready: the machine is enabling");
+}
+
+/* ---- reset after a fault ------------------------------------------------------------------------- */
+
+/* An MDI session that halts on faults, with a fault injected at RUN cycle 100 on axis. */
+static void reset_rig(rig *r, enum inject inj, int axis)
+{
+    rig_init(r, false);
+    r->p.mdi = true;
+    r->p.halt_on_fault = true;
+    r->inj = inj;
+    r->inj_run_cycle = 100;
+    r->inj_axis = axis;
+}
+
+static void test_app_reset_after_a_fault_re_enables_and_holds_where_the_machine_stands(void **state)
+{
+    (void)state;
+    static rig r;
+    reset_rig(&r, INJ_EMCY, 0);
+    r.script[0] = (struct mdi_step){OG_APP_HALTED, 20, "G91 G1 X1"};
+    r.script[1] = (struct mdi_step){OG_APP_HALTED, 20, "reset"};
+    r.script[2] = (struct mdi_step){OG_APP_RUN, 50, "G91 G1 X2 F1200"};
+    r.n_script = 3;
+    r.stop_after_replies = 3;
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.n_reply, 3);
+    assert_non_null(strstr(r.reply[0], "error: fault latched (fault: drive emergency 0x2310"));
+    assert_non_null(strstr(r.reply[0], "send 'reset'"));
+    assert_string_equal(r.reply[1], "ok");
+    assert_string_equal(r.reply[2], "ok");
+    assert_int_equal(r.a.resets, 1);
+    /* Reset to enabled and held: boot, configuration, the drive's fault reset, 0.5 s held. */
+    const uint32_t reset_us = r.t_reset_ok_us - r.t_reset_us;
+    assert_true(reset_us > 500000u && reset_us < 1000000u);
+    assert_string_equal(r.a.error, "");
+    assert_int_equal(r.a.ss.fault, OG_SERVO_STOP_REQUEST); /* the end of the session */
+    /* The move after the reset went from where the machine stood: 2 mm further on x (the
+     * joint moves 1.998 mm for it there). */
+    assert_near(r.bus.q_m[0] - r.a.hold_q_m[0], 2e-3, 1e-4);
+    assert_true(drives_disabled(&r));
+}
+
+static void test_app_reset_is_refused_while_a_drive_has_no_heartbeat(void **state)
+{
+    (void)state;
+    static rig r;
+    reset_rig(&r, INJ_HEARTBEAT, 1);
+    r.script[0] = (struct mdi_step){OG_APP_HALTED, 10, "reset"};
+    r.script[1] = (struct mdi_step){OG_APP_HALTED, 300, "reset"};
+    r.n_script = 2;
+    r.heal_after_replies = 1; /* the heartbeat comes back once the first reset was refused */
+    r.stop_after_replies = 2;
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.n_reply, 2);
+    assert_string_equal(r.reply[0], "error: reset refused: drive node 2 (y): no heartbeat");
+    assert_string_equal(r.reply[1], "ok");
+}
+
+static void test_app_reset_fails_with_its_reason_when_a_drive_stays_in_fault(void **state)
+{
+    (void)state;
+    static rig r;
+    reset_rig(&r, INJ_EMCY, 2);
+    r.bus.d[2].fault_sticky = true;
+    r.p.enable_timeout_cycles = 300;
+    r.script[0] = (struct mdi_step){OG_APP_HALTED, 10, "reset"};
+    r.n_script = 1;
+    r.stop_after_replies = 1;
+    assert_int_equal(rig_run(&r), 1);
+    assert_int_equal(r.n_reply, 1);
+    assert_non_null(strstr(r.reply[0], "error: reset failed: drives not in Operation enabled: "
+                                       "node 3: fault"));
+    assert_true(drives_disabled(&r));
+}
+
+static void test_app_reset_without_a_fault_is_refused(void **state)
+{
+    (void)state;
+    static rig r;
+    mdi_rig(&r, "reset");
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.n_reply, 1);
+    assert_string_equal(r.reply[0], "error: nothing to reset: no fault latched");
 }
 
 int main(void)
@@ -544,6 +652,10 @@ int main(void)
         cmocka_unit_test(test_app_mdi_move_that_does_not_settle_times_out),
         cmocka_unit_test(test_app_mdi_move_is_answered_with_the_fault),
         cmocka_unit_test(test_app_mdi_before_the_machine_is_enabled_is_refused),
+        cmocka_unit_test(test_app_reset_after_a_fault_re_enables_and_holds_where_the_machine_stands),
+        cmocka_unit_test(test_app_reset_is_refused_while_a_drive_has_no_heartbeat),
+        cmocka_unit_test(test_app_reset_fails_with_its_reason_when_a_drive_stays_in_fault),
+        cmocka_unit_test(test_app_reset_without_a_fault_is_refused),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

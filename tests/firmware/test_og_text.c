@@ -27,7 +27,7 @@ static void test_hex_codes_have_their_digits_and_prefix(void **state)
 static void test_integers_and_reals_read_back(void **state)
 {
     (void)state;
-    char buf[64];
+    char buf[128];
     og_sbuf b;
     og_sb_init(&b, buf, sizeof(buf));
     og_sb_puti(&b, -42);
@@ -35,7 +35,15 @@ static void test_integers_and_reals_read_back(void **state)
     og_sb_putu(&b, 18446744073709551615u);
     og_sb_putc(&b, ' ');
     og_sb_putr(&b, OG_R(0.18267));
-    assert_string_equal(buf, "-42 18446744073709551615 0.18267");
+    og_sb_putc(&b, ' ');
+    og_sb_putr(&b, OG_R(4096.5));
+    og_sb_putc(&b, ' ');
+    og_sb_putr(&b, OG_R(0.0001));
+    og_sb_putc(&b, ' ');
+    og_sb_putr(&b, OG_R(-812.25));
+    og_sb_putc(&b, ' ');
+    og_sb_putr(&b, OG_R(8589934592.0)); /* 2^33: the upper half of the conversion */
+    assert_string_equal(buf, "-42 18446744073709551615 0.18267 4096.5 0.0001 -812.25 8589934592");
 }
 
 static void test_truncated_text_is_terminated_and_counts_its_full_length(void **state)
