@@ -3,7 +3,8 @@
 #   make            build the tools into $(OUT)/bin (og-kin, og-bench)
 #   make test       unit tests, double and float builds, both under ASan + UBSan
 #   make demo       the thesis program, hardware-in-the-loop on vcan0 (og-firmware + og-plant)
-#   make bench      og-bench, JSON figures
+#   make bench      og-bench and the Cortex-M4F figures, JSON
+#   make mcu        the Cortex-M4F image (hal/mcu); mcu-run, mcu-check, mcu-test: docs/mcu.md
 #   make REAL=float build with og_real = float
 #   make V=1        show the commands
 #
@@ -183,6 +184,7 @@ test: $(STAMP)
 	$(Q)$(MAKE) --no-print-directory REAL=float SAN=1 check
 	$(Q)$(MAKE) --no-print-directory REAL=double SAN=ub hil
 	$(Q)$(MAKE) --no-print-directory REAL=double fuzz-run
+	$(Q)$(MAKE) --no-print-directory mcu-test
 	$(Q)$(VENV)/bin/ruff check --config tools/pyproject.toml tools tests/tools tests/hil
 	$(Q)tests/run-tests --pytest $(OUT)/test-results.txt python \
 		$(VENV)/bin/python -m pytest -q -p no:cacheprovider tests/tools
@@ -216,8 +218,13 @@ demo: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
 fresh-check:
 	$(Q)tools/fresh-check $(OUT)
 
+# The host figures (og-bench) and the Cortex-M4F figures (mcu-bench) in one JSON object.
 bench: $(BIN)/og-bench
-	$(Q)$(BIN)/og-bench --config config/orthoglide.ini | tee $(OUT)/bench.json
+	$(Q)$(BIN)/og-bench --config config/orthoglide.ini > $(OUT)/bench-host.json
+	$(Q)$(MAKE) --no-print-directory mcu-bench > /dev/null
+	$(Q)$(VENV)/bin/python -c 'import json, sys; h = json.load(open(sys.argv[1])); \
+		h["mcu"] = json.load(open(sys.argv[2])); print(json.dumps(h, indent=1))' \
+		$(OUT)/bench-host.json $(OUT)/mcu/bench.json | tee $(OUT)/bench.json
 
 # ----- fuzzing (clang + libFuzzer) -----
 #   make fuzz        build $(B)/fuzz/fuzz_gcode (G-code interpreter, planner and pre-check)
@@ -246,6 +253,9 @@ fuzz-run: $(FUZZ_BIN)
 	else r="0 1"; tail -n 40 $(OUT)/fuzz.log; fi; \
 	echo "$(REAL)-fuzz fuzz_gcode $$r" >> $(OUT)/test-results.txt; \
 	grep -E '^Done|number_of_executed_units|peak_rss' $(OUT)/fuzz.log | sed 's/^/[fuzz] /'
+
+# ----- the Cortex-M4F port under QEMU (hal/mcu, tests/mcu, docs/mcu.md) -----
+include mk/mcu.mk
 
 format:
 	clang-format -i firmware/*.[ch] hal/*.[ch] hal/linux/*.[ch] cmd/*.c tests/*.[ch] tests/*/*.[ch]

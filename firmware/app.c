@@ -101,16 +101,18 @@ static void enter(og_app *a, enum og_app_phase ph, uint32_t now_us)
 static void put_fault(og_sbuf *b, const og_servo_state *ss, bool with_time)
 {
     og_sb_puts(b, og_servo_fault_name(ss->fault));
-    og_sb_putc(b, ' ');
     if (ss->fault == OG_SERVO_EMCY || ss->fault == OG_SERVO_STATUSWORD) {
+        og_sb_putc(b, ' ');
         og_sb_puthex(b, (uint32_t)ss->fault_value, 4);
-    } else {
-        og_sb_puts(b, "value ");
+    } else if (ss->fault != OG_SERVO_STOP_REQUEST) {
+        og_sb_puts(b, " value ");
         og_sb_putr(b, ss->fault_value);
     }
-    og_sb_puts(b, " (axis ");
-    og_sb_putc(b, (ss->fault_axis >= 0 && ss->fault_axis < 3) ? "xyz"[ss->fault_axis] : '-');
-    og_sb_putc(b, ')');
+    if (ss->fault_axis >= 0 && ss->fault_axis < 3) {
+        og_sb_puts(b, " (axis ");
+        og_sb_putc(b, "xyz"[ss->fault_axis]);
+        og_sb_putc(b, ')');
+    }
     if (with_time) {
         og_sb_puts(b, " at t = ");
         og_sb_putr(b, ss->fault_time_s);

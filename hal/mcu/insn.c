@@ -8,6 +8,7 @@
 
 #define CAL_LOOPS 1000000u /* two instructions each: subs, bne */
 
+/* Free-running SysTick on the processor clock, no interrupt: a counter, not a tick. */
 void og_mcu_insn_init(void)
 {
     SYST_RVR = 0xFFFFFFu;
@@ -15,6 +16,7 @@ void og_mcu_insn_init(void)
     SYST_CSR = SYST_CSR_ENABLE | SYST_CSR_CLKSOURCE_CPU;
 }
 
+/* The ratio over a loop of known length: subs + bne, CAL_LOOPS times. */
 uint32_t og_mcu_insn_calibrate_milli(void)
 {
     uint32_t n = CAL_LOOPS;

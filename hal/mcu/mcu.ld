@@ -1,8 +1,9 @@
 /* mcu.ld - memory map of QEMU 7.2's mps2-an386 (hw/arm/mps2.c, as AN385): code in ZBT SSRAM1,
  * 4 MB at 0x00000000 (the vector table at 0, VTOR's reset value), RAM in ZBT SSRAM2&3, 4 MB at
  * 0x20000000. The stacks sit at the bottom of RAM, servo stack first: an overflow of it runs
- * into the unmapped space below 0x20000000, an overflow of the main stack into the servo stack
- * (its high-water mark then shows it), never into .data or .bss. No heap. */
+ * below 0x20000000, where there is no RAM (QEMU maps a reserved region there that reads as
+ * zero), an overflow of the main stack into the servo stack (its high-water mark then shows
+ * it); neither reaches .data or .bss. No heap: nothing provides _sbrk, so malloc cannot link. */
 MEMORY
 {
     CODE (rx) : ORIGIN = 0x00000000, LENGTH = 4M

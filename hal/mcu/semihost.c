@@ -19,16 +19,19 @@ static uint32_t sh_call(uint32_t op, const void *arg)
     return r0;
 }
 
+/* The host prints s up to its NUL. */
 void og_mcu_sh_write0(const char *s)
 {
     sh_call(SH_SYS_WRITE0, s);
 }
 
+/* The host prints the character at the address passed. */
 void og_mcu_sh_writec(char c)
 {
     sh_call(SH_SYS_WRITEC, &c);
 }
 
+/* Stop the simulation; QEMU exits with status. */
 void og_mcu_sh_exit(int status)
 {
     /* The extended call carries the status; the parameter block is {reason, subcode}. */

@@ -40,6 +40,7 @@ static void start(void) __attribute__((noreturn, noinline));
 #define U8 U, U, U, U, U, U, U, U
 
 /* Initial MSP, reset and the 14 system exceptions, then the 32 external interrupts of AN386. */
+/* clang-format off */
 __attribute__((section(".vectors"), used)) static const og_mcu_vector vectors[16 + 32] = {
     (og_mcu_vector)og_mcu_servo_stack_top,
     og_mcu_reset,
@@ -54,9 +55,10 @@ __attribute__((section(".vectors"), used)) static const og_mcu_vector vectors[16
     0,            /* reserved */
     U,            /* PendSV */
     U,            /* SysTick: counts, never interrupts (insn.h) */
-    U8, U8, U8, U, U, U, U, U, U, U,
-    og_mcu_servo_isr, /* IRQ 31 = OG_MCU_SERVO_IRQ */
+    U8, U8, U8, U, U, U, U, U, U, U, /* IRQ 0..30 */
+    og_mcu_servo_isr,                 /* IRQ 31 = OG_MCU_SERVO_IRQ */
 };
+/* clang-format on */
 
 /* Write the paint over [lo, hi). */
 static void paint(uint32_t *lo, const uint32_t *hi)
@@ -102,10 +104,16 @@ static void start(void)
     og_mcu_sh_exit(main());
 }
 
+/* Pend the servo interrupt: from thread mode it preempts at once (priority 0 above thread). */
 void og_mcu_servo_run(void)
 {
     NVIC_ISPR0 = 1u << OG_MCU_SERVO_IRQ;
     __asm__ volatile("dsb\n\tisb" ::: "memory"); /* taken here, before the next instruction */
+    if (NVIC_ISPR0 & (1u << OG_MCU_SERVO_IRQ)) {
+        og_mcu_sh_write0("og-mcu: the servo interrupt was not taken (masked, or called from "
+                         "an interrupt)\n");
+        og_mcu_sh_exit(EXIT_UNEXPECTED);
+    }
 }
 
 /* Default servo context: an application without one has an interrupt it did not expect. */
@@ -114,6 +122,7 @@ __attribute__((weak)) void og_mcu_servo_isr(void)
     og_mcu_unexpected();
 }
 
+/* Size of a stack from the linker script. */
 uint32_t og_mcu_stack_size_bytes(enum og_mcu_stack s)
 {
     if (s == OG_MCU_STACK_SERVO) {
@@ -122,10 +131,11 @@ uint32_t og_mcu_stack_size_bytes(enum og_mcu_stack s)
     return (uint32_t)((og_mcu_main_stack_top - og_mcu_main_stack_bottom) * 4);
 }
 
+/* Deepest use: the paint still intact from the bottom up, the rest was written. */
 uint32_t og_mcu_stack_high_water_bytes(enum og_mcu_stack s)
 {
-    const uint32_t *lo = s == OG_MCU_STACK_SERVO ? og_mcu_servo_stack_bottom
-                                                 : og_mcu_main_stack_bottom;
+    const uint32_t *lo =
+        s == OG_MCU_STACK_SERVO ? og_mcu_servo_stack_bottom : og_mcu_main_stack_bottom;
     const uint32_t *hi = s == OG_MCU_STACK_SERVO ? og_mcu_servo_stack_top : og_mcu_main_stack_top;
     const uint32_t *w = lo;
     while (w < hi && *w == OG_MCU_STACK_PAINT) {

@@ -257,11 +257,13 @@ static void sync(fake_bus *b)
         }
         if (!d->no_tpdo1) {
             const int32_t dither = (b->syncs & 1u) ? d->dither_inc : -d->dither_inc;
-            const int64_t v[2] = {og_drive_m_to_inc(b->m, (og_real)b->q_m[i], NULL) + dither,
+            const int64_t v[2] = {og_drive_m_to_inc(b->m, (og_real)b->q_m[i], NULL) + dither +
+                                      d->jump_inc_once,
                                   og_drive_m_s_to_inc_s(b->m, (og_real)b->qd_m_s[i], NULL)};
             og_co_frame f;
             og_co_pdo_encode(&og_co_tpdo1_pos_vel, d->node, v, &f);
             queue_frame(b, &f);
+            d->jump_inc_once = 0;
         }
         d->torque_active = d->torque_rx;
     }
@@ -289,7 +291,9 @@ void fake_bus_send(fake_bus *b, const og_co_frame *f)
         return;
     }
     if (f->id == 0x080) {
-        sync(b);
+        if (!b->sync_lost) {
+            sync(b);
+        }
         return;
     }
     for (int i = 0; i < 3; i++) {

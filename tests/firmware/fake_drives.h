@@ -45,6 +45,7 @@ typedef struct fake_drive {
     uint16_t sdo_abort_index; /* an SDO download of this object is aborted (0: none) */
     bool start_in_fault;    /* boots in Fault (left there by an earlier session) */
     bool fault_sticky;      /* a fault that the fault-reset edge does not clear */
+    int32_t jump_inc_once;  /* added to the position of the next TPDO1 only (a forged jump) */
 } fake_drive;
 
 typedef struct fake_bus {
@@ -54,6 +55,7 @@ typedef struct fake_bus {
     uint32_t now_us;
     uint32_t syncs;
     uint32_t preop_cmds;       /* NMT pre-operational commands seen */
+    bool sync_lost;            /* inject: SYNCs no longer reach the drives */
     og_co_frame q[FAKE_QUEUE]; /* frames from the drives, waiting for the master */
     int head, n;
     uint32_t dropped;

@@ -29,6 +29,11 @@ enum inject {
     INJ_OVERRUN,
     INJ_BUS,
     INJ_STOP,
+    INJ_KILLED,     /* every drive silent from now on (og-plant killed) */
+    INJ_STALLED,    /* every drive silent for 8 periods, then back (og-plant stalled) */
+    INJ_JUMP,       /* a forged +10 mm position in one drive's TPDO1 */
+    INJ_SELF_FAULT, /* the drive's own heartbeat consumer of the master tripped: EMCY 0x8130 */
+    INJ_SYNC_LOST,  /* the SYNCs stop reaching the drives */
 };
 
 /* One test's machine, controller, bus and records. */
@@ -44,6 +49,8 @@ typedef struct rig {
     /* injection: what, at which RUN cycle, on which drive */
     enum inject inj;
     uint32_t inj_run_cycle;
+    uint32_t inj_cycle;             /* a.cycles when it was injected */
+    uint32_t stall_until_cycle;
     int inj_axis;
     bool injected;
     uint32_t late_us;   /* the next wake-up comes this late */
@@ -206,11 +213,18 @@ static void f_hook(void *ctx, const og_app *a, enum og_hal_hook when)
 {
     rig *r = ctx;
     if (when == OG_HAL_CYCLE_BEGIN) {
+        if (r->stall_until_cycle != 0 && a->cycles >= r->stall_until_cycle) {
+            for (int i = 0; i < 3; i++) {
+                r->bus.d[i].off = false;
+            }
+            r->stall_until_cycle = 0;
+        }
         memset(r->cw_this_cycle, 0, sizeof(r->cw_this_cycle));
         memset(r->torque_this_cycle, 0, sizeof(r->torque_this_cycle));
         if (r->inj != INJ_NONE && !r->injected && a->phase == OG_APP_RUN &&
             a->phase_cycles == r->inj_run_cycle) {
             r->injected = true;
+            r->inj_cycle = a->cycles + 1; /* this cycle's number once it has run */
             fake_drive *d = &r->bus.d[r->inj_axis];
             switch (r->inj) {
             case INJ_HEARTBEAT:
@@ -236,6 +250,26 @@ static void f_hook(void *ctx, const og_app *a, enum og_hal_hook when)
                 break;
             case INJ_STOP:
                 r->stop = true;
+                break;
+            case INJ_KILLED:
+                for (int i = 0; i < 3; i++) {
+                    r->bus.d[i].off = true;
+                }
+                break;
+            case INJ_STALLED:
+                for (int i = 0; i < 3; i++) {
+                    r->bus.d[i].off = true;
+                }
+                r->stall_until_cycle = a->cycles + 8;
+                break;
+            case INJ_JUMP:
+                d->jump_inc_once = 9600; /* 10 mm at 960 inc/mm */
+                break;
+            case INJ_SELF_FAULT:
+                fake_bus_fault(&r->bus, r->inj_axis, 0x8130);
+                break;
+            case INJ_SYNC_LOST:
+                r->bus.sync_lost = true;
                 break;
             default:
                 break;
@@ -406,7 +440,8 @@ static void test_app_resets_a_drive_left_in_fault_before_enabling(void **state)
 
 /* Inject at RUN cycle 300 (mid-path) on axis; the fault is fault, latched with the quick stop of
  * every drive still enabled in the very cycle, then the run ends with every drive disabled. */
-static void expect_fault(enum inject inj, int axis, enum og_servo_fault fault, int exit_code)
+static void expect_fault_within(enum inject inj, int axis, enum og_servo_fault fault, int exit_code,
+                                uint32_t max_periods)
 {
     static rig r;
     rig_init(&r, true);
@@ -421,16 +456,27 @@ static void expect_fault(enum inject inj, int axis, enum og_servo_fault fault, i
                  og_servo_fault_name(fault));
     }
     assert_true(r.fault_cycle > 0);
+    /* Latency: from the cycle the fault was injected to the cycle whose frames carry the quick
+     * stop (the fault's cycle: asserted below). */
+    const uint32_t latency = r.fault_cycle - r.inj_cycle;
+    if (latency > max_periods) {
+        fail_msg("quick stop %u periods after the injection (at most %u)", (unsigned)latency,
+                 (unsigned)max_periods);
+    }
+    print_message("%-32s latency %u periods, max |RPDO1| after it %d permille\n",
+                  og_servo_fault_name(fault), (unsigned)latency, r.max_torque_after_fault);
     for (int i = 0; i < 3; i++) {
-        if (inj == INJ_EMCY || inj == INJ_STATUSWORD ? i != axis : true) {
+        if (inj == INJ_EMCY || inj == INJ_STATUSWORD || inj == INJ_SELF_FAULT ? i != axis : true) {
             if (!r.qs_sent[i]) {
                 fail_msg("drive %d: no quick stop in the fault's cycle %u (controlword 0x%04x)",
                          i + 1, (unsigned)r.fault_cycle, r.cw_value[i]);
             }
         }
     }
-    assert_true(drives_disabled(&r));
-    assert_int_equal(r.bus.preop_cmds, 3);
+    if (inj != INJ_KILLED) { /* dead drives hear nothing: their own watchdog stops them */
+        assert_true(drives_disabled(&r));
+        assert_int_equal(r.bus.preop_cmds, 3);
+    }
     /* Every torque command from the fault's cycle on is the safe stop, within its bound. */
     assert_true(r.rpdo1_after_fault >= 2 * r.p.stop_cycles);
     if (r.max_torque_after_fault > 400) {
@@ -441,10 +487,18 @@ static void expect_fault(enum inject inj, int axis, enum og_servo_fault fault, i
     }
 }
 
+/* Faults carried by a frame or an input of the next cycle (injected after this cycle's
+ * feedback): the first cycle that can see them is the next one, and it sends the quick stop. */
+static void expect_fault(enum inject inj, int axis, enum og_servo_fault fault, int exit_code)
+{
+    expect_fault_within(inj, axis, fault, exit_code, 1);
+}
+
 static void test_app_heartbeat_lost_stops_every_drive_in_its_cycle(void **state)
 {
     (void)state;
-    expect_fault(INJ_HEARTBEAT, 1, OG_SERVO_HEARTBEAT_LOST, 1);
+    /* Seen once the 300 ms consumer time has passed since the last heartbeat (100 ms period). */
+    expect_fault_within(INJ_HEARTBEAT, 1, OG_SERVO_HEARTBEAT_LOST, 1, 300 + 3);
 }
 
 static void test_app_emcy_stops_every_drive_in_its_cycle(void **state)
@@ -462,13 +516,13 @@ static void test_app_drive_leaving_operation_enabled_stops_the_others_in_its_cyc
 static void test_app_missing_tpdo_stops_every_drive_in_its_cycle(void **state)
 {
     (void)state;
-    expect_fault(INJ_TPDO, 0, OG_SERVO_TPDO_MISSING, 1);
+    expect_fault_within(INJ_TPDO, 0, OG_SERVO_TPDO_MISSING, 1, 3); /* tpdo_missing_max = 3 */
 }
 
 static void test_app_following_error_stops_every_drive_in_its_cycle(void **state)
 {
     (void)state;
-    expect_fault(INJ_STUCK, 1, OG_SERVO_FOLLOWING_ERROR, 1);
+    expect_fault_within(INJ_STUCK, 1, OG_SERVO_FOLLOWING_ERROR, 1, 50); /* 1 mm to build up */
 }
 
 static void test_app_overrun_stops_every_drive_in_its_cycle(void **state)
@@ -481,6 +535,36 @@ static void test_app_bus_off_stops_every_drive_in_its_cycle(void **state)
 {
     (void)state;
     expect_fault(INJ_BUS, 0, OG_SERVO_BUS, 1);
+}
+
+static void test_app_plant_killed_stops_every_drive_within_3_periods(void **state)
+{
+    (void)state;
+    expect_fault_within(INJ_KILLED, 0, OG_SERVO_TPDO_MISSING, 1, 3);
+}
+
+static void test_app_plant_stalled_stops_every_drive_within_3_periods(void **state)
+{
+    (void)state;
+    expect_fault_within(INJ_STALLED, 0, OG_SERVO_TPDO_MISSING, 1, 3);
+}
+
+static void test_app_forged_position_jump_stops_every_drive_in_the_next_cycle(void **state)
+{
+    (void)state;
+    expect_fault(INJ_JUMP, 2, OG_SERVO_FOLLOWING_ERROR, 1);
+}
+
+static void test_app_drive_faulting_itself_stops_the_others_in_the_next_cycle(void **state)
+{
+    (void)state;
+    expect_fault(INJ_SELF_FAULT, 1, OG_SERVO_EMCY, 1);
+}
+
+static void test_app_sync_lost_stops_every_drive_within_3_periods(void **state)
+{
+    (void)state;
+    expect_fault_within(INJ_SYNC_LOST, 0, OG_SERVO_TPDO_MISSING, 1, 3);
 }
 
 static void test_app_stop_request_stops_every_drive_and_exits_zero(void **state)
@@ -536,6 +620,24 @@ static void test_app_mdi_move_is_answered_with_the_fault(void **state)
     assert_int_equal(rig_run(&r), 1);
     assert_int_equal(r.n_reply, 1);
     assert_string_equal(r.reply[0], "error: fault: drive emergency 0x2310 (axis x)");
+}
+
+static void test_app_stop_during_an_mdi_move_answers_it_and_stops_every_drive(void **state)
+{
+    (void)state;
+    static rig r;
+    mdi_rig(&r, "G91 G1 X20 F1200");
+    r.inj = INJ_STOP;
+    r.inj_run_cycle = 200;
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.n_reply, 1);
+    assert_string_equal(r.reply[0], "error: fault: stop requested");
+    assert_true(r.fault_cycle - r.inj_cycle <= 1);
+    for (int i = 0; i < 3; i++) {
+        assert_true(r.qs_sent[i]);
+    }
+    assert_true(r.max_torque_after_fault <= 400);
+    assert_true(drives_disabled(&r));
 }
 
 static void test_app_mdi_before_the_machine_is_enabled_is_refused(void **state)
@@ -647,10 +749,16 @@ int main(void)
         cmocka_unit_test(test_app_following_error_stops_every_drive_in_its_cycle),
         cmocka_unit_test(test_app_overrun_stops_every_drive_in_its_cycle),
         cmocka_unit_test(test_app_bus_off_stops_every_drive_in_its_cycle),
+        cmocka_unit_test(test_app_plant_killed_stops_every_drive_within_3_periods),
+        cmocka_unit_test(test_app_plant_stalled_stops_every_drive_within_3_periods),
+        cmocka_unit_test(test_app_forged_position_jump_stops_every_drive_in_the_next_cycle),
+        cmocka_unit_test(test_app_drive_faulting_itself_stops_the_others_in_the_next_cycle),
+        cmocka_unit_test(test_app_sync_lost_stops_every_drive_within_3_periods),
         cmocka_unit_test(test_app_stop_request_stops_every_drive_and_exits_zero),
         cmocka_unit_test(test_app_mdi_move_answers_ok_once_in_position),
         cmocka_unit_test(test_app_mdi_move_that_does_not_settle_times_out),
         cmocka_unit_test(test_app_mdi_move_is_answered_with_the_fault),
+        cmocka_unit_test(test_app_stop_during_an_mdi_move_answers_it_and_stops_every_drive),
         cmocka_unit_test(test_app_mdi_before_the_machine_is_enabled_is_refused),
         cmocka_unit_test(test_app_reset_after_a_fault_re_enables_and_holds_where_the_machine_stands),
         cmocka_unit_test(test_app_reset_is_refused_while_a_drive_has_no_heartbeat),

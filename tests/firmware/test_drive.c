@@ -112,7 +112,7 @@ static void test_rounding_edges_ties_limits_and_nan(void **state)
     assert_true(below_half < OG_R(0.5));
     assert_int_equal(og_drive_m_to_inc(&m, below_half, NULL), 0);
     assert_int_equal(og_drive_m_to_inc(&m, -below_half, NULL), 0);
-    assert_int_equal(og_drive_m_to_inc(&m, OG_R(8388609.0), NULL), 8388609);   /* 2^23 + 1 */
+    assert_int_equal(og_drive_m_to_inc(&m, OG_R(8388609.0), NULL), 8388609); /* 2^23 + 1 */
     assert_int_equal(og_drive_m_to_inc(&m, OG_R(-8388609.0), NULL), -8388609);
     assert_int_equal(og_drive_m_to_inc(&m, OG_R(8388607.5), NULL), 8388608);
     assert_int_equal(og_drive_m_s_to_inc_s(&m, OG_R(-8388607.5), NULL), -8388608);

@@ -1,16 +1,17 @@
-/* main.c - the controller (firmware/app.h) on the MCU port (hal/mcu), against three simulated
- * drives (sim402.h) on a simulated bus, on the thesis path: boot, configure, enable, approach,
- * path, stop. Prints one JSON line over semihosting: instructions per servo period (the servo
- * context: og_app_tick, og_app_rx, og_app_cycle), the servo stack's high-water mark, the image
- * layout, cycles, the path's following error and the fault. Exit status 0 only when the run
- * reached the end of the path without a fault.
+/* main.c - the controller on the MCU port, against three simulated drives, on the thesis path:
+ * boot, configure, enable, approach, path, stop. og_port_run (hal/port.c) runs the controller
+ * (firmware/app.h) over the MCU port's table (hal/mcu/mcu_port.h), whose far end is og_sim402
+ * (sim402.h). Prints one JSON line over semihosting: instructions per servo period, the servo
+ * stack's high-water mark, the image layout, cycles, the path's following error and the fault;
+ * exit status 0 only when the run reached the end of the path without a fault.
  *
- * It lives in tests/mcu, not hal/mcu: it is a test bench (the drives and the bus are simulated
- * inside the image); a board's main would wire the same loop to its CAN controller and timer.
+ * The servo context: og_app_rx, og_app_tick and og_app_cycle are wrapped at link time
+ * (-Wl,--wrap, mk/mcu.mk) so that each call og_port_run makes runs in the servo interrupt, in
+ * handler mode on the servo stack (hal/mcu/board.h), and is counted there (hal/mcu/insn.h). The
+ * rest (the loop, the bus, the drives) runs in thread mode on the main stack.
  *
- * The loop is lockstep: time jumps to og_app_next_wake_us, frames go across at once (the drives
- * answer SYNC with TPDO1 before the cycle runs). The servo context runs as one software
- * interrupt on its own stack (hal/mcu/board.h): the receive, tick and cycle jobs.
+ * It lives in tests/mcu, not hal/mcu: it is a test bench (simulated drives, figures); a board's
+ * main fills the same table with its CAN controller and timer.
  */
 #include <stdbool.h>
 #include <stdint.h>
@@ -18,8 +19,10 @@
 
 #include "firmware/app.h"
 #include "firmware/og_text.h"
+#include "hal/hal.h"
 #include "hal/mcu/board.h"
 #include "hal/mcu/insn.h"
+#include "hal/mcu/mcu_port.h"
 #include "hal/mcu/semihost.h"
 #include "tests/mcu/sim402.h"
 #ifdef OG_MCU_SPLIT
@@ -29,13 +32,38 @@
 #ifndef OG_MCU_HOLD_AFTER_PATH_S
 #define OG_MCU_HOLD_AFTER_PATH_S 0.5f /* the path, then held this long before the stop */
 #endif
-#define SIM_LIMIT_US 60000000u       /* a run that has not ended after 60 s simulated fails */
-#define EXCHANGE_ROUNDS 64           /* frame round trips in one wake-up, at most */
+#define SIM_LIMIT_US 60000000u /* a run still going after 60 s of simulated time is stopped */
 #define N_PHASES (OG_APP_DONE + 1)
+
+/* The servo context's entries, as the linker names them with --wrap. */
+void __real_og_app_rx(const og_app_params *p, og_app *a, const og_co_frame *f, uint32_t now_us,
+                      og_co_tx *tx);
+unsigned __real_og_app_tick(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
+                            og_co_tx *tx);
+void __real_og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
+                         og_co_tx *tx);
+void __wrap_og_app_rx(const og_app_params *p, og_app *a, const og_co_frame *f, uint32_t now_us,
+                      og_co_tx *tx);
+unsigned __wrap_og_app_tick(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
+                            og_co_tx *tx);
+void __wrap_og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
+                         og_co_tx *tx);
 
 enum job { JOB_RX, JOB_TICK, JOB_CYCLE };
 
-/* Instructions of the servo context, per servo period (SYNC to SYNC). */
+/* One call of the servo context, handed to the interrupt. */
+static struct {
+    enum job job;
+    const og_machine *m;
+    const og_app_params *p;
+    og_app *a;
+    const og_co_frame *f;
+    uint32_t now_us;
+    og_co_tx *tx;
+    unsigned flags;
+} call;
+
+/* Instructions per servo period (from the end of one cycle to the end of the next). */
 struct insn_stats {
     uint64_t sum;
     uint32_t max;
@@ -46,17 +74,18 @@ static og_machine mach;
 static og_app_params prm;
 static og_app app;
 static og_sim402 drives;
-static og_co_tx tx;  /* controller -> bus */
-static og_co_tx rxq; /* bus -> controller */
+static og_mcu_port port;
+static og_hal hal;
 static og_plan path_plan;
 static og_plan_entry path_st[2];
 
-static volatile enum job job;
-static uint32_t now_us;
-static unsigned tick_flags;
-static uint32_t period_insn, period_tick, period_rx, period_cycle;
+static uint32_t period_tick, period_rx, period_cycle; /* this period's servo context */
+static uint32_t period_stamp, period_peer, hook_insn; /* for the loop's own share */
+static bool period_started;
+static uint32_t boot_insn; /* BOOT and CONFIGURE: no servo period yet, not in the figures */
+static enum og_app_phase cycle_phase;
 
-static struct insn_stats by_phase[N_PHASES], total, part_tick, part_rx, part_cycle;
+static struct insn_stats by_phase[N_PHASES], total, loop_insn, part_tick, part_rx, part_cycle;
 #ifdef OG_MCU_SPLIT
 static struct insn_stats part[OG_PROF_PARTS], part_other;
 #endif
@@ -65,51 +94,86 @@ static enum og_app_phase max_phase;
 static float fe_run_max_m;
 static bool path_end_reached;
 static uint32_t path_end_cycle;
+#ifdef OG_MCU_MDI
+static bool mdi_sent;
+static char mdi_reply[OG_MDI_REPLY_MAX]; /* the MDI front end linked in: one request's answer */
+#endif
 
-/* The servo context: one job, in handler mode on the servo stack. */
+/* The far end of the bus: the simulated drives. */
+void og_mcu_peer_rx(const og_co_frame *f, uint32_t now_us, og_co_tx *out)
+{
+    og_sim402_rx(&drives, f, now_us, out);
+}
+
+/* Time passing for the drives. */
+void og_mcu_peer_tick(uint32_t now_us, og_co_tx *out)
+{
+    og_sim402_tick(&drives, now_us, out);
+}
+
+/* The servo context: the call handed over, in handler mode on the servo stack. */
 void og_mcu_servo_isr(void)
 {
     const uint32_t t0 = og_mcu_insn_stamp();
-    switch (job) {
+    /* Before the first servo period (boot, SDO configuration) the work is counted apart. */
+    const bool cyclic = og_app_cyclic(call.a);
+    switch (call.job) {
     case JOB_RX:
-        for (int i = 0; i < rxq.n; i++) {
-            og_app_rx(&prm, &app, &rxq.frame[i], now_us, &tx);
-        }
-        og_co_tx_clear(&rxq);
-        period_rx += og_mcu_insn_since(t0);
+        __real_og_app_rx(call.p, call.a, call.f, call.now_us, call.tx);
+        *(cyclic ? &period_rx : &boot_insn) += og_mcu_insn_since(t0);
         break;
     case JOB_TICK:
-        tick_flags = og_app_tick(&mach, &prm, &app, now_us, &tx);
-        period_tick += og_mcu_insn_since(t0);
+        call.flags = __real_og_app_tick(call.m, call.p, call.a, call.now_us, call.tx);
+        *(cyclic ? &period_tick : &boot_insn) += og_mcu_insn_since(t0);
         break;
     case JOB_CYCLE:
-        og_app_cycle(&mach, &prm, &app, now_us, &tx);
+        __real_og_app_cycle(call.m, call.p, call.a, call.now_us, call.tx);
         period_cycle += og_mcu_insn_since(t0);
         break;
     }
 }
 
-/* Run one job of the servo context. */
-static void servo(enum job j)
+/* og_port_run's og_app_rx: one frame, in the servo interrupt. */
+void __wrap_og_app_rx(const og_app_params *p, og_app *a, const og_co_frame *f, uint32_t now_us,
+                      og_co_tx *tx)
 {
-    job = j;
+    call.job = JOB_RX;
+    call.p = p;
+    call.a = a;
+    call.f = f;
+    call.now_us = now_us;
+    call.tx = tx;
     og_mcu_servo_run();
 }
 
-/* The bus: frames out to the drives, their answers in to the controller, until both are quiet. */
-static void exchange(void)
+/* og_port_run's og_app_tick, in the servo interrupt; its flags come back. */
+unsigned __wrap_og_app_tick(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
+                            og_co_tx *tx)
 {
-    for (int round = 0; round < EXCHANGE_ROUNDS && (tx.n > 0 || rxq.n > 0); round++) {
-        for (int i = 0; i < tx.n; i++) {
-            og_sim402_rx(&drives, &tx.frame[i], now_us, &rxq);
-        }
-        og_co_tx_clear(&tx);
-        if (rxq.n > 0) {
-            servo(JOB_RX);
-        }
-    }
+    call.job = JOB_TICK;
+    call.m = m;
+    call.p = p;
+    call.a = a;
+    call.now_us = now_us;
+    call.tx = tx;
+    og_mcu_servo_run();
+    return call.flags;
 }
 
+/* og_port_run's og_app_cycle, in the servo interrupt. */
+void __wrap_og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
+                         og_co_tx *tx)
+{
+    call.job = JOB_CYCLE;
+    call.m = m;
+    call.p = p;
+    call.a = a;
+    call.now_us = now_us;
+    call.tx = tx;
+    og_mcu_servo_run();
+}
+
+/* One period into s. */
 static void stats_add(struct insn_stats *s, uint32_t v)
 {
     s->sum += v;
@@ -117,19 +181,24 @@ static void stats_add(struct insn_stats *s, uint32_t v)
     s->n++;
 }
 
+/* Rounded mean, 0 without periods. */
 static uint32_t stats_mean(const struct insn_stats *s)
 {
     return s->n ? (uint32_t)((s->sum + s->n / 2) / s->n) : 0;
 }
 
-/* The figures of one servo period that ended with a cycle run in phase ph. */
+/* The figures of one servo period whose cycle ran in phase ph. */
 static void period_done(enum og_app_phase ph)
 {
-    stats_add(&total, period_insn);
-    stats_add(&by_phase[ph], period_insn);
-    if (period_insn == total.max) {
+    const uint32_t insn = period_tick + period_rx + period_cycle;
+    stats_add(&total, insn);
+    stats_add(&by_phase[ph], insn);
+    if (insn == total.max) {
         max_at_cycle = app.cycles;
         max_phase = ph;
+    }
+    if (ph != OG_APP_RUN) {
+        return; /* the split is of the path's periods */
     }
     stats_add(&part_tick, period_tick);
     stats_add(&part_rx, period_rx);
@@ -141,14 +210,6 @@ static void period_done(enum og_app_phase ph)
         rest -= og_prof_insn[k] < rest ? og_prof_insn[k] : rest;
     }
     stats_add(&part_other, rest);
-#endif
-}
-
-static void clear_period(void)
-{
-    period_insn = period_tick = period_rx = period_cycle = 0;
-#ifdef OG_MCU_SPLIT
-    memset(og_prof_insn, 0, sizeof(og_prof_insn));
 #endif
 }
 
@@ -170,24 +231,68 @@ static void track(enum og_app_phase ph)
     }
 }
 
-/* One wake-up: due heartbeats and TPDOs, the tick (SYNC when due), the drives' answers, the
- * cycle. */
-static void wake(void)
+/* Around each cycle: the phase it runs in; after it, the period's figures. The loop's own
+ * share of a period is what is left of it without the servo context, the drives and this hook. */
+static void cycle_hook(void *ctx, const og_app *a, enum og_hal_hook when)
 {
-    og_sim402_tick(&drives, now_us, &rxq);
-    exchange();
-    servo(JOB_TICK);
-    exchange();
-    if (tick_flags & OG_APP_SYNC_SENT) {
-        const enum og_app_phase ph = app.phase;
-        servo(JOB_CYCLE);
-        period_insn = period_tick + period_rx + period_cycle;
-        period_done(ph);
-        track(ph);
-        clear_period();
-        exchange(); /* RPDOs out */
+    (void)ctx;
+    const uint32_t t0 = og_mcu_insn_stamp();
+    if (when == OG_HAL_CYCLE_BEGIN) {
+        cycle_phase = a->phase;
+        hook_insn += og_mcu_insn_since(t0);
+        return;
     }
+    const uint32_t wall = og_mcu_insn_since(period_stamp);
+    const uint32_t other =
+        period_tick + period_rx + period_cycle + hook_insn + (port.peer_insn - period_peer);
+    if (period_started && wall > other) {
+        stats_add(&loop_insn, wall - other);
+    }
+    period_done(cycle_phase);
+    track(cycle_phase);
+    period_tick = period_rx = period_cycle = hook_insn = 0;
+#ifdef OG_MCU_SPLIT
+    memset(og_prof_insn, 0, sizeof(og_prof_insn));
+#endif
+    period_peer = port.peer_insn;
+    period_started = true;
+    period_stamp = og_mcu_insn_stamp();
 }
+
+#ifdef OG_MCU_MDI
+/* One MDI line once the run is in RUN: links the G-code interpreter and planner (mk/mcu.mk's
+ * mcu-mdi image measures their size); refused, MDI is not served on the path. */
+static int mdi_poll(void *ctx, int *client, char *line, size_t n, bool *overlong)
+{
+    static const char text[] = "G1 X0 Y0 Z0 F600";
+    (void)ctx;
+    if (mdi_sent || app.phase != OG_APP_RUN || n < sizeof(text)) {
+        return 0;
+    }
+    mdi_sent = true;
+    memcpy(line, text, sizeof(text));
+    *client = 1;
+    *overlong = false;
+    return 1;
+}
+
+/* The reply, kept for the JSON line. */
+static void mdi_reply_line(void *ctx, int client, const char *text)
+{
+    (void)ctx;
+    (void)client;
+    og_sbuf b;
+    og_sb_init(&b, mdi_reply, sizeof(mdi_reply));
+    og_sb_puts(&b, text);
+}
+
+/* '?' is never sent here; the table needs an answer. */
+static void mdi_status(void *ctx, int client, const og_app *a)
+{
+    (void)a;
+    mdi_reply_line(ctx, client, "{}");
+}
+#endif
 
 /* Append "key": (after a comma unless the object just opened). */
 static void put_key(og_sbuf *b, const char *key)
@@ -198,12 +303,14 @@ static void put_key(og_sbuf *b, const char *key)
     og_sb_puts(b, "\": ");
 }
 
+/* "key": unsigned. */
 static void put_u(og_sbuf *b, const char *key, uint32_t v)
 {
     put_key(b, key);
     og_sb_putu(b, v);
 }
 
+/* "key": "string" (quotes and backslashes escaped). */
 static void put_s(og_sbuf *b, const char *key, const char *s)
 {
     put_key(b, key);
@@ -217,6 +324,7 @@ static void put_s(og_sbuf *b, const char *key, const char *s)
     og_sb_putc(b, '"');
 }
 
+/* "key": {"mean": ..., "max": ...}. */
 static void put_stats(og_sbuf *b, const char *key, const struct insn_stats *s)
 {
     put_key(b, key);
@@ -240,6 +348,7 @@ static void report(uint32_t insn_per_tick_milli, const char *error, bool ok)
     put_s(&b, "real", OG_REAL_NAME);
     put_u(&b, "insn_per_tick_milli", insn_per_tick_milli);
     put_u(&b, "insn_quantum", OG_MCU_INSN_PER_TICK);
+    put_u(&b, "insn_boot_configure_total", boot_insn);
     put_u(&b, "cycles", app.cycles);
     put_u(&b, "run_cycles", app.run_cycles);
     put_u(&b, "insn_per_cycle_mean", stats_mean(&total));
@@ -263,7 +372,7 @@ static void report(uint32_t insn_per_tick_milli, const char *error, bool ok)
         }
     }
     og_sb_putc(&b, '}');
-    put_key(&b, "insn_split");
+    put_key(&b, "insn_run_split");
     og_sb_putc(&b, '{');
     put_stats(&b, "tick", &part_tick);
     put_stats(&b, "rx", &part_rx);
@@ -275,13 +384,15 @@ static void report(uint32_t insn_per_tick_milli, const char *error, bool ok)
     put_stats(&b, "other", &part_other);
 #endif
     og_sb_putc(&b, '}');
+    put_stats(&b, "insn_port_loop", &loop_insn);
     put_u(&b, "stack_servo_bytes", og_mcu_stack_high_water_bytes(OG_MCU_STACK_SERVO));
     put_u(&b, "stack_servo_size_bytes", og_mcu_stack_size_bytes(OG_MCU_STACK_SERVO));
     put_u(&b, "stack_main_bytes", og_mcu_stack_high_water_bytes(OG_MCU_STACK_MAIN));
     put_u(&b, "text_bytes", (uint32_t)(uintptr_t)og_mcu_text_end);
     put_u(&b, "data_bytes", (uint32_t)((og_mcu_data_end - og_mcu_data_start) * 4));
-    put_u(&b, "bss_bytes", (uint32_t)((og_mcu_bss_end - og_mcu_bss_start) * 4 +
-                                      (og_mcu_data_start - og_mcu_servo_stack_bottom) * 4));
+    put_u(&b, "bss_bytes",
+          (uint32_t)((og_mcu_bss_end - og_mcu_bss_start) * 4 +
+                     (og_mcu_data_start - og_mcu_servo_stack_bottom) * 4));
     put_key(&b, "max_following_error_um");
     og_sb_putr(&b, (og_real)fe_run_max_m * OG_R(1e6));
     put_key(&b, "max_following_error_all_um");
@@ -293,6 +404,9 @@ static void report(uint32_t insn_per_tick_milli, const char *error, bool ok)
     put_s(&b, "fault", app.ss.faulted ? og_servo_fault_name(app.ss.fault) : "");
     put_s(&b, "error", error[0] ? error : app.error);
     put_u(&b, "sdo_aborts", drives.sdo_aborts);
+#ifdef OG_MCU_MDI
+    put_s(&b, "mdi_reply", mdi_reply);
+#endif
     put_u(&b, "exit_code", ok ? 0u : 1u);
     og_sb_puts(&b, "}\n");
     og_mcu_sh_write0(line);
@@ -319,6 +433,7 @@ static const char *setup(void)
     return "";
 }
 
+/* Check the counter, plan the path, run the controller to DONE, report. */
 int main(void)
 {
     og_mcu_insn_init();
@@ -333,18 +448,21 @@ int main(void)
         error = serr;
     }
     og_sim402_init(&drives, &mach);
-    now_us = 0;
-    if (error[0] == '\0' && og_app_start(&mach, &prm, &app, now_us, &tx) != OG_OK) {
-        error = "og_app_start refused the parameters";
-    }
+    og_mcu_port_init(&port, &hal);
+    port.stop_after_us = SIM_LIMIT_US;
+    hal.cycle_hook = cycle_hook;
+#ifdef OG_MCU_MDI
+    hal.mdi_request = og_app_mdi; /* without it, the G-code front end is not linked in */
+    hal.mdi_poll = mdi_poll;
+    hal.mdi_reply = mdi_reply_line;
+    hal.mdi_status = mdi_status;
+#endif
     if (error[0] == '\0') {
-        exchange();
-        while (!og_app_done(&app) && now_us < SIM_LIMIT_US) {
-            now_us = og_app_next_wake_us(&prm, &app, now_us);
-            wake();
-        }
-        if (!og_app_done(&app)) {
-            error = "the run did not end within 60 s of simulated time";
+        const int rc = og_port_run(&hal, &mach, &prm, &app, NULL);
+        if (rc < 0) {
+            error = "og_app_start refused the parameters";
+        } else if (app.stop_requested) {
+            error = "stopped: the run did not end within 60 s of simulated time";
         }
     }
     const bool ok = error[0] == '\0' && app.exit_code == 0 && !app.ss.faulted && path_end_reached;

@@ -12,6 +12,11 @@
 uint32_t og_prof_insn[OG_PROF_PARTS];
 static unsigned depth; /* wrapped calls in progress */
 
+#ifdef OG_MCU_CANARY_DOUBLE
+/* A deliberate double inside the cycle (the canary image of mcu-test): mcu-check must name it. */
+volatile double og_prof_canary;
+#endif
+
 /* The real functions (the linker's names for the wrapped symbols) and their wrappers. */
 int __real_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
 int __wrap_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
@@ -36,10 +41,11 @@ int __wrap_og_co_send_rpdos(const og_co_cfg *cfg, og_co_master *m, uint32_t now_
 int __real_og_kin_mgd(const og_machine *m, const og_real q_m[3], og_real p_m[3]);
 int __wrap_og_kin_mgd(const og_machine *m, const og_real q_m[3], og_real p_m[3]);
 
+/* Keys of the JSON line. */
 const char *og_prof_part_name(enum og_prof_part p)
 {
-    static const char *const names[OG_PROF_PARTS] = {"motion_step", "servo_cycle", "cia402",
-                                                     "rpdo", "pose_mgd"};
+    static const char *const names[OG_PROF_PARTS] = {"motion_step", "servo_cycle", "cia402", "rpdo",
+                                                     "pose_mgd"};
     return (unsigned)p < OG_PROF_PARTS ? names[p] : "?";
 }
 
@@ -59,6 +65,7 @@ static void leave(enum og_prof_part p, uint32_t stamp)
     }
 }
 
+/* Each wrapper: count the real function's call into its part. */
 int __wrap_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d)
 {
     const uint32_t t = enter();
@@ -67,16 +74,21 @@ int __wrap_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sa
     return r;
 }
 
+/* The servo cycle (feedback, supervision, computed torque). */
 int __wrap_og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                           const og_traj_sample *d, const og_servo_feedback *fb, og_real t_s,
                           og_real dt_s, og_servo_command *cmd)
 {
     const uint32_t t = enter();
+#ifdef OG_MCU_CANARY_DOUBLE
+    og_prof_canary = og_prof_canary * 0.5 + (double)t_s;
+#endif
     const int r = __real_og_servo_cycle(m, c, s, d, fb, t_s, dt_s, cmd);
     leave(OG_PROF_SERVO, t);
     return r;
 }
 
+/* One drive's CiA 402 step. */
 uint16_t __wrap_og_cia402_step(const og_cia402_cfg *cfg, og_cia402 *s, uint16_t statusword,
                                int8_t mode_display, enum og_cia402_request req, uint32_t now_us,
                                og_cia402_out *out)
@@ -87,6 +99,7 @@ uint16_t __wrap_og_cia402_step(const og_cia402_cfg *cfg, og_cia402 *s, uint16_t 
     return r;
 }
 
+/* The RPDOs of every drive. */
 int __wrap_og_co_send_rpdos(const og_co_cfg *cfg, og_co_master *m, uint32_t now_us,
                             const int16_t *torque_permille, const uint16_t *controlword,
                             og_co_tx *tx)
@@ -97,6 +110,7 @@ int __wrap_og_co_send_rpdos(const og_co_cfg *cfg, og_co_master *m, uint32_t now_
     return r;
 }
 
+/* The MGD, counted only when called by the cycle itself. */
 int __wrap_og_kin_mgd(const og_machine *m, const og_real q_m[3], og_real p_m[3])
 {
     const uint32_t t = enter();

@@ -1,5 +1,5 @@
 /* profile.h - where og_app_cycle's instructions go: the functions it calls are wrapped at link
- * time (-Wl,--wrap=og_mot_step,... with MCU_SPLIT=1 in mk/mcu.mk) and each wrapper adds the
+ * time (-Wl,--wrap=og_mot_step,...: the mcu-split image of mk/mcu.mk) and each wrapper adds the
  * instructions of its call to og_prof_insn[part]; a wrapped call nested in another one is counted
  * in the outer one only. main reads and clears the counts every servo period. A wrapper costs
  * about 20 instructions of its own, inside the cycle's count. */

@@ -15,6 +15,7 @@ static int32_t round_i32(float x)
     return (int32_t)(x < 0.0f ? x - 0.5f : x + 0.5f);
 }
 
+/* n bytes of v, little-endian (CANopen byte order). */
 static void put_le(uint8_t *p, uint32_t v, int n)
 {
     for (int i = 0; i < n; i++) {
@@ -22,6 +23,7 @@ static void put_le(uint8_t *p, uint32_t v, int n)
     }
 }
 
+/* n little-endian bytes. */
 static uint32_t get_le(const uint8_t *p, int n)
 {
     uint32_t v = 0;
@@ -42,6 +44,7 @@ static void send(og_co_tx *out, uint32_t cob, uint8_t len, const uint8_t *data)
     og_co_tx_push(out, &f);
 }
 
+/* The CiA 402 bit patterns, with voltage enabled and quick stop clear where they apply. */
 uint16_t og_sim402_statusword(enum og_cia402_state ds)
 {
     const uint16_t remote = OG_CIA402_SW_REMOTE;
@@ -63,6 +66,7 @@ uint16_t og_sim402_statusword(enum og_cia402_state ds)
     }
 }
 
+/* Joint constants from the machine model at the isotropic pose (sim402.h). */
 void og_sim402_init(og_sim402 *s, const og_machine *m)
 {
     memset(s, 0, sizeof(*s));
@@ -156,6 +160,7 @@ static void controlword(og_sim402_axis *a, uint16_t cw)
     }
 }
 
+/* The object written at index:sub, or NULL. */
 static og_sim402_object *find_object(og_sim402_axis *a, uint16_t index, uint8_t sub)
 {
     for (int k = 0; k < a->n_od; k++) {
@@ -293,7 +298,9 @@ static void nmt(og_sim402_axis *a, uint8_t cmd, uint32_t now_us, og_co_tx *out)
     }
 }
 
-/* The joint over dt_s under the force applied: brake held outside Operation enabled. */
+/* The joint over dt_s under the force applied: brake held outside Operation enabled. Friction
+ * is taken implicitly (linearised at the sub-step's start: the smooth Coulomb term is stiff near
+ * zero speed, Fs / scale = 3e5 N s/m), so the step is stable whatever the mass. */
 static void advance(og_sim402_axis *a, float dt_s)
 {
     if (a->ds != OG_CIA402_OPERATION_ENABLED) {
@@ -301,15 +308,18 @@ static void advance(og_sim402_axis *a, float dt_s)
         return;
     }
     const float h = dt_s / (float)SUBSTEPS;
-    for (int k = 0; k < SUBSTEPS; k++) {
+    const float k = h / a->mass_kg;
+    for (int n = 0; n < SUBSTEPS; n++) {
         const float v = a->qd_m_s;
-        const float f = a->force_n + a->gravity_n - a->viscous_n_s_m * v -
-                        a->coulomb_n * tanhf(v / a->coulomb_smooth_m_s);
-        a->qd_m_s = v + f / a->mass_kg * h;
+        const float th = tanhf(v / a->coulomb_smooth_m_s);
+        const float c = a->coulomb_n * th;                                        /* Coulomb */
+        const float dc = a->coulomb_n * (1.0f - th * th) / a->coulomb_smooth_m_s; /* dc/dv */
+        a->qd_m_s = (v + k * (a->force_n + a->gravity_n - c + dc * v)) /
+                    (1.0f + k * (a->viscous_n_s_m + dc));
         const float dx_nm = a->qd_m_s * h * 1e9f + a->q_frac_nm;
-        const int32_t n = round_i32(dx_nm);
-        a->q_nm += n;
-        a->q_frac_nm = dx_nm - (float)n;
+        const int32_t whole = round_i32(dx_nm);
+        a->q_nm += whole;
+        a->q_frac_nm = dx_nm - (float)whole;
     }
 }
 
@@ -332,6 +342,7 @@ static void sync(og_sim402 *s, og_sim402_axis *a, og_co_tx *out)
     send(out, 0x180u + a->node, 8, d);
 }
 
+/* Dispatch by COB-ID: NMT, SYNC, then per drive SDO, RPDO1, RPDO2. */
 void og_sim402_rx(og_sim402 *s, const og_co_frame *f, uint32_t now_us, og_co_tx *out)
 {
     if (f->flags & (OG_CO_FLAG_RTR | OG_CO_FLAG_ERR)) {
@@ -354,8 +365,7 @@ void og_sim402_rx(og_sim402 *s, const og_co_frame *f, uint32_t now_us, og_co_tx 
     for (int i = 0; i < OG_SIM402_AXES; i++) {
         og_sim402_axis *a = &s->ax[i];
         const bool op = a->nmt == OG_CO_STATE_OPERATIONAL;
-        if (f->id == OG_CO_COB_SDO_RX + a->node && a->powered_up &&
-            a->nmt != OG_CO_STATE_STOPPED) {
+        if (f->id == OG_CO_COB_SDO_RX + a->node && a->powered_up && a->nmt != OG_CO_STATE_STOPPED) {
             sdo_request(s, a, f, out);
         } else if (f->id == 0x200u + a->node && op && f->len == 2) {
             a->torque_rx_permille = (int16_t)get_le(f->data, 2);
@@ -366,6 +376,7 @@ void og_sim402_rx(og_sim402 *s, const og_co_frame *f, uint32_t now_us, og_co_tx 
     }
 }
 
+/* Heartbeats when due, TPDO2 once its inhibit time is over. */
 void og_sim402_tick(og_sim402 *s, uint32_t now_us, og_co_tx *out)
 {
     for (int i = 0; i < OG_SIM402_AXES; i++) {

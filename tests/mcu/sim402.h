@@ -49,14 +49,14 @@ typedef struct og_sim402_object {
 /* One drive and its joint. */
 typedef struct og_sim402_axis {
     uint8_t node;
-    bool powered_up;            /* a boot-up was sent (NMT state valid) */
-    uint8_t nmt;                /* OG_CO_STATE_PREOP, _OPERATIONAL, _STOPPED */
-    enum og_cia402_state ds;    /* CiA 402 state */
-    uint16_t controlword;       /* last received */
-    uint32_t period_us;         /* 0x1006 */
-    uint16_t hb_ms;             /* 0x1017 */
+    bool powered_up;              /* a boot-up was sent (NMT state valid) */
+    uint8_t nmt;                  /* OG_CO_STATE_PREOP, _OPERATIONAL, _STOPPED */
+    enum og_cia402_state ds;      /* CiA 402 state */
+    uint16_t controlword;         /* last received */
+    uint32_t period_us;           /* 0x1006 */
+    uint16_t hb_ms;               /* 0x1017 */
     uint16_t tpdo2_inhibit_100us; /* 0x1801:03 */
-    int8_t mode;                /* 0x6060, shown in 0x6061 */
+    int8_t mode;                  /* 0x6060, shown in 0x6061 */
     uint16_t max_torque_permille; /* 0x6072 */
     uint32_t t_hb_us;
     bool tpdo2_sent;
@@ -72,7 +72,7 @@ typedef struct og_sim402_axis {
     float viscous_n_s_m;
     float coulomb_n;
     float coulomb_smooth_m_s;
-    float force_n;              /* applied over the current period */
+    float force_n; /* applied over the current period */
     int32_t q_nm;
     float q_frac_nm;
     float qd_m_s;
@@ -83,7 +83,7 @@ typedef struct og_sim402 {
     og_sim402_axis ax[OG_SIM402_AXES];
     float rated_force_n;
     int32_t inc_per_m;
-    uint32_t sdo_aborts;        /* requests answered with an abort */
+    uint32_t sdo_aborts; /* requests answered with an abort */
 } og_sim402;
 
 /* Drives powered but silent until an NMT reset; joints at the isotropic pose (q = L) at rest. */

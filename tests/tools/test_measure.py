@@ -184,3 +184,39 @@ def test_mdi_client_speaks_one_line_per_request_and_raises_on_error_replies(
     assert got == ["G0 X1", "?", "G5"]
     with pytest.raises(MdiError, match="cannot connect"):
         MdiClient(tmp_path / "nobody.sock")
+
+
+def _serve_statuses(path: Path, phases: list[str]) -> threading.Thread:
+    """A server answering '?' with the next phase of the list (the last one repeats)."""
+    srv = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    srv.bind(str(path))
+    srv.listen(1)
+
+    def run() -> None:
+        conn, _ = srv.accept()
+        f = conn.makefile("rw")
+        for k, _line in enumerate(f):
+            phase = phases[min(k, len(phases) - 1)]
+            f.write(f'{{"state": "idle", "phase": "{phase}", "fault": ""}}\n')
+            f.flush()
+        conn.close()
+        srv.close()
+
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    return t
+
+
+def test_wait_ready_waits_for_the_run_phase_and_refuses_a_halted_controller(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "mdi.sock"
+    t = _serve_statuses(path, ["booting", "configuring", "enabling", "run"])
+    with MdiClient(path, timeout_s=5) as c:
+        assert c.wait_ready(timeout_s=5)["phase"] == "run"
+    t.join(timeout=5)
+    path2 = tmp_path / "mdi2.sock"
+    t2 = _serve_statuses(path2, ["configuring", "halted"])
+    with MdiClient(path2, timeout_s=5) as c, pytest.raises(MdiError, match="phase 'halted'"):
+        c.wait_ready(timeout_s=5)
+    t2.join(timeout=5)

@@ -46,6 +46,9 @@ def _cmd_measure(args: argparse.Namespace) -> int:
     home = None
     if node_id is not None and not args.can:
         raise OgToolError("--gauge canopen:NODE needs --can IFACE")
+    # og-firmware configures the drives by SDO when it starts: ours wait until it is done.
+    with MdiClient(Path(args.mdi)) as mdi:
+        mdi.wait_ready()
     network = open_network(args.can) if args.can else None
     if network is not None:
         try:

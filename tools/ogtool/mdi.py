@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import socket
+import time
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +82,26 @@ class MdiClient:
         reply = self.request(gcode)
         if reply != "ok":
             raise MdiError(f"og-firmware refused or stopped {gcode!r}: {reply}")
+
+    def wait_ready(self, timeout_s: float = 30.0) -> dict[str, Any]:
+        """The status once og-firmware has booted, configured and enabled the drives and serves
+        MDI moves (phase "run"); raises MdiError when it halted on a fault or the time ran out.
+        Nothing else may talk to the drives (SDO) while og-firmware configures them."""
+        end = time.monotonic() + timeout_s
+        while True:
+            st = self.status()
+            if st.get("phase") == "run":
+                return st
+            if st.get("phase") in ("halted", "done", "stopping") or st.get("fault"):
+                raise MdiError(
+                    f"og-firmware is not ready: phase {st.get('phase')!r}, fault "
+                    f"{st.get('fault')!r}"
+                )
+            if time.monotonic() > end:
+                raise MdiError(
+                    f"og-firmware not ready after {timeout_s:g} s: phase {st.get('phase')!r}"
+                )
+            time.sleep(0.05)
 
     def status(self) -> dict[str, Any]:
         """The '?' status (state, phase, line, p_m, q_m, following_error_m, fault, cycles)."""
