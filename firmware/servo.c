@@ -154,11 +154,15 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
         }
     }
 
-    /* The law while every feedback is fresh; the last command held while one is missing. */
-    bool fresh = true;
+    /* The law while every feedback is fresh; the last command held for the first
+     * OG_SERVO_HOLD_MISSING cycles a feedback is missing (a late TPDO: no jump on a stale or
+     * extrapolated position). A supervision looser than that (tpdo_missing_max larger, for a
+     * stalling test host) runs the law on the extrapolated position after them. */
+    unsigned missing = 0;
     for (int i = 0; i < 3; i++) {
-        fresh = fresh && fb->fresh[i];
+        missing = s->tpdo_missing[i] > missing ? s->tpdo_missing[i] : missing;
     }
+    const bool fresh = missing == 0 || missing > OG_SERVO_HOLD_MISSING;
     if (!s->faulted && fresh) {
         int rc = og_ctl_step(m, &c->ctl, &s->ctl, d->q_m, d->qd_m_s, d->qdd_m_s2, cmd->q_m,
                              cmd->qd_m_s, dt_s, &cmd->ctl);

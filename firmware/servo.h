@@ -15,8 +15,10 @@
  * fault latched), D_i = 2 omega_h A_ii there (omega_h = ctl.hold_omega_rad_s), v_i the measured
  * velocity when drive i's feedback is fresh this cycle, else 0. No integral, no position term:
  * a dead or stalled plant cannot make it grow, and it never exceeds the bound on the bus.
- * Feedback missing for fewer than tpdo_missing_max cycles (before any fault): the last command
- * is held unchanged and the integral frozen, never a jump.
+ * Feedback missing (before any fault): the last command is held unchanged, the integral frozen,
+ * for OG_SERVO_HOLD_MISSING cycles, never a jump; with the default tpdo_missing_max (3) the
+ * fault comes next. A looser tpdo_missing_max runs the law on the position extrapolated with the
+ * last velocity after those cycles.
  */
 #ifndef OG_SERVO_H
 #define OG_SERVO_H
@@ -31,6 +33,9 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* Cycles of missing feedback over which the last command is held (servo.c). */
+#define OG_SERVO_HOLD_MISSING 2u
 
 /* Why the servo stopped (DESIGN.md §8). */
 enum og_servo_fault {

@@ -63,6 +63,7 @@ class CanopenGauge:
             self.node = canopen.RemoteNode(node_id, str(eds))
         except (OSError, ValueError, KeyError) as e:
             raise GaugeError(f"{eds}: cannot load the indicator's EDS: {e}") from e
+        self.node.sdo.RESPONSE_TIMEOUT = SDO_TIMEOUT_S
         network.add_node(self.node)
 
     def _do(self, what: str, fn: Callable[[], object]) -> object:

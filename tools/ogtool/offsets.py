@@ -287,12 +287,25 @@ class Drives:
         self._set(n, STORE, SAVE_SIGNATURE, sub=1, shown='0x65766173 ("save")')
 
 
+# What ogtool listens to: SDO responses (0x580 + node), heartbeats (0x700 + node) and EMCY / SYNC
+# (0x080 + node). The cyclic PDOs of a running machine (0x180-0x4FF: thousands of frames a second
+# at 1 ms) are filtered out by the CAN controller or the kernel: a Python receive thread that must
+# read through them falls behind (seconds, inside User-Mode Linux) and an SDO response behind
+# them comes too late.
+CAN_FILTERS = [
+    {"can_id": 0x580, "can_mask": 0x780, "extended": False},
+    {"can_id": 0x700, "can_mask": 0x780, "extended": False},
+    {"can_id": 0x080, "can_mask": 0x780, "extended": False},
+]
+
+
 def open_network(channel: str, interface: str = "socketcan") -> canopen.Network:
-    """A connected canopen network on a python-can interface; OffsetsBusError when it cannot."""
+    """A connected canopen network on a python-can interface, receiving only what ogtool uses
+    (CAN_FILTERS); OffsetsBusError when it cannot."""
     network = canopen.Network()
     network.NOTIFIER_CYCLE = 0.1  # the receive thread stops within this at disconnect
     try:
-        network.connect(interface=interface, channel=channel)
+        network.connect(interface=interface, channel=channel, can_filters=CAN_FILTERS)
     except _BUS_ERRORS as e:
         raise OffsetsBusError(f"cannot open CAN interface {channel} ({interface}): {e}") from e
     return network
