@@ -194,6 +194,18 @@ static void store_tpdo(og_co_node *n, const og_co_pdo_map *p, const int64_t *v)
     }
 }
 
+/* Step node n's configuration script; the node is configured when the script completes (not
+ * again on later steps: a drive that rebooted stays unconfigured until configured anew). */
+static int script_advance(og_co_node *n, uint32_t now_us, og_co_tx *tx)
+{
+    const bool was_done = n->script.status == OG_CO_SCRIPT_DONE;
+    const int rs = og_co_script_step(&n->script, &n->sdo, now_us, tx);
+    if (!was_done && n->script.status == OG_CO_SCRIPT_DONE && n->script.n > 0) {
+        n->configured = true;
+    }
+    return rs;
+}
+
 /* Bits of cfg->pdo slots that are TPDOs sent at every SYNC (monitored). */
 static uint8_t every_sync_tpdo_mask(const og_co_cfg *cfg)
 {
@@ -213,10 +225,7 @@ static int rx_sdo(og_co_node *n, const og_co_frame *f, uint32_t now_us, og_co_tx
         return OG_CO_ELEN;
     }
     int rc = og_co_sdo_rx(&n->sdo, f, now_us, tx);
-    int rs = og_co_script_step(&n->script, &n->sdo, now_us, tx);
-    if (n->script.status == OG_CO_SCRIPT_DONE && n->script.n > 0) {
-        n->configured = true;
-    }
+    int rs = script_advance(n, now_us, tx);
     return rc != OG_OK ? rc : rs;
 }
 
@@ -377,10 +386,7 @@ int og_co_tick(const og_co_cfg *cfg, og_co_master *m, uint32_t now_us, og_co_tx 
         og_co_node *n = &m->node[i];
         (void)og_co_hb_check(&n->hb, cfg->hb_consumer_ms, now_us);
         int rc = og_co_sdo_tick(&n->sdo, now_us, tx);
-        int rs = og_co_script_step(&n->script, &n->sdo, now_us, tx);
-        if (n->script.status == OG_CO_SCRIPT_DONE && n->script.n > 0) {
-            n->configured = true;
-        }
+        int rs = script_advance(n, now_us, tx);
         if (first == OG_OK) {
             first = rc != OG_OK ? rc : rs;
         }

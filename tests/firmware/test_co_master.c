@@ -451,6 +451,13 @@ static void test_a_bootup_after_configuration_is_a_fault(void **state)
     assert_true(m.node[0].rebooted);
     assert_false(m.node[0].configured);
     assert_true(og_co_node_faulted(&m, 0));
+    /* Later ticks and a cleared latch do not make it configured again: it must be configured
+     * anew (its PDO mapping is gone). */
+    og_co_tick(&c, &m, t + 1000, &tx);
+    og_co_node_clear(&m, 0);
+    og_co_tick(&c, &m, t + 2000, &tx);
+    assert_false(m.node[0].configured);
+    assert_false(og_co_node_faulted(&m, 0));
 }
 
 static void test_rpdos_go_every_cycle_for_torque_and_on_change_for_the_controlword(void **state)
