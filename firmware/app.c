@@ -96,9 +96,10 @@ static void enter(og_app *a, enum og_app_phase ph, uint32_t now_us)
     a->t_phase_us = now_us;
 }
 
-/* The latched fault: "drive emergency 0x2310 (axis z) at t = 2.2 s". Codes (EMCY, statusword)
- * in hexadecimal, other values as numbers. */
-static void put_fault(og_sbuf *b, const og_servo_state *ss, bool with_time)
+/* The latched fault: "drive emergency 0x2310 (axis z, node 3) at t = 2.2 s". Codes (EMCY,
+ * statusword) in hexadecimal, other values as numbers. */
+static void put_fault(og_sbuf *b, const og_app_params *p, const og_servo_state *ss,
+                      bool with_time)
 {
     og_sb_puts(b, og_servo_fault_name(ss->fault));
     if (ss->fault == OG_SERVO_EMCY || ss->fault == OG_SERVO_STATUSWORD) {
@@ -111,6 +112,8 @@ static void put_fault(og_sbuf *b, const og_servo_state *ss, bool with_time)
     if (ss->fault_axis >= 0 && ss->fault_axis < 3) {
         og_sb_puts(b, " (axis ");
         og_sb_putc(b, "xyz"[ss->fault_axis]);
+        og_sb_puts(b, ", node ");
+        og_sb_putu(b, p->co.node_id[ss->fault_axis]);
         og_sb_putc(b, ')');
     }
     if (with_time) {
@@ -128,7 +131,7 @@ static void finish(const og_app_params *p, og_app *a, uint32_t now_us, og_co_tx 
         char why[140];
         og_sbuf b;
         og_sb_init(&b, why, sizeof(why));
-        put_fault(&b, &a->ss, true);
+        put_fault(&b, p, &a->ss, true);
         og_sb_puts(&b, "; every drive quick-stopped, then disabled");
         set_error(a, "fault: ", why);
     }
@@ -465,7 +468,7 @@ static void mdi_answers(const og_app_params *p, og_app *a)
         og_sbuf b;
         og_sb_init(&b, why, sizeof(why));
         og_sb_puts(&b, "fault: ");
-        put_fault(&b, &a->ss, false);
+        put_fault(&b, p, &a->ss, false);
         while (og_mdi_abort(&a->md, why, &who, text, sizeof(text))) {
             reply(a, who, text);
         }

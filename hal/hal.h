@@ -61,6 +61,14 @@ typedef struct og_hal {
     void (*cycle_hook)(void *ctx, const og_app *a, enum og_hal_hook when);
     /* How long to wait for the cycle's TPDOs after the SYNC (us). */
     uint32_t tpdo_wait_us;
+    /* The controller's clock in the cyclic phases. 0: real time (the default): the SYNC grid
+     * of now_us, a late wake-up skips periods. Otherwise lockstep (bus clock): the controller's
+     * time advances one period per SYNC cycle whatever the wall clock, never faster than real
+     * time; each cycle waits for every TPDO1 up to this wall-clock bound (us) before it runs
+     * without them (a dead drive is still found: TPDO missing, counted in cycles). Before the
+     * cyclic phases (boot, configuration, halted) the time is now_us, shifted by what the
+     * lockstep lagged behind. */
+    uint32_t lockstep_wait_us;
 } og_hal;
 
 /* Figures of the loop itself. */
@@ -69,6 +77,8 @@ typedef struct og_port_stats {
     uint32_t late_cycles; /* wake-ups more than half a period after the SYNC's due time */
     uint32_t tx_errors;   /* frames the HAL refused to send */
     uint32_t rx_errors;   /* receive errors (-errno from can_recv) */
+    uint32_t feedback_timeouts; /* cycles run before every TPDO1 was in (after the wait) */
+    uint32_t lockstep_lag_us;   /* lockstep: how far the controller's time is behind now_us */
 } og_port_stats;
 
 /* Run the controller a from og_app_start to DONE over the port h: every frame in through

@@ -3,6 +3,21 @@
 
 #include <string.h>
 
+/* The controller's time. Real time: now_us. Lockstep: frozen at the cycle's SYNC due time during
+ * the cyclic phases (every frame of the cycle is stamped with it), advanced one period per cycle;
+ * outside them now_us - offset_us, offset_us growing by what the lockstep lagged behind. */
+typedef struct port_clock {
+    bool lockstep;
+    bool frozen;
+    uint32_t t_us;      /* the controller's time while frozen */
+    uint32_t offset_us; /* now_us - controller time while not frozen */
+} port_clock;
+
+static uint32_t clock_now(const og_hal *h, const port_clock *c)
+{
+    return c->frozen ? c->t_us : h->now_us(h->ctx) - c->offset_us;
+}
+
 /* Send every frame the controller queued. */
 static void flush(const og_hal *h, og_co_tx *tx, og_port_stats *st)
 {
@@ -16,8 +31,8 @@ static void flush(const og_hal *h, og_co_tx *tx, og_port_stats *st)
 
 /* Hand received frames to the controller for up to timeout_us (0: only what is queued); stop
  * early once every TPDO1 of the cycle is in when feedback is true. */
-static void take(const og_hal *h, const og_app_params *p, og_app *a, og_co_tx *tx,
-                 uint32_t timeout_us, bool feedback, og_port_stats *st)
+static void take(const og_hal *h, const port_clock *c, const og_app_params *p, og_app *a,
+                 og_co_tx *tx, uint32_t timeout_us, bool feedback, og_port_stats *st)
 {
     const uint32_t t0 = h->now_us(h->ctx);
     for (;;) {
@@ -29,16 +44,17 @@ static void take(const og_hal *h, const og_app_params *p, og_app *a, og_co_tx *t
         const int r = h->can_recv(h->ctx, &f, spent < timeout_us ? timeout_us - spent : 0);
         if (r <= 0) {
             st->rx_errors += r < 0;
+            st->feedback_timeouts += feedback && r == 0;
             return;
         }
-        og_app_rx(p, a, &f, h->now_us(h->ctx), tx);
+        og_app_rx(p, a, &f, clock_now(h, c), tx);
         flush(h, tx, st);
     }
 }
 
 /* MDI: replies the controller queued, then the requests waiting (a cycle's worth). */
-static void serve_mdi(const og_hal *h, const og_machine *m, const og_app_params *p, og_app *a,
-                      og_co_tx *tx, og_port_stats *st)
+static void serve_mdi(const og_hal *h, const port_clock *c, const og_machine *m,
+                      const og_app_params *p, og_app *a, og_co_tx *tx, og_port_stats *st)
 {
     char text[OG_MDI_REPLY_MAX];
     int who;
@@ -54,13 +70,37 @@ static void serve_mdi(const og_hal *h, const og_machine *m, const og_app_params 
         } else if (overlong) {
             h->mdi_reply(h->ctx, who, "error: request longer than 255 bytes");
         } else {
-            h->mdi_request(m, p, a, who, line, len, h->now_us(h->ctx), tx);
+            h->mdi_request(m, p, a, who, line, len, clock_now(h, c), tx);
             flush(h, tx, st);
         }
         while (og_app_mdi_reply(a, &who, text, sizeof(text))) {
             h->mdi_reply(h->ctx, who, text);
         }
     }
+}
+
+/* Lockstep: the controller's time of this cycle, and the wait that keeps it from running ahead
+ * of real time. Returns 0, or -EINTR when a signal cut the wait short. */
+static int lockstep_wake(const og_hal *h, const og_app_params *p, const og_app *a, port_clock *c,
+                         og_port_stats *st)
+{
+    if (!c->frozen) {
+        c->t_us = h->now_us(h->ctx) - c->offset_us;
+        c->frozen = true;
+    }
+    const uint32_t due_us = og_app_next_wake_us(p, a, c->t_us);
+    if ((int32_t)(due_us - c->t_us) > 0) {
+        c->t_us = due_us;
+    }
+    /* Never ahead of real time; behind it, the controller's time slips (nothing is skipped). */
+    const uint32_t wall_us = h->now_us(h->ctx);
+    const int32_t ahead_us = (int32_t)(c->t_us + c->offset_us - wall_us);
+    if (ahead_us > 0) {
+        return h->wait_until_us(h->ctx, c->t_us + c->offset_us);
+    }
+    c->offset_us = wall_us - c->t_us;
+    st->lockstep_lag_us = c->offset_us;
+    return 0;
 }
 
 int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og_app *a,
@@ -71,6 +111,7 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
     memset(st, 0, sizeof(*st));
     static og_co_tx tx;
     og_co_tx_clear(&tx);
+    port_clock ck = {.lockstep = h->lockstep_wait_us > 0};
     const int rc = og_app_start(m, p, a, h->now_us(h->ctx), &tx);
     flush(h, &tx, st);
     if (rc != OG_OK) {
@@ -82,48 +123,60 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
         if (h->stop_requested != NULL && h->stop_requested(h->ctx, &value)) {
             og_app_request_stop(a, value);
         }
-        const uint32_t wake_us = og_app_next_wake_us(p, a, h->now_us(h->ctx));
         if (!og_app_cyclic(a)) {
-            /* Boot and configuration: frames handled as they come, up to the next wake-up. */
-            const int32_t left_us = (int32_t)(wake_us - h->now_us(h->ctx));
-            take(h, p, a, &tx, left_us > 0 ? (uint32_t)left_us : 0u, false, st);
-            og_app_tick(m, p, a, h->now_us(h->ctx), &tx);
+            /* Boot, configuration, halted: frames handled as they come, up to the next
+             * wake-up. Leaving lockstep, the time goes on from where the cycles left it. */
+            if (ck.frozen) {
+                ck.offset_us = h->now_us(h->ctx) - ck.t_us;
+                ck.frozen = false;
+            }
+            const uint32_t wake_us = og_app_next_wake_us(p, a, clock_now(h, &ck));
+            const int32_t left_us = (int32_t)(wake_us - clock_now(h, &ck));
+            take(h, &ck, p, a, &tx, left_us > 0 ? (uint32_t)left_us : 0u, false, st);
+            og_app_tick(m, p, a, clock_now(h, &ck), &tx);
             flush(h, &tx, st);
             if (mdi) {
-                serve_mdi(h, m, p, a, &tx, st);
+                serve_mdi(h, &ck, m, p, a, &tx, st);
             }
             continue;
         }
-        /* Sleep to the next SYNC deadline. A late wake-up (host stall, overrun) sends one SYNC
-         * and drops the periods that passed: the controller counts them, and a lag of
-         * overrun_fault_periods is a servo fault. */
-        if (h->wait_until_us(h->ctx, wake_us) < 0) {
-            continue; /* a signal: look at the stop request first */
+        if (ck.lockstep) {
+            if (lockstep_wake(h, p, a, &ck, st) < 0) {
+                continue; /* a signal: look at the stop request first */
+            }
+        } else {
+            /* Sleep to the next SYNC deadline. A late wake-up (host stall, overrun) sends one
+             * SYNC and drops the periods that passed: the controller counts them, and a lag of
+             * overrun_fault_periods is a servo fault. */
+            const uint32_t wake_us = og_app_next_wake_us(p, a, h->now_us(h->ctx));
+            if (h->wait_until_us(h->ctx, wake_us) < 0) {
+                continue; /* a signal: look at the stop request first */
+            }
+            const int32_t lag_us = (int32_t)(h->now_us(h->ctx) - wake_us);
+            if (lag_us > 0 && 2u * (uint32_t)lag_us > p->co.sync_period_us) {
+                st->late_cycles++;
+            }
         }
         st->wakeups++;
-        const int32_t lag_us = (int32_t)(h->now_us(h->ctx) - wake_us);
-        if (lag_us > 0 && 2u * (uint32_t)lag_us > p->co.sync_period_us) {
-            st->late_cycles++;
-        }
         /* Frames that came in since the last cycle (a TPDO later than the wait, after a host
          * stall) are taken before the SYNC: else the next cycle would take the previous SYNC's
          * TPDO as its own and run one period behind from then on. */
-        take(h, p, a, &tx, 0, false, st);
+        take(h, &ck, p, a, &tx, 0, false, st);
         if (h->can_bus_fault != NULL) {
             int state = 0;
             const bool fault = h->can_bus_fault(h->ctx, &state);
             og_app_set_bus_fault(a, fault, state);
         }
-        const unsigned ticked = og_app_tick(m, p, a, h->now_us(h->ctx), &tx);
+        const unsigned ticked = og_app_tick(m, p, a, clock_now(h, &ck), &tx);
         flush(h, &tx, st);
         if (!(ticked & OG_APP_SYNC_SENT)) {
             continue; /* one cycle per SYNC sent: lockstep drives advance one period per SYNC */
         }
-        take(h, p, a, &tx, h->tpdo_wait_us, true, st);
+        take(h, &ck, p, a, &tx, ck.lockstep ? h->lockstep_wait_us : h->tpdo_wait_us, true, st);
         if (h->cycle_hook != NULL) {
             h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_BEGIN);
         }
-        og_app_cycle(m, p, a, h->now_us(h->ctx), &tx);
+        og_app_cycle(m, p, a, clock_now(h, &ck), &tx);
         flush(h, &tx, st);
         if (h->cycle_hook != NULL) {
             h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_END);
@@ -133,7 +186,7 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
          * with the next cycle. */
         og_app_background(m, p, a);
         if (mdi) {
-            serve_mdi(h, m, p, a, &tx, st);
+            serve_mdi(h, &ck, m, p, a, &tx, st);
         }
     }
     flush(h, &tx, st);

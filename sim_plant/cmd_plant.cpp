@@ -3,13 +3,17 @@
 // indicator as node 0x20 ([indicator] of the plant file; docs/drive-sim.md).
 //
 //   og-plant --can IFACE [--plant F] [--store FILE] [--log-frames] [--rt PRIO]
-//            [--sync-loss-periods N] [--quiet]
+//            [--sync-loss-periods N] [--clock realtime|bus] [--bus-timeout-ms MS] [--quiet]
 //   og-plant --write-eds FILE        (FILE "-": standard output)
 //   og-plant --write-indicator-eds FILE
 //
 // The loop: wait for a frame until the bus logic's next deadline, hand it over with its kernel
 // receive time (CLOCK_MONOTONIC), send what the logic returns, run the logic's timers. Drive state
 // changes and EMCYs are reported on stderr (unless --quiet), frames on stdout with --log-frames.
+// --clock bus (lockstep with og-firmware --clock bus): the drives' time advances one period per
+// SYNC, frozen between SYNCs, so every timer of theirs counts in the controller's clock; after
+// --bus-timeout-ms (3000) of wall time without SYNC it runs on the wall clock again, and the
+// SYNC watchdog (--sync-loss-periods) stops the drives (sim_plant/bus_clock.hpp).
 // SIGINT and SIGTERM end it cleanly. Exit status: 0 after a signal (or --write-*eds), 1 on an
 // error, 2 on a usage error.
 #include <algorithm>
@@ -27,18 +31,21 @@
 
 #include "hal/linux/can_socket.h"
 #include "hal/linux/periodic.h"
+#include "sim_plant/bus_clock.hpp"
 #include "sim_plant/drive_bus.hpp"
 #include "sim_plant/drive_od.hpp"
 #include "sim_plant/plant_config.hpp"
 
 namespace {
 
+using og::drivesim::BusClock;
 using og::drivesim::DriveBus;
 using og::drivesim::TxBuf;
 
 const char kUsage[] =
     "usage: og-plant --can IFACE [--plant F] [--store FILE] [--log-frames] [--rt PRIO]\n"
-    "                [--sync-loss-periods N] [--quiet]\n"
+    "                [--sync-loss-periods N] [--clock realtime|bus] [--bus-timeout-ms MS]\n"
+    "                [--quiet]\n"
     "       og-plant --write-eds FILE\n"
     "       og-plant --write-indicator-eds FILE\n";
 
@@ -55,6 +62,8 @@ struct Options {
     bool quiet = false;
     int rt_priority = 0;
     int sync_loss_periods = 3;
+    bool bus_clock = false;
+    int bus_timeout_ms = 3000;
 };
 
 int usage_error(const char *msg)
@@ -204,10 +213,13 @@ int run(const Options &o)
                      o.store != nullptr ? o.store : "(memory)");
         rc = flush(&can, out, o.log_frames, now, &dropped);
         // Frames carry their kernel receive time; the clock is read only when the wait ran out
-        // (the fewer system calls, the better inside User-Mode Linux).
+        // (the fewer system calls, the better inside User-Mode Linux). wall is the wall clock,
+        // now the drives' time (the wall clock, or the bus clock of a lockstep run).
+        BusClock clock(o.bus_clock ? (uint64_t)o.bus_timeout_ms * 1000u : 0u);
+        uint64_t wall = now;
         while (rc == 0 && !hal_periodic_stop_requested()) {
-            const uint64_t due = bus.next_deadline_us();
-            const uint64_t wait = due <= now ? 0 : std::min<uint64_t>(due - now, kMaxWaitUs);
+            const uint64_t wait =
+                std::min<uint64_t>(clock.wait_us(bus.next_deadline_us(), wall), kMaxWaitUs);
             og_co_frame f;
             hal_can_rx_time t{};
             const int r = hal_can_recv(&can, &f, (int)wait, &t);
@@ -219,23 +231,27 @@ int run(const Options &o)
                 break;
             }
             if (r == 1) {
-                now = std::max(now, (uint64_t)(t.mono_ns / 1000));
+                wall = std::max(wall, (uint64_t)(t.mono_ns / 1000));
                 if ((f.flags & OG_CO_FLAG_ERR) != 0) {
                     error_frames++;
+                    now = std::max(now, clock.idle(wall));
                 } else {
+                    const bool sync = bus.node(0).is_sync(f) && f.len <= 1;
+                    now = std::max(now, clock.frame(wall, sync, bus.period_us()));
                     if (o.log_frames) {
-                        log_frame(now, "rx", f);
+                        log_frame(wall, "rx", f);
                     }
                     bus.rx(f, now, out);
                 }
             } else {
-                now = std::max(now, mono_us());
+                wall = std::max(wall, mono_us());
+                now = std::max(now, clock.idle(wall));
             }
             bus.tick(now, out);
             if (!o.quiet) {
                 rep.report(bus, out, now);
             }
-            rc = flush(&can, out, o.log_frames, now, &dropped);
+            rc = flush(&can, out, o.log_frames, wall, &dropped);
         }
         const og::drivesim::BusStats &s = bus.stats();
         struct rusage ru = {};
@@ -245,12 +261,15 @@ int run(const Options &o)
         std::fprintf(stderr,
                      "og-plant: %llu SYNC, %llu lockstep and %llu free-running periods, late "
                      "RPDO %u %u %u, %llu plant failures, %llu frames dropped, %llu error "
-                     "frames, %.2f s CPU\n",
+                     "frames, %.2f s CPU, %s clock%s\n",
                      (unsigned long long)s.syncs, (unsigned long long)s.lockstep_steps,
                      (unsigned long long)s.free_steps, bus.node(0).late_rpdo(),
                      bus.node(1).late_rpdo(), bus.node(2).late_rpdo(),
                      (unsigned long long)s.plant_failures, (unsigned long long)dropped,
-                     (unsigned long long)error_frames, cpu_s);
+                     (unsigned long long)error_frames, cpu_s, o.bus_clock ? "bus" : "wall",
+                     o.bus_clock ? (", " + std::to_string(clock.unlocks()) +
+                                    " fall-backs on the wall clock").c_str()
+                                 : "");
     } catch (const std::exception &e) {
         exit_code = error(e.what());
     }
@@ -293,6 +312,19 @@ int main(int argc, char **argv)
                 return usage_error("--sync-loss-periods takes a count 1..1000");
             }
             o.sync_loss_periods = (int)n;
+        } else if (a == "--clock" && has_value) {
+            const std::string v = argv[++i];
+            if (v != "bus" && v != "realtime") {
+                return usage_error(("--clock '" + v + "' must be realtime or bus").c_str());
+            }
+            o.bus_clock = v == "bus";
+        } else if (a == "--bus-timeout-ms" && has_value) {
+            char *end = nullptr;
+            const long n = std::strtol(argv[++i], &end, 10);
+            if (*end != '\0' || n < 1 || n > 600000) {
+                return usage_error("--bus-timeout-ms takes a count of ms 1..600000");
+            }
+            o.bus_timeout_ms = (int)n;
         } else if (a == "--log-frames") {
             o.log_frames = true;
         } else if (a == "--quiet") {

@@ -42,20 +42,22 @@ int fail(const std::string &msg)
 std::string summary_json(const og::sim::SimSummary &s, double wall_s, double period_s,
                          int substeps)
 {
-    char lines[4096], buf[6144];
+    char lines[4096], measured[4096], buf[10240];
     og_track_lines_json(&s.track, lines, sizeof(lines));
+    og_track_lines_json(&s.measured, measured, sizeof(measured));
     std::snprintf(buf, sizeof(buf),
                   "{\"cycles\": %ld, \"duration_s\": %.6g, \"servo_period_s\": %.6g, "
                   "\"plant_substeps\": %d, \"max_joint_error_m\": %.6e, "
                   "\"rms_joint_error_m\": %.6e, \"max_cartesian_error_m\": %.6e, "
                   "\"peak_force_n\": %.6g, \"saturated_cycles\": %ld, \"fault\": \"%s\", "
                   "\"fault_time_s\": %.6g, \"wall_s\": %.6g, \"realtime_factor\": %.6g, "
-                  "\"pauses_resumed\": %ld, \"by_line\": %s}",
+                  "\"pauses_resumed\": %ld, \"max_joint_error_measured_m\": %.6e, "
+                  "\"by_line\": %s, \"by_line_measured\": %s}",
                   s.cycles, s.duration_s, period_s, substeps, s.max_joint_error_m,
                   s.rms_joint_error_m, s.max_cartesian_error_m, s.peak_force_n,
                   s.saturated_cycles, s.fault != OG_SERVO_OK ? og_servo_fault_name(s.fault) : "",
                   s.fault_time_s, wall_s, wall_s > 0 ? s.duration_s / wall_s : 0.0,
-                  s.pauses_resumed, lines);
+                  s.pauses_resumed, s.measured.max_joint_error_m, lines, measured);
     return buf;
 }
 

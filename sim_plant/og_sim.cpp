@@ -154,8 +154,9 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
     plant.set_force_permille(pending);
 
     SimSummary sum;
-    og_track track;
+    og_track track, measured;
     og_track_init(&track);
+    og_track_init(&measured);
     Eigen::Vector3d qd_prev = plant.qd_m_s();
     for (long k = -n_pre; k <= n; k++) {
         const double t = (double)k * period;
@@ -208,6 +209,18 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
             const double p_d[3] = {(double)d.p_m[0], (double)d.p_m[1], (double)d.p_m[2]};
             og_track_add_line(&track, og_mot_line(&mo), q_d, q_true.data(), p_d,
                               plant.p_m().data());
+            const double q_meas[3] = {(double)out.q_m[0], (double)out.q_m[1],
+                                      (double)out.q_m[2]};
+            double p_meas[3];
+            og_real q_r[3] = {out.q_m[0], out.q_m[1], out.q_m[2]}, p_r[3];
+            if (og_kin_mgd(&m, q_r, p_r) == OG_OK) {
+                p_meas[0] = (double)p_r[0];
+                p_meas[1] = (double)p_r[1];
+                p_meas[2] = (double)p_r[2];
+            } else {
+                p_meas[0] = p_meas[1] = p_meas[2] = 0;
+            }
+            og_track_add_line(&measured, og_mot_line(&mo), q_d, q_meas, p_d, p_meas);
         }
         const Eigen::Vector3d &applied = plant.applied_force_n();
         sum.peak_force_n = std::fmax(sum.peak_force_n, applied.cwiseAbs().maxCoeff());
@@ -234,6 +247,7 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
     sum.rms_joint_error_m = og_track_rms_m(&track);
     sum.max_cartesian_error_m = track.max_cartesian_error_m;
     sum.track = track;
+    sum.measured = measured;
     return sum;
 }
 

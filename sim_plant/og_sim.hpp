@@ -41,6 +41,8 @@ struct SimSummary {
     double peak_force_n = 0;          // max |applied force| over axes and the whole run
     long saturated_cycles = 0;        // periods with an axis at the drive limit
     og_track track{};                 // the figures, also per program line
+    og_track measured{};              // the same with the joints as the controller measures
+                                      // them (encoder increments): og-firmware's figures
     long pauses_resumed = 0;          // M0 pauses met (resumed at once: no operator)
     og_servo_fault fault = OG_SERVO_OK; // latched by the servo supervision
     double fault_time_s = -1;         // when it latched, -1 when none

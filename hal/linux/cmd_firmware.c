@@ -3,7 +3,8 @@
  *
  *   og-firmware --can IFACE [--config F] [--path thesis-circle | --program PROG.ngc]
  *               [--mdi SOCKET] [--duration S] [--log FILE.csv] [--summary-json FILE]
- *               [--boot-timeout S] [--rt PRIORITY]
+ *               [--boot-timeout S] [--rt PRIORITY] [--clock realtime|bus]
+ *               [--bus-wait-ms MS]
  *   og-firmware --check PROG.ngc [--config F]
  *
  * --check: the whole-program pre-check (docs/gcode.md), no CAN: duration, peaks, every violation
@@ -19,6 +20,11 @@
  * (--exit-on-fault: end instead). Every cycle: SYNC ->
  * TPDO1 of the three drives -> servo cycle -> RPDO1 (torque) and RPDO2 (controlword, on change).
  * Faults (DESIGN.md §8) latch a quick stop of every drive; SIGINT/SIGTERM stop the same way.
+ * --clock bus (lockstep, for hardware-in-the-loop runs on a loaded host): the controller's time
+ * advances one servo period per SYNC cycle, never faster than real time; each cycle waits for
+ * every TPDO1 up to --bus-wait-ms of wall time (1000) so a dead drive is still found; every
+ * supervision time counts in that clock (docs/hil.md). Default --clock realtime: the SYNC grid
+ * of CLOCK_MONOTONIC, late wake-ups skip periods.
  * Exit status: 0 when the run completed, 1 on a fault or an error, 2 on usage errors.
  */
 #include <errno.h>
@@ -26,6 +32,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include <sys/resource.h>
 
 #include "firmware/app.h"
 #include "firmware/canopen.h"
@@ -53,6 +61,7 @@ static const char usage[] =
     "usage: og-firmware --can IFACE [--config F] [--path thesis-circle | --program PROG.ngc]\n"
     "                   [--mdi SOCKET] [--duration S] [--log FILE.csv] [--summary-json FILE]\n"
     "                   [--boot-timeout S] [--rt PRIO] [--exit-on-fault]\n"
+    "                   [--clock realtime|bus] [--bus-wait-ms MS]\n"
     "       og-firmware --check PROG.ngc [--config F]\n";
 
 /* Figures of the run (the og-sim summary keys plus the bus and timing ones). */
@@ -292,7 +301,8 @@ int main(int argc, char **argv)
     const char *path_name = NULL, *program_path = NULL, *check_path = NULL, *mdi_path = NULL;
     double duration_s = -1, boot_timeout_s = 5.0;
     int rt_prio = 0;
-    bool exit_on_fault = false;
+    bool exit_on_fault = false, lockstep = false;
+    long bus_wait_ms = 1000;
 
     memset(&f.fig, 0, sizeof(f.fig));
     og_track_init(&f.fig.track);
@@ -336,6 +346,19 @@ int main(int argc, char **argv)
             boot_timeout_s = strtod(val, &end);
             if (end == val || *end != '\0' || !(boot_timeout_s > 0 && boot_timeout_s <= 60)) {
                 return die("--boot-timeout '%s' must be a number in (0, 60] s", val);
+            }
+        } else if (strcmp(opt, "--clock") == 0) {
+            if (strcmp(val, "bus") == 0) {
+                lockstep = true;
+            } else if (strcmp(val, "realtime") == 0) {
+                lockstep = false;
+            } else {
+                return die("--clock '%s' must be realtime or bus", val);
+            }
+        } else if (strcmp(opt, "--bus-wait-ms") == 0) {
+            bus_wait_ms = strtol(val, &end, 10);
+            if (end == val || *end != '\0' || bus_wait_ms < 1 || bus_wait_ms > 60000) {
+                return die("--bus-wait-ms '%s' must be a count of ms in 1..60000", val);
             }
         } else if (strcmp(opt, "--rt") == 0) {
             rt_prio = (int)strtol(val, &end, 10);
@@ -504,12 +527,19 @@ int main(int argc, char **argv)
         .mdi_status = lx_mdi_status,
         .cycle_hook = lx_cycle_hook,
         .tpdo_wait_us = (uint32_t)(period * 1e6 * TPDO_WAIT_FRAC),
+        .lockstep_wait_us = lockstep ? (uint32_t)bus_wait_ms * 1000u : 0u,
     };
     f.log = log;
     hal_periodic_init(&f.clk, (int64_t)llround(period * 1e9));
     f.t_boot0_ns = hal_periodic_now_ns();
     og_port_stats pst;
     int exit_code = og_port_run(&hal, mach, P, &f.app, &pst);
+    const double wall_s = (double)(hal_periodic_now_ns() - f.t_boot0_ns) * 1e-9;
+    struct rusage ru;
+    memset(&ru, 0, sizeof(ru));
+    getrusage(RUSAGE_SELF, &ru);
+    const double cpu_s = (double)(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                         (double)(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
     const og_app *app = &f.app;
     if (exit_code < 0) {
         die("%s", "the controller refused its parameters");
@@ -547,7 +577,9 @@ int main(int argc, char **argv)
              "\"bus_load_worst\": %.4f, \"boot_to_enabled_s\": %.3f, "
              "\"cycle_compute_max_us\": %.1f, \"cycle_compute_mean_us\": %.2f, "
              "\"lateness_mean_us\": %.1f, \"lateness_max_us\": %.1f, \"fault\": \"%s\", "
-             "\"sched_fifo\": %s, \"by_line\": %s}",
+             "\"sched_fifo\": %s, \"clock\": \"%s\", \"wall_s\": %.3f, \"cpu_s\": %.3f, "
+             "\"cpu_us_per_cycle\": %.1f, \"feedback_timeouts\": %lu, "
+             "\"lockstep_lag_s\": %.3f, \"by_line\": %s}",
              cycles, path_cycles, (double)path_cycles * period,
              f.fig.track.max_joint_error_m, og_track_rms_m(&f.fig.track),
              f.fig.track.max_cartesian_error_m, f.fig.peak_force,
@@ -557,8 +589,9 @@ int main(int argc, char **argv)
              hal_periodic_mean_lateness_ns(&f.clk.stats) / 1e3,
              (double)f.clk.stats.lateness_max_ns / 1e3,
              app_end->ss.faulted ? og_servo_fault_name(app_end->ss.fault) : "",
-             rt.fifo ? "true" : "false",
-             lines);
+             rt.fifo ? "true" : "false", lockstep ? "bus" : "realtime", wall_s, cpu_s,
+             cycles ? cpu_s * 1e6 / (double)cycles : 0.0, (unsigned long)pst.feedback_timeouts,
+             (double)pst.lockstep_lag_us * 1e-6, lines);
     if (mdi_path != NULL) {
         hal_mdi_flush(&f.sock, 100);
         hal_mdi_close(&f.sock);

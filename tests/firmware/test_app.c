@@ -82,6 +82,11 @@ typedef struct rig {
     og_real fe_at_ok_m;            /* following error when "ok" came */
     uint32_t ok_cycle;
     int32_t dither_after_mdi;      /* position dither switched on once the request is sent */
+    /* lockstep (hal.h lockstep_wait_us, 0: real time) and host stalls: every stall_every-th
+     * wake-up comes stall_us late */
+    uint32_t lockstep_wait_us;
+    uint32_t stall_every, stall_us, wakeups;
+    uint32_t wall_in_waits_us;     /* wall time spent in receive waits that ran to their end */
 } rig;
 
 /* ---- the fake HAL ----------------------------------------------------------------------------- */
@@ -102,7 +107,11 @@ static void advance(rig *r, uint32_t t_us)
 static int f_wait_until_us(void *ctx, uint32_t t_us)
 {
     rig *r = ctx;
-    advance(r, t_us + r->late_us);
+    uint32_t stall = 0;
+    if (r->stall_every != 0 && ++r->wakeups % r->stall_every == 0) {
+        stall = r->stall_us;
+    }
+    advance(r, t_us + r->late_us + stall);
     r->late_us = 0;
     return 0;
 }
@@ -131,6 +140,7 @@ static int f_can_recv(void *ctx, og_co_frame *f, uint32_t timeout_us)
         return 1;
     }
     advance(r, r->now_us + timeout_us);
+    r->wall_in_waits_us += timeout_us; /* a wait to its end (what came then is not waited for) */
     return fake_bus_recv(&r->bus, f);
 }
 
@@ -343,6 +353,7 @@ static int rig_run(rig *r)
         .mdi_status = f_mdi_status,
         .cycle_hook = f_hook,
         .tpdo_wait_us = 850,
+        .lockstep_wait_us = r->lockstep_wait_us,
     };
     return og_port_run(&h, &r->m, &r->p, &r->a, NULL);
 }
@@ -573,6 +584,69 @@ static void test_app_stop_request_stops_every_drive_and_exits_zero(void **state)
     expect_fault(INJ_STOP, 0, OG_SERVO_STOP_REQUEST, 0);
 }
 
+/* ---- lockstep (the bus clock) --------------------------------------------------------------------- */
+
+/* Host stalls of 7 periods every 50th wake-up: in real time they are overruns; in lockstep the
+ * controller's time advances one period per SYNC whatever the wall clock, so the run is the one
+ * without stalls, period for period: same cycles, no skipped SYNC, the same tracking error (bit
+ * for bit: the drives advance per SYNC, the frames are stamped with the cycle's time). */
+static void test_app_lockstep_host_stalls_change_nothing_of_the_run(void **state)
+{
+    (void)state;
+    static rig calm, stalled, realtime;
+    rig_init(&calm, true);
+    calm.lockstep_wait_us = 1000000;
+    assert_int_equal(rig_run(&calm), 0);
+    rig_init(&stalled, true);
+    stalled.lockstep_wait_us = 1000000;
+    stalled.stall_every = 50;
+    stalled.stall_us = 7000;
+    assert_int_equal(rig_run(&stalled), 0);
+    assert_false(stalled.a.ss.faulted);
+    assert_int_equal(stalled.a.skipped_syncs, 0);
+    assert_int_equal(stalled.a.cycles, calm.a.cycles);
+    assert_int_equal(stalled.a.run_cycles, calm.a.run_cycles);
+    assert_true(stalled.max_fe_run_m == calm.max_fe_run_m);
+    for (int i = 0; i < 3; i++) {
+        assert_true(stalled.bus.q_m[i] == calm.bus.q_m[i]);
+    }
+    /* The wall clock went on: the controller's time lags it by the stalls (each 7 periods late
+     * where one was due: 6 ms). */
+    assert_true(stalled.now_us - calm.now_us >= (stalled.wakeups / 50 - 1) * 6000u);
+    /* The same stalls in real time are overruns (3 periods or more skipped). */
+    rig_init(&realtime, true);
+    realtime.stall_every = 50;
+    realtime.stall_us = 7000;
+    assert_int_equal(rig_run(&realtime), 1);
+    assert_int_equal(realtime.a.ss.fault, OG_SERVO_OVERRUN);
+}
+
+/* A drive whose TPDO1 stops: each lockstep cycle waits the wall-clock bound for it, then runs
+ * without it; tpdo_missing_max (3) such cycles latch the fault and name the drive. */
+static void test_app_lockstep_finds_a_dead_drive_within_3_cycles_of_wall_waits(void **state)
+{
+    (void)state;
+    static rig r;
+    rig_init(&r, true);
+    r.lockstep_wait_us = 200000;
+    r.inj = INJ_TPDO;
+    r.inj_run_cycle = 300;
+    r.inj_axis = 1;
+    assert_int_equal(rig_run(&r), 1);
+    assert_int_equal(r.a.ss.fault, OG_SERVO_TPDO_MISSING);
+    assert_true(r.fault_cycle - r.inj_cycle <= 3);
+    if (strstr(r.a.error, "node 2") == NULL) {
+        fail_msg("the error does not name node 2: %s", r.a.error);
+    }
+    /* 3 cycles of the missing feedback, each waiting the 200 ms bound; the stop that follows
+     * waits too (the drive stays silent): at least 3 waits, and no SYNC skipped meanwhile. */
+    if (r.wall_in_waits_us < 3u * 200000u) {
+        fail_msg("%u us waited for the missing TPDO1 (at least 3 x 200 ms)",
+                 (unsigned)r.wall_in_waits_us);
+    }
+    assert_int_equal(r.a.skipped_syncs, 0);
+}
+
 /* ---- MDI ---------------------------------------------------------------------------------------- */
 
 static void mdi_rig(rig *r, const char *line)
@@ -619,7 +693,7 @@ static void test_app_mdi_move_is_answered_with_the_fault(void **state)
     r.inj_axis = 0;
     assert_int_equal(rig_run(&r), 1);
     assert_int_equal(r.n_reply, 1);
-    assert_string_equal(r.reply[0], "error: fault: drive emergency 0x2310 (axis x)");
+    assert_string_equal(r.reply[0], "error: fault: drive emergency 0x2310 (axis x, node 1)");
 }
 
 static void test_app_stop_during_an_mdi_move_answers_it_and_stops_every_drive(void **state)
@@ -755,6 +829,8 @@ int main(void)
         cmocka_unit_test(test_app_drive_faulting_itself_stops_the_others_in_the_next_cycle),
         cmocka_unit_test(test_app_sync_lost_stops_every_drive_within_3_periods),
         cmocka_unit_test(test_app_stop_request_stops_every_drive_and_exits_zero),
+        cmocka_unit_test(test_app_lockstep_host_stalls_change_nothing_of_the_run),
+        cmocka_unit_test(test_app_lockstep_finds_a_dead_drive_within_3_cycles_of_wall_waits),
         cmocka_unit_test(test_app_mdi_move_answers_ok_once_in_position),
         cmocka_unit_test(test_app_mdi_move_that_does_not_settle_times_out),
         cmocka_unit_test(test_app_mdi_move_is_answered_with_the_fault),
