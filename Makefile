@@ -171,10 +171,10 @@ hil: $(HIL_TESTS) $(PROGRAMS:%=$(BIN)/%)
 		"$(REAL)-$(SAN)-hil" $(HIL_TESTS)
 
 # The system HIL tests (tests/hil: og-firmware + og-plant on vcan0, python canopen, candump), in
-# make test too. Inside User-Mode Linux on this host they run at 4 ms (1 ms does not fit), and a
-# host stall can still trip a test now and then (docs/hil.md): a failed test is run once more
-# (pytest-rerunfailures) and reported as rerun; failing twice fails.
-HIL_PYTEST = $(VENV)/bin/python -m pytest -q -p no:cacheprovider -s --reruns 1 -rR tests/hil
+# make test too: in lockstep (--clock bus) at the machine's 1 ms, equal to og-sim period by
+# period on any host; the few tests of real-time behaviour at 4 ms assert only what holds on a
+# loaded host (docs/hil.md). No test is ever rerun.
+HIL_PYTEST = $(VENV)/bin/python -m pytest -q -p no:cacheprovider -s tests/hil
 hil-system: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
 	$(Q)OG_BIN=$(BIN) tools/vcan-run $(HIL_PYTEST)
 

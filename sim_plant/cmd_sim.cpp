@@ -1,11 +1,13 @@
 // og-sim - the computed-torque loop of the firmware core against the plant, in one process.
 //
 //   og-sim [--config F] [--plant F] [--path thesis-circle | --program PROG.ngc] [--duration S]
-//          [--log FILE.csv] [--summary-json FILE]
+//          [--log FILE.csv] [--summary-json FILE] [--pause-cycles N[,N...]]
 //
 // A program (docs/gcode.md) is pre-checked as a whole first (refused with its violations, nothing
 // run), starts at the isotropic pose and runs to its end, then 0.5 s held (or for --duration);
-// an M0 resumes at once. The path runs for --duration (12 s).
+// an M0 resumes at once, or (--pause-cycles) M0 number k after N_k servo periods, as the
+// operator of an HIL run resumed it (og-firmware's summary "pause_cycles"); the default duration
+// grows by the pauses. The path runs for --duration (12 s).
 // Prints the summary JSON on stdout (and into FILE with --summary-json). Exit 0 when the run
 // completed without a controller fault, 1 on a fault or bad input, 2 on usage errors.
 #include <chrono>
@@ -15,6 +17,7 @@
 #include <cstring>
 #include <exception>
 #include <string>
+#include <vector>
 
 #include "sim_plant/og_sim.hpp"
 #include "sim_plant/plant_config.hpp"
@@ -31,7 +34,8 @@ namespace {
 
 const char usage[] =
     "usage: og-sim [--config F] [--plant F] [--path thesis-circle | --program PROG.ngc]\n"
-    "              [--duration S] [--log FILE.csv] [--summary-json FILE]\n";
+    "              [--duration S] [--log FILE.csv] [--summary-json FILE]\n"
+    "              [--pause-cycles N[,N...]]\n";
 
 int fail(const std::string &msg)
 {
@@ -68,6 +72,7 @@ int main(int argc, char **argv)
     const char *config_path = nullptr, *plant_path = nullptr, *log_path = nullptr;
     const char *summary_path = nullptr, *path_name = nullptr, *program_path = nullptr;
     double duration_s = -1;
+    std::vector<long> pause_cycles;
 
     for (int a = 1; a < argc; a++) {
         const char *arg = argv[a];
@@ -98,6 +103,22 @@ int main(int argc, char **argv)
             if (end == val || *end != '\0' || !std::isfinite(duration_s) || duration_s <= 0 ||
                 duration_s > 3600) {
                 return fail(std::string("--duration '") + val + "' must be a number in (0, 3600] s");
+            }
+        } else if (std::strcmp(arg, "--pause-cycles") == 0) {
+            const char *p = val;
+            for (;;) {
+                char *end;
+                const long n = std::strtol(p, &end, 10);
+                if (end == p || n < 1 || n > 100000000 || (*end != ',' && *end != '\0') ||
+                    pause_cycles.size() >= 64) {
+                    return fail(std::string("--pause-cycles '") + val +
+                                "' must be up to 64 counts of periods in 1..1e8, comma-separated");
+                }
+                pause_cycles.push_back(n);
+                if (*end == '\0') {
+                    break;
+                }
+                p = end + 1;
             }
         } else {
             std::fprintf(stderr, "og-sim: unknown option '%s'\n%s", arg, usage);
@@ -155,7 +176,12 @@ int main(int argc, char **argv)
         }
         plan = &prog.plan;
         if (duration_s < 0) {
-            duration_s = (double)prog.plan.duration_s + 0.5;
+            long paused = 0;
+            for (long n : pause_cycles) {
+                paused += n;
+            }
+            duration_s = (double)prog.plan.duration_s + 0.5 +
+                         (double)paused * (double)cfg.machine.servo_period_s;
         }
         path_name = program_path;
     } else {
@@ -197,6 +223,7 @@ int main(int argc, char **argv)
     og::sim::SimOptions opt;
     opt.duration_s = duration_s;
     opt.log = log;
+    opt.pause_cycles = pause_cycles;
     og::sim::SimSummary sum;
     auto t0 = std::chrono::steady_clock::now();
     try {

@@ -158,6 +158,7 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
     og_track_init(&track);
     og_track_init(&measured);
     Eigen::Vector3d qd_prev = plant.qd_m_s();
+    long paused_cycles = 0;
     for (long k = -n_pre; k <= n; k++) {
         const double t = (double)k * period;
 
@@ -178,13 +179,21 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
             throw std::runtime_error("og-sim: the plan does not start where the machine is");
         }
         if (mo.state == OG_MOT_PAUSED) {
-            og_mot_resume(&mo);
-            sum.pauses_resumed++;
+            const std::size_t kp = (std::size_t)sum.pauses_resumed;
+            const long want = kp < opt.pause_cycles.size() && opt.pause_cycles[kp] > 1
+                                  ? opt.pause_cycles[kp]
+                                  : 1;
+            if (paused_cycles >= want) {
+                og_mot_resume(&mo);
+                sum.pauses_resumed++;
+                paused_cycles = 0;
+            }
         }
         if (og_mot_step(&mo, &m, m.servo_period_s, &d) != OG_OK) {
             throw std::runtime_error("og-sim: the plan cannot be sampled at t = " +
                                      std::to_string(t));
         }
+        paused_cycles += mo.state == OG_MOT_PAUSED ? 1 : 0;
         og_servo_command out;
         int rc = og_servo_cycle(&m, &servo_cfg, &st, &d, &fb, (og_real)t, m.servo_period_s, &out);
         if (rc != OG_OK && sum.fault == OG_SERVO_OK) {

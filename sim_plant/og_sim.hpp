@@ -10,6 +10,7 @@
 
 #include <cstdio>
 #include <string>
+#include <vector>
 
 extern "C" {
 #include "firmware/planner.h"
@@ -28,6 +29,10 @@ struct SimOptions {
     double hold_before_s = 0.5;     // the loop holds the start pose this long before t = 0
     double settle_s = 0.05;         // error figures skip the first settle_s
     std::FILE *log = nullptr;       // CSV log, one row per period; nullptr: none
+    // M0 pause k lasts pause_cycles[k] servo periods (as an operator's resume that came then:
+    // og-firmware's summary "pause_cycles" replays an HIL run); beyond the list, or 0: one
+    // period (resumed at once).
+    std::vector<long> pause_cycles;
 };
 
 // The figures of one run. Errors are desired minus true (the true joint expressed in the
@@ -59,7 +64,8 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
                            const og_traj &traj, const SimOptions &opt);
 
 // The same on a plan (a part program: hal/linux/og_program.h), run by the motion supervisor
-// (firmware/motion.h) from t = 0; an M0 pause resumes at once (nobody to press the button).
+// (firmware/motion.h) from t = 0; an M0 pause resumes after opt.pause_cycles (at once by
+// default: nobody to press the button).
 SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &plant,
                            const og_plan &plan, const SimOptions &opt);
 

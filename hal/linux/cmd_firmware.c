@@ -71,6 +71,10 @@ struct figures {
     double compute_max_us, compute_sum_us;
     double boot_s;
     double bus_load;
+    /* the M0 pauses met: how many cycles each lasted (og-sim --pause-cycles replays them) */
+    long pause_cycles[16];
+    int pauses;
+    bool paused;
 };
 
 /* The Linux port: the controller (firmware/app.h) and what it runs on (hal/hal.h). */
@@ -273,6 +277,14 @@ static void lx_cycle_hook(void *ctx, const og_app *app, enum og_hal_hook when)
         f->qd_prev[i] = (double)cmd->qd_m_s[i];
         fig->peak_force = fmax(fig->peak_force, fabs((double)cmd->ctl.force_n[i]));
     }
+    const bool paused = app->mo.state == OG_MOT_PAUSED;
+    if (paused && !fig->paused && fig->pauses < 16) {
+        fig->pause_cycles[fig->pauses++] = 0;
+    }
+    if (paused && fig->pauses > 0) {
+        fig->pause_cycles[fig->pauses - 1]++;
+    }
+    fig->paused = paused;
     const bool in_run = app->cycle_phase == OG_APP_RUN;
     const double t_phase = (double)app->cycle_phase_cycles * period;
     if (in_run && t_phase >= SETTLE_S && !app->ss.faulted) {
@@ -567,8 +579,14 @@ int main(int argc, char **argv)
     const long cycles = (long)app_end->cycles, path_cycles = (long)app_end->run_cycles;
     unsigned long lost = (unsigned long)(st.rx_dropped + st.tx_dropped) + app_end->ss.tpdo_lost +
                          (unsigned long)pst.tx_errors;
-    char lines[4096], json[6144];
+    char lines[4096], json[6400], pauses[200] = "[";
     og_track_lines_json(&f.fig.track, lines, sizeof(lines));
+    for (int k = 0; k < f.fig.pauses; k++) {
+        const size_t used = strlen(pauses);
+        snprintf(pauses + used, sizeof(pauses) - used, "%s%ld", k ? ", " : "",
+                 f.fig.pause_cycles[k]);
+    }
+    strncat(pauses, "]", sizeof(pauses) - strlen(pauses) - 1);
     snprintf(json, sizeof(json),
              "{\"cycles\": %ld, \"path_cycles\": %ld, \"duration_s\": %.6g, "
              "\"max_joint_error_m\": %.6e, \"rms_joint_error_m\": %.6e, "
@@ -579,7 +597,7 @@ int main(int argc, char **argv)
              "\"lateness_mean_us\": %.1f, \"lateness_max_us\": %.1f, \"fault\": \"%s\", "
              "\"sched_fifo\": %s, \"clock\": \"%s\", \"wall_s\": %.3f, \"cpu_s\": %.3f, "
              "\"cpu_us_per_cycle\": %.1f, \"feedback_timeouts\": %lu, "
-             "\"lockstep_lag_s\": %.3f, \"by_line\": %s}",
+             "\"lockstep_lag_s\": %.3f, \"pause_cycles\": %s, \"by_line\": %s}",
              cycles, path_cycles, (double)path_cycles * period,
              f.fig.track.max_joint_error_m, og_track_rms_m(&f.fig.track),
              f.fig.track.max_cartesian_error_m, f.fig.peak_force,
@@ -591,7 +609,7 @@ int main(int argc, char **argv)
              app_end->ss.faulted ? og_servo_fault_name(app_end->ss.fault) : "",
              rt.fifo ? "true" : "false", lockstep ? "bus" : "realtime", wall_s, cpu_s,
              cycles ? cpu_s * 1e6 / (double)cycles : 0.0, (unsigned long)pst.feedback_timeouts,
-             (double)pst.lockstep_lag_us * 1e-6, lines);
+             (double)pst.lockstep_lag_us * 1e-6, pauses, lines);
     if (mdi_path != NULL) {
         hal_mdi_flush(&f.sock, 100);
         hal_mdi_close(&f.sock);

@@ -1,28 +1,40 @@
 """Hardware-in-the-loop fixtures: og-plant and og-firmware on vcan0, a bus recorder.
 
-Run through tools/vcan-run (make hil): vcan0 is up, natively or inside User-Mode Linux.
+Run through tools/vcan-run (make hil-system): vcan0 is up, natively or inside User-Mode Linux.
+Two ways to run, docs/hil.md:
+- lockstep (the default here): both programs with --clock bus and the machine's own
+  configuration (config/orthoglide.ini: 1 ms, 3-period TPDO and SYNC watchdogs, 300 ms heartbeat
+  consumers). The controller's time advances one period per SYNC whatever the host does, so
+  the results are og-sim's, period for period, on any machine, however loaded.
+- real time (the tests of real-time behaviour: the SYNC period, late-cycle accounting, the
+  watchdog latency after a kill): --clock realtime with tests/hil/realtime.ini (4 ms, loose
+  supervision: a UML guest on a shared host stalls now and then); they assert only what holds on
+  a loaded 2-core machine and print the rest as figures.
 """
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import signal
 import subprocess
-import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import can
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("OG_BIN", ROOT / "build" / "bin"))
 IFACE = os.environ.get("OG_CAN_IFACE", "vcan0")
-HIL_INI = ROOT / "tests" / "hil" / "hil.ini"
-PERIOD_S = 4e-3  # tests/hil/hil.ini: the servo period of HIL runs inside User-Mode Linux
+MACHINE_INI = ROOT / "config" / "orthoglide.ini"
+PERIOD_S = 1e-3  # config/orthoglide.ini: the machine's servo period, run in lockstep
+REALTIME_INI = ROOT / "tests" / "hil" / "realtime.ini"
+REALTIME_PERIOD_S = 4e-3  # tests/hil/realtime.ini
+# The incremental encoders: 1 increment = 1/960 mm (config/orthoglide.ini [drive]).
+INCREMENT_M = 1e-3 / 960
 
 
 @dataclass
@@ -32,33 +44,49 @@ class Frame:
     data: bytes
 
 
+# What the recorder keeps: SYNC, z's TPDO1, the drives' TPDO2 (statusword) and heartbeats, NMT.
+RECORDED = "000:7FF,080:7FF,183:7FF,280:7FC,700:7FC"
+
+
 @dataclass
 class Recorder:
-    """Every frame on the bus, with its receive timestamp, from a python-can socket."""
+    """The frames of RECORDED on the bus with their kernel receive timestamps, by candump
+    (kernel filters, line-buffered into a file): a Python reader inside UML cannot keep up with
+    the 10 frames per millisecond of a 1 ms run, and would drop what matters."""
 
+    path: Path
     frames: list[Frame] = field(default_factory=list)
-    _stop: threading.Event = field(default_factory=threading.Event)
-    _thread: threading.Thread | None = None
+    _proc: subprocess.Popen[bytes] | None = None
+    _offset: int = 0
 
     def start(self) -> None:
-        self._bus = can.Bus(interface="socketcan", channel=IFACE, receive_own_messages=False)
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
+        with self.path.open("wb") as out:
+            self._proc = subprocess.Popen(
+                ["stdbuf", "-oL", "candump", "-L", f"{IFACE},{RECORDED}"], stdout=out
+            )
+        time.sleep(0.1)
 
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            msg = self._bus.recv(timeout=0.05)
-            if msg is not None and not msg.is_error_frame:
-                self.frames.append(Frame(msg.timestamp, msg.arbitration_id, bytes(msg.data)))
+    def _read(self) -> None:
+        with self.path.open("rb") as f:
+            f.seek(self._offset)
+            chunk = f.read()
+        complete = chunk[: chunk.rfind(b"\n") + 1]
+        self._offset += len(complete)
+        for line in complete.decode().splitlines():
+            # (1797505680.327905) vcan0 080#
+            ts, _, frame = line.split()
+            cob, _, data = frame.partition("#")
+            self.frames.append(Frame(float(ts.strip("()")), int(cob, 16), bytes.fromhex(data)))
 
     def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
-        self._bus.shutdown()
+        if self._proc is not None:
+            self._proc.send_signal(signal.SIGINT)
+            self._proc.wait(timeout=5)
+        self._read()
 
     def of(self, cob_id: int) -> list[Frame]:
-        return [f for f in list(self.frames) if f.id == cob_id]
+        self._read()
+        return [f for f in self.frames if f.id == cob_id]
 
 
 def statusword(f: Frame) -> int:
@@ -78,8 +106,8 @@ def is_switch_on_disabled(sw: int) -> bool:
 
 
 @pytest.fixture
-def recorder() -> Iterator[Recorder]:
-    r = Recorder()
+def recorder(tmp_path: Path) -> Iterator[Recorder]:
+    r = Recorder(tmp_path / "recorded.log")
     r.start()
     yield r
     r.stop()
@@ -106,12 +134,17 @@ def plant_ini_with(tmp_path: Path, name: str, values: dict[tuple[str, str], str]
 
 def start_plant(
     tmp_path: Path,
-    sync_loss_periods: int,
+    sync_loss_periods: int = 3,
     plant_ini: Path | None = None,
     store: Path | None = None,
+    clock: str = "bus",
+    bus_timeout_ms: int = 3000,
 ) -> subprocess.Popen[bytes]:
     """og-plant on the HIL bus (plant file, default config/plant.ini; optional --store file),
-    real-time priority, its stderr appended to tmp_path/og-plant.err; running when it returns."""
+    in lockstep (clock "bus") or real time ("realtime", with real-time priority), its stderr
+    appended to tmp_path/og-plant.err; running when it returns. Lockstep runs without SCHED_FIFO:
+    a lockstep loop slower than real time never sleeps, and at a real-time priority it would
+    starve every other process of the guest (the test's own SDO client, candump)."""
     err = tmp_path / "og-plant.err"
     cmd = [
         str(BIN / "og-plant"),
@@ -119,10 +152,13 @@ def start_plant(
         IFACE,
         "--plant",
         str(plant_ini or ROOT / "config" / "plant.ini"),
-        "--rt",
-        "60",
+        *(["--rt", "60"] if clock == "realtime" else []),
         "--sync-loss-periods",
         str(sync_loss_periods),
+        "--clock",
+        clock,
+        "--bus-timeout-ms",
+        str(bus_timeout_ms),
     ]
     if store is not None:
         cmd += ["--store", str(store)]
@@ -144,39 +180,127 @@ def stop_plant(p: subprocess.Popen[bytes]) -> None:
 
 @pytest.fixture
 def plant(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
-    """og-plant as the three drives, fresh for each test. Its SYNC watchdog waits 250 periods
-    (1 s) here: inside UML the host stalls the whole guest now and then for more than 3 periods
-    (seen: > 100 ms, docs/hil.md), which is the host's doing, not a lost controller; the kill
-    test uses plant_strict."""
-    p = start_plant(tmp_path, 250)
+    """og-plant as the three drives in lockstep, with the machine's 3-period SYNC watchdog
+    (counted in SYNC periods; after 3 s of wall time without SYNC it runs on the wall clock and
+    trips), fresh for each test."""
+    p = start_plant(tmp_path)
+    yield p
+    stop_plant(p)
+
+
+@pytest.fixture
+def plant_realtime(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
+    """og-plant on the wall clock, its SYNC watchdog at 250 periods (1 s at 4 ms): inside UML
+    the host stalls the whole guest now and then for more than 3 periods (docs/hil.md)."""
+    p = start_plant(tmp_path, 250, clock="realtime")
     yield p
     stop_plant(p)
 
 
 @pytest.fixture
 def plant_strict(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
-    """og-plant with the drives' own 3-period SYNC watchdog, as on the machine."""
-    p = start_plant(tmp_path, 3)
+    """og-plant on the wall clock with the drives' own 3-period SYNC watchdog, as on the
+    machine."""
+    p = start_plant(tmp_path, 3, clock="realtime")
     yield p
     stop_plant(p)
 
 
-def firmware_cmd(*args: str) -> list[str]:
-    """og-firmware on the HIL bus with the HIL configuration, real-time priority, more args."""
-    return [str(BIN / "og-firmware"), "--can", IFACE, "--config", str(HIL_INI), "--rt", "50", *args]
+def firmware_cmd(*args: str, clock: str = "bus") -> list[str]:
+    """og-firmware on the HIL bus, more args: in lockstep with the machine's configuration
+    (clock "bus"), or in real time with tests/hil/realtime.ini and real-time priority
+    ("realtime")."""
+    ini = MACHINE_INI if clock == "bus" else REALTIME_INI
+    return [
+        str(BIN / "og-firmware"),
+        "--can",
+        IFACE,
+        "--config",
+        str(ini),
+        "--clock",
+        clock,
+        *(["--rt", "50"] if clock == "realtime" else []),
+        *args,
+    ]
 
 
-def run_firmware(tmp_path: Path, *args: str, timeout: float = 120) -> tuple[int, dict, str]:
+def run_firmware(
+    tmp_path: Path, *args: str, timeout: float = 180, clock: str = "bus"
+) -> tuple[int, dict, str]:
     """Run og-firmware to its end; return its exit status, summary and stderr."""
     summary = tmp_path / "summary.json"
     proc = subprocess.run(
-        firmware_cmd("--summary-json", str(summary), *args),
+        firmware_cmd("--summary-json", str(summary), *args, clock=clock),
         capture_output=True,
         timeout=timeout,
         cwd=ROOT,
     )
     data = json.loads(summary.read_text()) if summary.exists() else {}
     if proc.returncode != 0:
-        # On the record even when the test is rerun (pytest-rerunfailures keeps no traceback).
         print(f"og-firmware {' '.join(args)}: exit {proc.returncode}: {proc.stderr.decode()}")
     return proc.returncode, data, proc.stderr.decode()
+
+
+def og_sim(*args: str, config: Path = MACHINE_INI) -> dict:
+    """og-sim with config and config/plant.ini, more args; its JSON summary."""
+    out = subprocess.run(
+        [
+            str(BIN / "og-sim"),
+            "--config",
+            str(config),
+            "--plant",
+            str(ROOT / "config" / "plant.ini"),
+            *args,
+        ],
+        capture_output=True,
+        check=True,
+        cwd=ROOT,
+    )
+    return json.loads(out.stdout)
+
+
+def read_log(path: Path) -> list[dict[str, float]]:
+    """A CSV log of og-firmware or og-sim, rows as floats; og-firmware's rows of the run phase
+    only (t_s >= 0), so that row k is period k of the program in both."""
+    with path.open() as f:
+        rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    return [r for r in rows if r["t_s"] >= 0]
+
+
+def compare_logs(hil: Path, sim: Path) -> dict[str, float]:
+    """Row by row, period by period: the torque commands (permille, as sent) must be the same
+    integers; the joints differ by what the encoder quantization changes (og-firmware logs the
+    measured joints, og-sim the true ones: at most half an increment). Returns the figures."""
+    a, b = read_log(hil), read_log(sim)
+    n = min(len(a), len(b))
+    cmd_diff = 0
+    dq = 0.0
+    for ra, rb in zip(a[:n], b[:n]):
+        for i in (1, 2, 3):
+            cmd_diff += ra[f"cmd{i}_permille"] != rb[f"cmd{i}_permille"]
+            dq = max(dq, abs(ra[f"q{i}_m"] - rb[f"q{i}_m"]))
+    return {
+        "rows": n,
+        "rows_hil": len(a),
+        "rows_sim": len(b),
+        "cmd_mismatches": cmd_diff,
+        "max_joint_difference_m": dq,
+    }
+
+
+def assert_by_line_equal(
+    hil: dict, sim: dict, tol_m: float = 0.1e-6, skip_lines: set[int] | None = None
+) -> float:
+    """Per program line (but skip_lines), og-firmware's max and RMS joint errors equal og-sim's
+    measured ones (the same joints as the controller sees them) within tol_m; returns the
+    largest gap."""
+    skip = skip_lines or set()
+    want = {e["line"]: e for e in sim["by_line_measured"] if e["line"] not in skip}
+    got = {e["line"]: e for e in hil["by_line"] if e["line"] not in skip}
+    assert set(got) == set(want), (got, want)
+    gap = 0.0
+    for line, e in got.items():
+        for key in ("max_joint_error_m", "rms_joint_error_m"):
+            gap = max(gap, abs(e[key] - want[line][key]))
+    assert gap <= tol_m, (hil["by_line"], sim["by_line_measured"])
+    return gap

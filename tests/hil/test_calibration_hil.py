@@ -44,7 +44,7 @@ class Rig:
         self.starts += 1
         # SYNC watchdog 1 s: the ogtool processes starting inside UML stall the guest for 100s
         # of ms.
-        self.plant = start_plant(self.tmp, 250, self.ini, self.store)
+        self.plant = start_plant(self.tmp, 3, self.ini, self.store)
         self.fw = subprocess.Popen(
             firmware_cmd("--mdi", str(self.sock), "--log", str(self.tmp / f"fw-{self.starts}.csv")),
             stdout=subprocess.DEVNULL,
@@ -85,7 +85,6 @@ def ogtool(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]
 def _measure(rig: Rig, out: Path) -> list[dict[str, str]]:
     r = ogtool("measure", "--can", IFACE, "--mdi", str(rig.sock), "--repeats", "2", "-o", str(out))
     if r.returncode != 0:
-        # On the record even when the test is rerun (pytest-rerunfailures keeps no traceback).
         print(f"ogtool measure: exit {r.returncode}: {r.stderr.splitlines()[-1:]}")
         print((rig.tmp / "og-firmware.err").read_text())
         print((rig.tmp / "og-plant.err").read_text()[-2000:])

@@ -42,7 +42,7 @@ class Plant:
 
     def start(self) -> None:
         # No og-firmware here: the SYNC watchdog never arms.
-        self.proc = start_plant(self.err.parent, 250, self.ini, self.store)
+        self.proc = start_plant(self.err.parent, 3, self.ini, self.store)
 
     def stop(self) -> None:
         if self.proc is None:

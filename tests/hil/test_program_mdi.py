@@ -9,44 +9,108 @@ import subprocess
 import time
 from pathlib import Path
 
-from conftest import BIN, HIL_INI, ROOT, firmware_cmd, run_firmware
+from conftest import (
+    INCREMENT_M,
+    ROOT,
+    assert_by_line_equal,
+    compare_logs,
+    firmware_cmd,
+    og_sim,
+    run_firmware,
+)
 
 from ogtool.mdi import MdiClient
 
 PROGRAM = ROOT / "examples" / "thesis_circle.ngc"
 
 
-def _og_sim_program(program: Path) -> dict:
-    out = subprocess.run(
-        [
-            str(BIN / "og-sim"),
-            "--config",
-            str(HIL_INI),
-            "--plant",
-            str(ROOT / "config" / "plant.ini"),
-            "--program",
-            str(program),
-        ],
-        capture_output=True,
-        check=True,
-        cwd=ROOT,
-    )
-    return json.loads(out.stdout)
-
-
-def test_thesis_program_runs_to_its_end_and_tracks_within_twice_og_sim(
+def test_lockstep_thesis_program_at_1_ms_equals_og_sim_period_by_period(
     plant: object, tmp_path: Path
 ) -> None:
-    rc, hil, err = run_firmware(tmp_path, "--program", str(PROGRAM))
+    rc, hil, err = run_firmware(
+        tmp_path, "--program", str(PROGRAM), "--log", str(tmp_path / "hil.csv")
+    )
     assert rc == 0, err + (tmp_path / "og-plant.err").read_text()
-    sim = _og_sim_program(PROGRAM)
-    print(f"HIL {json.dumps(hil)}\nog-sim {json.dumps(sim)}")
+    sim = og_sim("--program", str(PROGRAM), "--log", str(tmp_path / "sim.csv"))
+    cmp = compare_logs(tmp_path / "hil.csv", tmp_path / "sim.csv")
+    gap = assert_by_line_equal(hil, sim)
+    print(
+        f"lockstep 1 ms thesis program: {cmp}, per-line gap {gap * 1e6:.3f} um; HIL "
+        f"{json.dumps(hil['by_line'])}"
+    )
     assert hil["fault"] == ""
     # The program's lines all ran: the rapid (8), the dwell (9), the arc (10).
-    lines = {e["line"] for e in hil["by_line"]}
-    assert {8, 9, 10} <= lines
-    assert hil["max_joint_error_m"] <= 2 * sim["max_joint_error_m"]
-    assert hil["rms_joint_error_m"] <= 2 * sim["rms_joint_error_m"]
+    assert {8, 9, 10} <= {e["line"] for e in hil["by_line"]}
+    assert cmp["cmd_mismatches"] == 0 and cmp["rows"] >= cmp["rows_sim"] - 1
+    assert cmp["max_joint_difference_m"] <= INCREMENT_M / 2 + 1e-9
+
+
+def test_lockstep_program_with_m0_resumed_over_mdi_equals_og_sim(
+    plant: object, tmp_path: Path
+) -> None:
+    """examples/inch_pause.ngc: the program stops at its M0 until the operator resumes it with
+    '~' over the MDI socket. og-sim, told how long the pause lasted (--pause-cycles, from the
+    run's summary), gives the same commands period by period and the same per-line errors."""
+    program = ROOT / "examples" / "inch_pause.ngc"
+    sock_path = tmp_path / "mdi.sock"
+    summary = tmp_path / "s.json"
+    fw = subprocess.Popen(
+        firmware_cmd(
+            "--program",
+            str(program),
+            "--mdi",
+            str(sock_path),
+            "--summary-json",
+            str(summary),
+            "--log",
+            str(tmp_path / "hil.csv"),
+        ),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+    )
+    try:
+        _wait_socket(sock_path, fw)
+        c = MdiClient(sock_path, timeout_s=60)
+        end = time.monotonic() + 60
+        while c.status()["state"] != "paused":
+            assert time.monotonic() < end, "the program never reached its M0"
+            time.sleep(0.05)
+        assert c.status()["line"] == 5  # N4 M0, the 5th line of the file
+        time.sleep(0.3)
+        assert c.request("~") == "ok"
+        assert c.request("~") == "error: not paused"
+        while (st := c.status())["state"] != "idle":
+            assert time.monotonic() < end, "the program never ended"
+            time.sleep(0.05)
+        # Held after the program for 0.6 s of the controller's time, as og-sim holds 0.5 s.
+        while c.status()["cycles"] < st["cycles"] + 600:
+            assert time.monotonic() < end, "og-firmware stopped cycling"
+            time.sleep(0.05)
+        c.close()
+    finally:
+        fw.send_signal(15)
+        _, err_text = fw.communicate(timeout=20)
+    hil = json.loads(summary.read_text())
+    assert hil["fault"] in ("", "stop requested"), err_text.decode()
+    assert len(hil["pause_cycles"]) == 1 and hil["pause_cycles"][0] > 0, hil["pause_cycles"]
+    sim = og_sim(
+        "--program",
+        str(program),
+        "--log",
+        str(tmp_path / "sim.csv"),
+        "--pause-cycles",
+        ",".join(str(n) for n in hil["pause_cycles"]),
+    )
+    cmp = compare_logs(tmp_path / "hil.csv", tmp_path / "sim.csv")
+    # Line 0 (holding) differs in length only: the MDI session held on until SIGTERM.
+    gap = assert_by_line_equal(hil, sim, skip_lines={0})
+    print(
+        f"lockstep 1 ms, M0 held {hil['pause_cycles'][0]} periods: {cmp}, per-line gap "
+        f"{gap * 1e6:.3f} um"
+    )
+    assert cmp["cmd_mismatches"] == 0 and cmp["rows"] >= cmp["rows_sim"] - 1
+    assert cmp["max_joint_difference_m"] <= INCREMENT_M / 2 + 1e-9
 
 
 def test_a_refused_program_moves_nothing_and_names_the_line(tmp_path: Path) -> None:
@@ -88,7 +152,7 @@ def test_mdi_round_trip_moves_reports_refuses_and_stops(plant: object, tmp_path:
         assert c.request("G0 X10 Y-20 Z5") == "ok"
         st = c.status()
         assert st["state"] == "idle" and st["fault"] == ""
-        # The measured pose is where the move was asked to end, within 50 um (HIL at 4 ms).
+        # The measured pose is where the move was asked to end, within 50 um.
         for got, want in zip(st["p_m"], (0.010, -0.020, 0.005)):
             assert abs(got - want) < 50e-6, st
         # Refused before anything moves, with the place.
