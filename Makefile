@@ -194,7 +194,8 @@ test: $(STAMP)
 	$(Q)tests/run-tests --summary $(OUT)/test-results.txt
 
 # The demo: the thesis program checked, then run hardware-in-the-loop (og-firmware + og-plant on
-# vcan0, natively or in User-Mode Linux: tools/hil-demo), against og-sim with the same config.
+# vcan0, natively or in User-Mode Linux: tools/hil-demo): at the machine's 1 ms in lockstep,
+# against og-sim with the same config, then in real time with its timing figures (docs/hil.md).
 DEMO_PROGRAM := examples/thesis_circle.ngc
 demo: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
 	@mkdir -p $(OUT)/demo
@@ -202,14 +203,17 @@ demo: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
 	$(Q)$(BIN)/og-kin --config config/orthoglide.ini path thesis-circle > $(OUT)/demo/thesis_path.csv
 	$(Q)$(BIN)/og-firmware --check $(DEMO_PROGRAM) --config config/orthoglide.ini
 	$(Q)OG_VCAN_MERGE=1 tools/vcan-run tools/hil-demo $(BIN) $(OUT)/demo $(DEMO_PROGRAM)
-	$(Q)$(BIN)/og-sim --config $$(cat $(OUT)/demo/hil-config.txt) --plant config/plant.ini \
+	$(Q)$(BIN)/og-sim --config config/orthoglide.ini --plant config/plant.ini \
 		--program $(DEMO_PROGRAM) --duration 12 --log $(OUT)/demo/sim.csv \
 		--summary-json $(OUT)/demo/sim.json > /dev/null 2>&1
+	@echo "== lockstep, 1 ms (config/orthoglide.ini), against og-sim:"
 	$(Q)$(VENV)/bin/ogtool report $(OUT)/demo/hil.json --sim $(OUT)/demo/sim.json \
-		--bus-log $(OUT)/demo/hil-bus.log
+		--bus-log $(OUT)/demo/hil-bus.log --compare-logs $(OUT)/demo/hil.csv $(OUT)/demo/sim.csv
+	@echo "== real time ($$(cat $(OUT)/demo/rt-config.txt)):"
+	$(Q)$(VENV)/bin/ogtool report $(OUT)/demo/rt.json --bus-log $(OUT)/demo/rt-bus.log
 	$(Q)$(VENV)/bin/ogtool plot $(OUT)/demo/hil.csv -o $(OUT)/demo/plots > /dev/null
-	@echo "HIL run ($$(cat $(OUT)/demo/hil-config.txt)): $(OUT)/demo/hil.csv, hil.json," \
-		"bus log $(OUT)/demo/hil-bus.log (candump -L; canplayer, python -m can.player);" \
+	@echo "HIL runs: $(OUT)/demo/hil.csv, hil.json (lockstep), rt.json (real time)," \
+		"bus logs $(OUT)/demo/hil-bus.log, rt-bus.log (candump -L; canplayer, python -m can.player);" \
 		"og-sim: $(OUT)/demo/sim.json; plots: $(OUT)/demo/plots/*.png"
 
 # The newcomer's test: make demo and make test on a minimal Debian root made now (debootstrap),

@@ -89,6 +89,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
             Path(args.summary),
             Path(args.sim) if args.sim else None,
             Path(args.bus_log) if args.bus_log else None,
+            (Path(args.compare_logs[0]), Path(args.compare_logs[1])) if args.compare_logs else None,
         )
     )
     return 0
@@ -198,10 +199,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--gauge", default="canopen:32", help="canopen:NODE (default canopen:32) or prompt"
     )
     meas.add_argument("--repeats", type=int, default=2, help="repeats per configuration (2)")
-    meas.add_argument("--eds", default=str(Path(__file__).resolve().parents[2] / "config" /
-                      "indicator.eds"), help="the indicator's EDS")
-    meas.add_argument("--drive-eds", default=str(Path(__file__).resolve().parents[2] / "config" /
-                      "drive.eds"), help="the drives' EDS (their 0x607C is recorded)")
+    meas.add_argument(
+        "--eds",
+        default=str(Path(__file__).resolve().parents[2] / "config" / "indicator.eds"),
+        help="the indicator's EDS",
+    )
+    meas.add_argument(
+        "--drive-eds",
+        default=str(Path(__file__).resolve().parents[2] / "config" / "drive.eds"),
+        help="the drives' EDS (their 0x607C is recorded)",
+    )
     meas.add_argument("-o", "--output", required=True, help="MEAS.csv to write")
     meas.set_defaults(func=_cmd_measure)
 
@@ -209,6 +216,12 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("summary", help="og-firmware --summary-json FILE")
     report.add_argument("--sim", help="og-sim's summary of the same program and config")
     report.add_argument("--bus-log", help="candump -L log of the run: SYNC period statistics")
+    report.add_argument(
+        "--compare-logs",
+        nargs=2,
+        metavar=("HIL_CSV", "SIM_CSV"),
+        help="og-firmware's and og-sim's --log of the same run: compared period by period",
+    )
     report.set_defaults(func=_cmd_report)
 
     cal = sub.add_parser(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import statistics
@@ -43,8 +44,45 @@ def _um(x: float) -> str:
     return f"{x * 1e6:.1f} um"
 
 
-def hil_report(hil_json: Path, sim_json: Path | None, bus_log: Path | None) -> str:
-    """The text report of a HIL run (og-firmware's summary), against og-sim's when given."""
+def _read_log(path: Path) -> list[dict[str, float]]:
+    try:
+        with path.open() as f:
+            rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    except OSError as e:
+        raise OgToolError(f"{path}: cannot read the log: {e.strerror}") from None
+    except (ValueError, KeyError) as e:
+        raise OgToolError(f"{path}: not a log of og-firmware or og-sim: {e}") from None
+    if rows and "t_s" not in rows[0]:
+        raise OgToolError(f"{path}: no t_s column: not a log of og-firmware or og-sim")
+    return [r for r in rows if r["t_s"] >= 0]
+
+
+def compare_logs(hil_csv: Path, sim_csv: Path) -> dict[str, float]:
+    """og-firmware's log against og-sim's, period by period from the motion's start: how many
+    torque commands (permille, as sent) differ, and the largest joint difference (og-firmware
+    logs the joints it measures, og-sim the true ones: the encoder's half increment at most when
+    the runs are the same)."""
+    a, b = _read_log(hil_csv), _read_log(sim_csv)
+    n = min(len(a), len(b))
+    mismatches, dq = 0, 0.0
+    for ra, rb in zip(a[:n], b[:n]):
+        for i in (1, 2, 3):
+            try:
+                mismatches += ra[f"cmd{i}_permille"] != rb[f"cmd{i}_permille"]
+                dq = max(dq, abs(ra[f"q{i}_m"] - rb[f"q{i}_m"]))
+            except KeyError as e:
+                raise OgToolError(f"{hil_csv} or {sim_csv}: column {e} missing") from None
+    return {"rows": n, "cmd_mismatches": mismatches, "max_joint_difference_m": dq}
+
+
+def hil_report(
+    hil_json: Path,
+    sim_json: Path | None,
+    bus_log: Path | None,
+    logs: tuple[Path, Path] | None = None,
+) -> str:
+    """The text report of a HIL run (og-firmware's summary), against og-sim's when given (and
+    their logs period by period, logs = (og-firmware's, og-sim's))."""
     hil = _load_summary(hil_json)
     sim = _load_summary(sim_json) if sim_json is not None else None
     out: list[str] = []
@@ -53,16 +91,32 @@ def hil_report(hil_json: Path, sim_json: Path | None, bus_log: Path | None) -> s
         f", max Cartesian {_um(hil.get('max_cartesian_error_m', math.nan))}"
         f", fault '{hil.get('fault', '')}'"
     )
-    if sim is not None:
+    if hil.get("clock") == "bus":
         out.append(
-            f"og-sim (same config): max {_um(sim['max_joint_error_m'])}, "
-            f"RMS {_um(sim['rms_joint_error_m'])}"
+            f"lockstep (bus clock): {hil['cycles']} cycles in {hil.get('wall_s', math.nan):.2f} s "
+            f"of wall time, {hil.get('lockstep_lag_s', math.nan):.2f} s behind real time, "
+            f"{hil.get('cpu_us_per_cycle', math.nan):.0f} us CPU per cycle"
         )
-    by_sim = {e["line"]: e for e in (sim or {}).get("by_line", [])}
+    # og-sim's errors as the controller measures them (encoder increments), when it has them:
+    # the same figures as og-firmware's.
+    measured = sim is not None and "by_line_measured" in sim
+    if sim is not None:
+        key = "max_joint_error_measured_m" if measured else "max_joint_error_m"
+        out.append(
+            f"og-sim (same config): max {_um(sim[key])}"
+            + (" (as measured by the encoders)" if measured else "")
+            + f", RMS {_um(sim['rms_joint_error_m'])} (true joints)"
+        )
+    by_sim = {
+        e["line"]: e for e in (sim or {}).get("by_line_measured" if measured else "by_line", [])
+    }
     for e in hil.get("by_line", []):
         line = "holding" if e["line"] == 0 else f"line {e['line']}"
         s = by_sim.get(e["line"])
-        ref = f"  (og-sim {_um(s['max_joint_error_m'])})" if s else ""
+        ref = ""
+        if s:
+            gap = abs(e["max_joint_error_m"] - s["max_joint_error_m"])
+            ref = f"  (og-sim {_um(s['max_joint_error_m'])}, difference {gap * 1e6:.3f} um)"
         out.append(
             f"  {line:>8}: max {_um(e['max_joint_error_m'])}, RMS {_um(e['rms_joint_error_m'])}"
             + ref
@@ -79,6 +133,13 @@ def hil_report(hil_json: Path, sim_json: Path | None, bus_log: Path | None) -> s
         f"{hil.get('lateness_mean_us', math.nan):.1f} us, max "
         f"{hil.get('lateness_max_us', math.nan):.1f} us"
     )
+    if logs is not None:
+        c = compare_logs(*logs)
+        out.append(
+            f"period by period against og-sim: {c['rows']} periods, {c['cmd_mismatches']} torque "
+            f"commands differ, largest joint difference {c['max_joint_difference_m'] * 1e6:.3f} um "
+            "(the encoder's half increment: 0.521 um)"
+        )
     if bus_log is not None:
         periods = sync_periods_s(bus_log)
         if len(periods) < 2:
