@@ -315,7 +315,10 @@ bool og_app_feedback_complete(const og_app_params *p, const og_app *a)
 {
     (void)p;
     for (int i = 0; i < OG_APP_AXES; i++) {
-        if (!(a->m.node[i].sync_rx_mask & (1u << a->tpdo1_slot))) {
+        const og_co_node *n = &a->m.node[i];
+        /* A drive whose TPDO is latched missing is not waited for any more: in lockstep each
+         * wait would last the whole wall-clock bound, through the stop. */
+        if (!(n->sync_rx_mask & (1u << a->tpdo1_slot)) && !n->tpdo_missing) {
             return false;
         }
     }

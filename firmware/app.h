@@ -189,7 +189,8 @@ void og_app_set_bus_fault(og_app *a, bool fault, int state);
 unsigned og_app_tick(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
                      og_co_tx *tx);
 
-/* True when every drive's TPDO1 for the last SYNC is in: the port may stop waiting. */
+/* True when every drive's TPDO1 for the last SYNC is in (a drive whose TPDO is latched missing
+ * is not waited for): the port may stop waiting. */
 bool og_app_feedback_complete(const og_app_params *p, const og_app *a);
 
 /* The servo cycle after a SYNC, at now_us: feedback, CiA 402 state machines, supervision, the

@@ -1,12 +1,14 @@
 /* can_socket.c - Linux SocketCAN HAL (see can_socket.h). */
-#define _GNU_SOURCE /* ppoll: waits with microsecond timeouts */
+#define _GNU_SOURCE /* ppoll, recvmmsg, sendmmsg, syscall */
 #include "hal/linux/can_socket.h"
 
 #include <errno.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <poll.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <sys/uio.h>
 #include <time.h>
 #include <unistd.h>
@@ -30,6 +32,13 @@ static int64_t clock_ns(clockid_t id)
     struct timespec ts;
     clock_gettime(id, &ts);
     return (int64_t)ts.tv_sec * NS_PER_S + ts.tv_nsec;
+}
+
+/* A clock reading the HAL makes, counted in status.clock_reads. */
+static int64_t clock_read(hal_can *c, clockid_t id)
+{
+    c->status.clock_reads++;
+    return clock_ns(id);
 }
 
 static struct timespec ns_to_timespec(int64_t ns)
@@ -124,6 +133,8 @@ int hal_can_close(hal_can *c)
     }
     int fd = c->fd;
     c->fd = -1;
+    c->rx_head = 0;
+    c->rx_count = 0;
     /* Linux frees the descriptor even when close reports an error: never retry it. */
     if (close(fd) != 0 && errno != EINTR) {
         return -errno;
@@ -253,59 +264,169 @@ int hal_can_decode_error(hal_can_status *s, const og_co_frame *f)
     return 0;
 }
 
-/* Read the ancillary data of one received message into *t and the drop counter. */
-static void read_cmsgs(hal_can *c, struct msghdr *msg, hal_can_rx_time *t)
+/* Read the ancillary data of one received message into slot s: timestamp and drop counter. */
+static void read_cmsgs(struct msghdr *msg, hal_can_rx_slot *s)
 {
-    t->kernel_ns = 0;
-    t->hardware = false;
     for (struct cmsghdr *cm = CMSG_FIRSTHDR(msg); cm != NULL; cm = CMSG_NXTHDR(msg, cm)) {
         if (cm->cmsg_level != SOL_SOCKET) {
             continue;
         }
         if (cm->cmsg_type == SO_RXQ_OVFL && cm->cmsg_len >= CMSG_LEN(sizeof(uint32_t))) {
-            uint32_t drops;
-            memcpy(&drops, CMSG_DATA(cm), sizeof(drops));
-            c->status.rx_dropped = drops;
+            memcpy(&s->drops, CMSG_DATA(cm), sizeof(s->drops));
+            s->has_drops = true;
         } else if (cm->cmsg_type == SO_TIMESTAMPING &&
                    cm->cmsg_len >= CMSG_LEN(sizeof(struct scm_timestamping))) {
             struct scm_timestamping ts;
             memcpy(&ts, CMSG_DATA(cm), sizeof(ts));
             /* ts[0]: software, ts[2]: raw hardware. */
             if (ts.ts[2].tv_sec != 0 || ts.ts[2].tv_nsec != 0) {
-                t->kernel_ns = (int64_t)ts.ts[2].tv_sec * NS_PER_S + ts.ts[2].tv_nsec;
-                t->hardware = true;
+                s->time.kernel_ns = (int64_t)ts.ts[2].tv_sec * NS_PER_S + ts.ts[2].tv_nsec;
+                s->time.hardware = true;
             } else if (ts.ts[0].tv_sec != 0 || ts.ts[0].tv_nsec != 0) {
-                t->kernel_ns = (int64_t)ts.ts[0].tv_sec * NS_PER_S + ts.ts[0].tv_nsec;
+                s->time.kernel_ns = (int64_t)ts.ts[0].tv_sec * NS_PER_S + ts.ts[0].tv_nsec;
             }
         } else if (cm->cmsg_type == SO_TIMESTAMPNS &&
                    cm->cmsg_len >= CMSG_LEN(sizeof(struct timespec))) {
             struct timespec ts;
             memcpy(&ts, CMSG_DATA(cm), sizeof(ts));
-            t->kernel_ns = (int64_t)ts.tv_sec * NS_PER_S + ts.tv_nsec;
+            s->time.kernel_ns = (int64_t)ts.tv_sec * NS_PER_S + ts.tv_nsec;
         }
     }
-    int64_t mono = clock_ns(CLOCK_MONOTONIC);
-    if (t->kernel_ns != 0 && !t->hardware) {
-        /* Same instant on the monotonic clock: subtract the age of the timestamp. */
-        int64_t age = clock_ns(CLOCK_REALTIME) - t->kernel_ns;
-        t->mono_ns = mono - (age > 0 ? age : 0);
+    /* Hardware clocks are not CLOCK_REALTIME: only software stamps are converted. */
+    s->convert = s->time.kernel_ns != 0 && !s->time.hardware;
+}
+
+/* Copy one received kernel frame of len bytes (msg_flags of its message) into slot s. */
+static void read_frame(const struct can_frame *cf, unsigned len, int msg_flags, hal_can_rx_slot *s)
+{
+    if (len != sizeof(*cf) || (msg_flags & MSG_TRUNC) ||
+        ((cf->can_id & CAN_EFF_FLAG) && !(cf->can_id & CAN_ERR_FLAG))) {
+        s->ignored = true;
+        return;
+    }
+    og_co_frame *f = &s->frame;
+    if (cf->can_id & CAN_ERR_FLAG) {
+        f->id = cf->can_id & CAN_ERR_MASK;
+        f->len = CAN_ERR_DLC;
+        f->flags = OG_CO_FLAG_ERR;
+        memcpy(f->data, cf->data, sizeof(f->data));
+        return;
+    }
+    f->id = cf->can_id & CAN_SFF_MASK;
+    f->len = cf->can_dlc > CAN_MAX_DLEN ? CAN_MAX_DLEN : cf->can_dlc;
+    if (cf->can_id & CAN_RTR_FLAG) {
+        f->flags = OG_CO_FLAG_RTR;
     } else {
-        t->mono_ns = mono; /* hardware clocks are not CLOCK_REALTIME: no conversion */
+        memcpy(f->data, cf->data, f->len);
     }
 }
 
-/* Wait until fd has events or the deadline (CLOCK_MONOTONIC ns; < 0: none) passes. Returns 1
- * ready, 0 timed out, -errno. */
-static int wait_fd(int fd, short events, int64_t deadline_ns)
+/* Take what the socket holds, up to HAL_CAN_RX_BATCH frames, into the empty ring with one
+ * recvmmsg (MSG_DONTWAIT). Frames without a software timestamp get CLOCK_MONOTONIC read now (once
+ * for the batch); the others are converted when returned. Returns the frames taken (0: none
+ * queued) or -errno. */
+static int rx_fill(hal_can *c)
 {
-    struct pollfd p = {.fd = fd, .events = events};
-    struct timespec ts, *tp = NULL;
-    if (deadline_ns >= 0) {
-        int64_t left = deadline_ns - clock_ns(CLOCK_MONOTONIC);
-        ts = ns_to_timespec(left > 0 ? left : 0);
-        tp = &ts;
+    struct {
+        struct can_frame cf;
+        union {
+            struct cmsghdr align;
+            char buf[CMSG_SPACE(sizeof(struct scm_timestamping)) + CMSG_SPACE(sizeof(uint32_t)) +
+                     CMSG_SPACE(sizeof(struct timespec))];
+        } ctl;
+    } raw[HAL_CAN_RX_BATCH];
+    struct iovec iov[HAL_CAN_RX_BATCH];
+    struct mmsghdr mm[HAL_CAN_RX_BATCH];
+    memset(mm, 0, sizeof(mm));
+    for (int i = 0; i < HAL_CAN_RX_BATCH; i++) {
+        iov[i].iov_base = &raw[i].cf;
+        iov[i].iov_len = sizeof(raw[i].cf);
+        mm[i].msg_hdr.msg_iov = &iov[i];
+        mm[i].msg_hdr.msg_iovlen = 1;
+        mm[i].msg_hdr.msg_control = raw[i].ctl.buf;
+        mm[i].msg_hdr.msg_controllen = sizeof(raw[i].ctl.buf);
     }
-    int r = ppoll(&p, 1, tp, NULL);
+    c->status.syscalls++;
+    int n = recvmmsg(c->fd, mm, HAL_CAN_RX_BATCH, MSG_DONTWAIT, NULL);
+    if (n < 0) {
+        return errno == EAGAIN || errno == EWOULDBLOCK ? 0 : -errno;
+    }
+    memset(c->rx, 0, (size_t)n * sizeof(c->rx[0]));
+    c->rx_head = 0;
+    c->rx_count = n;
+    c->rx_mono_ns = 0;
+    c->rx_real_ns = 0;
+    int64_t now = 0;
+    for (int i = 0; i < n; i++) {
+        hal_can_rx_slot *s = &c->rx[i];
+        read_cmsgs(&mm[i].msg_hdr, s);
+        read_frame(&raw[i].cf, mm[i].msg_len, mm[i].msg_hdr.msg_flags, s);
+        if (!s->convert && !s->ignored) {
+            if (now == 0) {
+                now = clock_read(c, CLOCK_MONOTONIC);
+            }
+            s->time.mono_ns = now;
+        }
+    }
+    return n;
+}
+
+/* Widest bracket of two CLOCK_MONOTONIC readings around CLOCK_REALTIME taken as one instant
+ * (two system calls: ~25 µs inside User-Mode Linux, ~50 ns natively); wider means the process
+ * was preempted between them. */
+#define RX_CLOCK_BRACKET_NS 100000
+
+/* The batch's clock pair: CLOCK_REALTIME read between two CLOCK_MONOTONIC readings, paired with
+ * their midpoint (reading one clock after the other would be early by a system call, and by any
+ * preemption between them). A bracket wider than RX_CLOCK_BRACKET_NS is read again, at most
+ * three times, the tightest kept: normally three readings, one more pair per retry. */
+static void rx_read_clocks(hal_can *c)
+{
+    int64_t m1 = clock_read(c, CLOCK_MONOTONIC), best = -1;
+    for (int k = 0; k < 3 && (best < 0 || best > RX_CLOCK_BRACKET_NS); k++) {
+        int64_t r = clock_read(c, CLOCK_REALTIME);
+        int64_t m2 = clock_read(c, CLOCK_MONOTONIC);
+        if (best < 0 || m2 - m1 < best) {
+            best = m2 - m1;
+            c->rx_mono_ns = m1 + best / 2;
+            c->rx_real_ns = r;
+        }
+        m1 = m2;
+    }
+}
+
+/* CLOCK_MONOTONIC time of the CLOCK_REALTIME stamp kernel_ns of the current batch: the clocks
+ * are read once per batch, at the first conversion, and the stamp's age subtracted. */
+static int64_t rx_to_mono(hal_can *c, int64_t kernel_ns)
+{
+    if (c->rx_real_ns == 0) {
+        rx_read_clocks(c);
+    }
+    int64_t age = c->rx_real_ns - kernel_ns;
+    return c->rx_mono_ns - (age > 0 ? age : 0);
+}
+
+/* Wait until fd has events or *left runs out (left NULL: no bound); *left becomes the time still
+ * left. The kernel's ppoll writes that back itself (glibc's wrapper hides it), so a wait reads no
+ * clock; where the system call's timespec may differ from the C library's (32-bit long), the
+ * library's ppoll and two clock readings do the same. Returns 1 ready, 0 timed out, -errno. */
+static int wait_fd(hal_can *c, short events, struct timespec *left)
+{
+    struct pollfd p = {.fd = c->fd, .events = events};
+    c->status.syscalls++;
+#if defined(SYS_ppoll) && LONG_MAX > 0x7FFFFFFFL
+    long r = syscall(SYS_ppoll, &p, 1UL, left, NULL, 0UL);
+#else
+    int64_t t0 = left != NULL ? clock_read(c, CLOCK_MONOTONIC) : 0;
+    int r = ppoll(&p, 1, left, NULL);
+    int e = errno;
+    if (left != NULL) {
+        int64_t rest = (int64_t)left->tv_sec * NS_PER_S + left->tv_nsec -
+                       (clock_read(c, CLOCK_MONOTONIC) - t0);
+        *left = ns_to_timespec(rest > 0 ? rest : 0);
+    }
+    errno = e;
+#endif
     if (r < 0) {
         return -errno;
     }
@@ -323,114 +444,140 @@ int hal_can_recv(hal_can *c, og_co_frame *f, int timeout_us, hal_can_rx_time *t)
     if (c->fd < 0) {
         return -EBADF;
     }
-    int64_t deadline = timeout_us < 0 ? -1
-                                      : clock_ns(CLOCK_MONOTONIC) + (int64_t)timeout_us * 1000;
+    struct timespec left = ns_to_timespec(timeout_us > 0 ? (int64_t)timeout_us * 1000 : 0);
     for (;;) {
-        struct can_frame cf;
-        struct iovec iov = {.iov_base = &cf, .iov_len = sizeof(cf)};
-        union {
-            struct cmsghdr align;
-            char buf[CMSG_SPACE(sizeof(struct scm_timestamping)) + CMSG_SPACE(sizeof(uint32_t)) +
-                     CMSG_SPACE(sizeof(struct timespec))];
-        } ctl;
-        struct msghdr msg;
-        memset(&msg, 0, sizeof(msg));
-        msg.msg_iov = &iov;
-        msg.msg_iovlen = 1;
-        msg.msg_control = ctl.buf;
-        msg.msg_controllen = sizeof(ctl.buf);
-        ssize_t n = recvmsg(c->fd, &msg, MSG_DONTWAIT);
-        if (n < 0) {
-            if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
-                return -errno;
+        /* From the ring, accounted for as if received now. */
+        while (c->rx_count > 0) {
+            const hal_can_rx_slot *s = &c->rx[c->rx_head++];
+            c->rx_count--;
+            if (s->has_drops) {
+                c->status.rx_dropped = s->drops;
             }
-            if (errno == EINTR) {
-                return -EINTR;
+            if (s->ignored) {
+                c->status.rx_ignored++;
+                continue;
             }
-            if (deadline >= 0 && clock_ns(CLOCK_MONOTONIC) >= deadline) {
-                return 0;
+            *f = s->frame;
+            if (t != NULL) {
+                *t = s->time;
+                if (s->convert) {
+                    t->mono_ns = rx_to_mono(c, s->time.kernel_ns);
+                }
             }
-            int w = wait_fd(c->fd, POLLIN, deadline);
-            if (w < 0) {
-                return w;
+            if (f->flags & OG_CO_FLAG_ERR) {
+                hal_can_decode_error(&c->status, f);
+            } else {
+                c->status.rx_frames++;
             }
-            if (w == 0) {
-                return 0;
-            }
-            continue;
-        }
-        hal_can_rx_time tmp;
-        read_cmsgs(c, &msg, t != NULL ? t : &tmp);
-        if ((size_t)n != sizeof(cf) || (msg.msg_flags & MSG_TRUNC) ||
-            ((cf.can_id & CAN_EFF_FLAG) && !(cf.can_id & CAN_ERR_FLAG))) {
-            c->status.rx_ignored++;
-            continue;
-        }
-        memset(f, 0, sizeof(*f));
-        if (cf.can_id & CAN_ERR_FLAG) {
-            f->id = cf.can_id & CAN_ERR_MASK;
-            f->len = CAN_ERR_DLC;
-            f->flags = OG_CO_FLAG_ERR;
-            memcpy(f->data, cf.data, sizeof(f->data));
-            hal_can_decode_error(&c->status, f);
             return 1;
         }
-        f->id = cf.can_id & CAN_SFF_MASK;
-        f->len = cf.can_dlc > CAN_MAX_DLEN ? CAN_MAX_DLEN : cf.can_dlc;
-        if (cf.can_id & CAN_RTR_FLAG) {
-            f->flags = OG_CO_FLAG_RTR;
-        } else {
-            memcpy(f->data, cf.data, f->len);
+        int n = rx_fill(c);
+        if (n < 0) {
+            return n;
         }
-        c->status.rx_frames++;
-        return 1;
+        if (n > 0) {
+            continue;
+        }
+        /* Nothing queued: wait for the socket, if there is time left. */
+        if (timeout_us == 0 || (timeout_us > 0 && left.tv_sec == 0 && left.tv_nsec == 0)) {
+            return 0;
+        }
+        int w = wait_fd(c, POLLIN, timeout_us < 0 ? NULL : &left);
+        if (w <= 0) {
+            return w;
+        }
     }
+}
+
+int hal_can_recv_pending(const hal_can *c)
+{
+    if (c == NULL) {
+        return -EINVAL;
+    }
+    int n = 0;
+    for (int i = c->rx_head; i < c->rx_head + c->rx_count; i++) {
+        n += !c->rx[i].ignored;
+    }
+    return n;
+}
+
+static bool frame_sendable(const og_co_frame *f)
+{
+    return f->id <= OG_CO_ID_MAX && f->len <= CAN_MAX_DLEN && (f->flags & ~OG_CO_FLAG_RTR) == 0;
 }
 
 int hal_can_send(hal_can *c, const og_co_frame *f)
 {
-    if (c == NULL || f == NULL || f->id > OG_CO_ID_MAX || f->len > CAN_MAX_DLEN ||
-        (f->flags & ~OG_CO_FLAG_RTR) != 0) {
+    if (f == NULL) {
         return -EINVAL;
+    }
+    int r = hal_can_send_batch(c, f, 1);
+    return r < 0 ? r : 0;
+}
+
+int hal_can_send_batch(hal_can *c, const og_co_frame *f, size_t n)
+{
+    if (c == NULL || (f == NULL && n > 0) || n > INT_MAX) {
+        return -EINVAL;
+    }
+    for (size_t i = 0; i < n; i++) {
+        if (!frame_sendable(&f[i])) {
+            return -EINVAL;
+        }
+    }
+    if (n == 0) {
+        return 0;
     }
     if (c->fd < 0) {
         return -EBADF;
     }
-    struct can_frame cf;
-    memset(&cf, 0, sizeof(cf));
-    cf.can_id = f->id;
-    cf.can_dlc = f->len;
-    if (f->flags & OG_CO_FLAG_RTR) {
-        cf.can_id |= CAN_RTR_FLAG;
-    } else {
-        memcpy(cf.data, f->data, f->len);
-    }
+    struct can_frame cf[HAL_CAN_TX_BATCH];
+    struct iovec iov[HAL_CAN_TX_BATCH];
+    struct mmsghdr mm[HAL_CAN_TX_BATCH];
+    size_t sent = 0;
     int64_t deadline = -1;
     int64_t backoff_ns = 20000;
-    for (;;) {
-        ssize_t n = write(c->fd, &cf, sizeof(cf));
-        if (n == (ssize_t)sizeof(cf)) {
-            c->status.tx_frames++;
-            return 0;
+    while (sent < n) {
+        /* The frames from the first one not sent on, in the kernel's format. */
+        size_t k = n - sent < HAL_CAN_TX_BATCH ? n - sent : HAL_CAN_TX_BATCH;
+        memset(cf, 0, k * sizeof(cf[0]));
+        memset(mm, 0, k * sizeof(mm[0]));
+        for (size_t i = 0; i < k; i++) {
+            const og_co_frame *fi = &f[sent + i];
+            cf[i].can_id = fi->id;
+            cf[i].can_dlc = fi->len;
+            if (fi->flags & OG_CO_FLAG_RTR) {
+                cf[i].can_id |= CAN_RTR_FLAG;
+            } else {
+                memcpy(cf[i].data, fi->data, fi->len);
+            }
+            iov[i].iov_base = &cf[i];
+            iov[i].iov_len = sizeof(cf[i]);
+            mm[i].msg_hdr.msg_iov = &iov[i];
+            mm[i].msg_hdr.msg_iovlen = 1;
         }
-        if (n >= 0) {
-            return -EIO; /* a raw CAN socket never writes part of a frame */
+        c->status.syscalls++;
+        int r = sendmmsg(c->fd, mm, (unsigned)k, MSG_DONTWAIT);
+        if (r > 0) {
+            sent += (size_t)r;
+            c->status.tx_frames += (uint64_t)r;
+            continue;
         }
-        int e = errno;
+        int e = r < 0 ? errno : EIO; /* sendmmsg sends at least one message or fails */
         if (e == EINTR) {
             continue;
         }
         if (e != ENOBUFS && e != EAGAIN && e != EWOULDBLOCK) {
-            return -e;
+            return sent > 0 ? (int)sent : -e;
         }
-        int64_t now = clock_ns(CLOCK_MONOTONIC);
+        int64_t now = clock_read(c, CLOCK_MONOTONIC);
         if (deadline < 0) {
             c->status.tx_full++;
             deadline = now + (int64_t)c->tx_wait_us * 1000;
         }
         if (now >= deadline) {
-            c->status.tx_dropped++;
-            return -ENOBUFS;
+            c->status.tx_dropped += n - sent;
+            return sent > 0 ? (int)sent : -ENOBUFS;
         }
         /* EAGAIN: the socket's send buffer is full and POLLOUT says when it drains. ENOBUFS:
          * the interface queue is full, which poll does not report (the socket stays writable),
@@ -438,13 +585,16 @@ int hal_can_send(hal_can *c, const og_co_frame *f)
         if (e == ENOBUFS) {
             int64_t step = deadline - now < backoff_ns ? deadline - now : backoff_ns;
             struct timespec ts = ns_to_timespec(step);
+            c->status.syscalls++;
             nanosleep(&ts, NULL);
             backoff_ns = backoff_ns * 2 > 1000000 ? 1000000 : backoff_ns * 2;
         } else {
-            int w = wait_fd(c->fd, POLLOUT, deadline);
+            struct timespec ts = ns_to_timespec(deadline - now);
+            int w = wait_fd(c, POLLOUT, &ts);
             if (w < 0 && w != -EINTR) {
-                return w;
+                return sent > 0 ? (int)sent : w;
             }
         }
     }
+    return (int)sent;
 }

@@ -44,8 +44,9 @@ class Frame:
     data: bytes
 
 
-# What the recorder keeps: SYNC, z's TPDO1, the drives' TPDO2 (statusword) and heartbeats, NMT.
-RECORDED = "000:7FF,080:7FF,183:7FF,280:7FC,700:7FC"
+# What the recorder keeps: NMT, SYNC, EMCY, TPDO1 and TPDO2 (statusword), RPDO1 (torque) and
+# RPDO2 (controlword), heartbeats.
+RECORDED = "000:7FF,080:7FC,180:7FC,200:7FC,280:7FC,300:7FC,700:7FC"
 
 
 @dataclass

@@ -1,0 +1,231 @@
+"""Hardware-in-the-loop fault suite, in lockstep at the machine's 1 ms (config/orthoglide.ini):
+a fault injected while the thesis program runs, its latency counted in servo periods on the bus
+(SYNC frames from the injection to the first quick-stop controlword), every torque command after
+it within the safe-stop bound, every drive disabled at the end and nothing moving after the stop.
+
+Injected: og-plant killed, an EMCY from a drive, a drive leaving Operation enabled (its TPDO2),
+a bus-off error frame of the controller, SIGINT to og-firmware. The faults that need the drives
+to misbehave from inside (heartbeat lost, stuck axis, forged jump, SYNC lost, a drive faulting
+itself) are the controller's unit tests over the fake bus (tests/firmware/test_app.c).
+"""
+
+from __future__ import annotations
+
+import signal
+import socket
+import struct
+import subprocess
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import can
+import canopen
+import pytest
+from conftest import (
+    IFACE,
+    ROOT,
+    Recorder,
+    firmware_cmd,
+    is_operation_enabled,
+    is_switch_on_disabled,
+    start_plant,
+    statusword,
+    stop_plant,
+)
+
+NODES = (1, 2, 3)
+EDS = ROOT / "config" / "drive.eds"
+PROGRAM = ROOT / "examples" / "thesis_circle.ngc"
+STOP_BOUND_PERMILLE = 400  # config/orthoglide.ini [servo] stop_force_max_permille
+CAN_ERR_FLAG, CAN_ERR_BUSOFF = 0x20000000, 0x040
+
+
+def _start(rig: Rig, tmp_path: Path) -> subprocess.Popen[bytes]:
+    """og-firmware running the thesis program, once every drive is enabled and 0.3 s later."""
+    rec = rig.rec
+    fw = rig.fw = subprocess.Popen(
+        firmware_cmd(
+            "--program", str(PROGRAM), "--duration", "20", "--log", str(tmp_path / "fw.csv")
+        ),
+        stdout=subprocess.DEVNULL,
+        stderr=(tmp_path / "og-firmware.err").open("wb"),
+        cwd=ROOT,
+    )
+    end = time.monotonic() + 20
+    while True:
+        last = [rec.of(0x280 + n) for n in NODES]
+        if all(f and is_operation_enabled(statusword(f[-1])) for f in last):
+            break
+        assert fw.poll() is None, (tmp_path / "og-firmware.err").read_text()
+        assert time.monotonic() < end, "the drives never reached Operation enabled"
+        time.sleep(0.05)
+    time.sleep(0.3)
+    assert fw.poll() is None, (tmp_path / "og-firmware.err").read_text()
+    return fw
+
+
+def _is_quick_stop_cw(data: bytes) -> bool:
+    cw = int.from_bytes(data[0:2], "little")
+    return cw & 0x0006 == 0x0002  # enable voltage, quick stop (active low)
+
+
+def _analyse(rec: Recorder, t_inj: float) -> dict[str, float]:
+    """Latency (SYNCs after t_inj up to the first quick-stop controlword of each drive, the
+    cycle that sends it included), the largest |RPDO1| from then on."""
+    rec.stop()
+    syncs = [f.t for f in rec.of(0x080)]
+    out: dict[str, float] = {"latency_periods": 0, "max_torque_after": 0}
+    t_first_qs = None
+    for n in NODES:
+        qs = [f for f in rec.of(0x300 + n) if f.t > t_inj and _is_quick_stop_cw(f.data)]
+        assert qs, f"node {n}: no quick-stop controlword after the injection"
+        t_first_qs = qs[0].t if t_first_qs is None else min(t_first_qs, qs[0].t)
+        periods = sum(1 for t in syncs if t_inj < t <= qs[0].t)
+        out["latency_periods"] = max(out["latency_periods"], periods)
+    assert t_first_qs is not None
+    for n in NODES:
+        for f in rec.of(0x200 + n):
+            if f.t >= t_first_qs:
+                out["max_torque_after"] = max(
+                    out["max_torque_after"], abs(int.from_bytes(f.data[0:2], "little", signed=True))
+                )
+    return out
+
+
+def _positions_inc() -> list[int]:
+    network = canopen.Network()
+    network.connect(interface="socketcan", channel=IFACE)
+    try:
+        out = []
+        for n in NODES:
+            node = canopen.RemoteNode(n, str(EDS))
+            network.add_node(node)
+            out.append(int.from_bytes(node.sdo.upload(0x6064, 0), "little", signed=True))
+        return out
+    finally:
+        network.disconnect()
+
+
+def _assert_stopped_and_still(rec: Recorder) -> None:
+    """Every drive disabled (Switch on disabled, or Fault), nothing moving any more."""
+    for n in NODES:
+        sw = statusword(rec.of(0x280 + n)[-1])
+        assert is_switch_on_disabled(sw) or sw & 0x4F == 0x08, f"node {n}: statusword {sw:#06x}"
+    before = _positions_inc()
+    time.sleep(0.3)
+    assert _positions_inc() == before
+
+
+def _send(frame: can.Message) -> float:
+    with can.Bus(interface="socketcan", channel=IFACE, receive_own_messages=True) as bus:
+        bus.send(frame)
+        echo = bus.recv(timeout=1.0)
+        assert echo is not None
+        return float(echo.timestamp)
+
+
+@dataclass
+class Rig:
+    plant: subprocess.Popen[bytes]
+    rec: Recorder
+    fw: subprocess.Popen[bytes] | None = None
+
+
+@pytest.fixture
+def rig(tmp_path: Path) -> Iterator[Rig]:
+    """og-plant (lockstep) and the recorder; og-firmware, once started, is killed at the end
+    whatever happened (a controller left running would share the bus with the next test's)."""
+    r = Rig(start_plant(tmp_path), Recorder(tmp_path / "recorded.log"))
+    r.rec.start()
+    yield r
+    if r.fw is not None and r.fw.poll() is None:
+        r.fw.kill()
+        r.fw.wait()
+    r.rec.stop()
+    if r.plant.poll() is None:
+        stop_plant(r.plant)
+
+
+def _finish(fw: subprocess.Popen[bytes], tmp_path: Path, want_exit: int) -> str:
+    fw.wait(timeout=15)
+    err = (tmp_path / "og-firmware.err").read_text()
+    assert fw.returncode == want_exit, err
+    return err
+
+
+def test_og_plant_killed_stops_every_drive_within_3_periods(rig: Rig, tmp_path: Path) -> None:
+    rec = rig.rec
+    fw = _start(rig, tmp_path)
+    rig.plant.send_signal(signal.SIGKILL)
+    rig.plant.wait()
+    err = _finish(fw, tmp_path, 1)
+    t_last = max(f.t for n in NODES for f in rec.of(0x180 + n))
+    r = _analyse(rec, t_last)
+    print(f"og-plant killed: {r}; {err.strip().splitlines()[0]}")
+    assert "drive feedback (TPDO) missing" in err and "node " in err
+    assert r["latency_periods"] <= 3
+    assert r["max_torque_after"] <= STOP_BOUND_PERMILLE
+
+
+@pytest.mark.parametrize(
+    ("what", "frame", "fault"),
+    [
+        (
+            "EMCY 0x2310 from node 2",
+            can.Message(
+                arbitration_id=0x082,
+                is_extended_id=False,
+                data=bytes([0x10, 0x23, 0x02, 0, 0, 0, 0, 0]),
+            ),
+            "drive emergency 0x2310 (axis y, node 2)",
+        ),
+        (
+            "node 3 leaving Operation enabled",
+            can.Message(arbitration_id=0x283, is_extended_id=False, data=bytes([0x40, 0x02, 0x0A])),
+            "(axis z, node 3)",
+        ),
+    ],
+)
+def test_a_drive_fault_stops_every_drive_in_its_cycle(
+    rig: Rig, tmp_path: Path, what: str, frame: can.Message, fault: str
+) -> None:
+    rec = rig.rec
+    fw = _start(rig, tmp_path)
+    t_inj = _send(frame)
+    err = _finish(fw, tmp_path, 1)
+    r = _analyse(rec, t_inj)
+    print(f"{what}: {r}; {err.strip().splitlines()[0]}")
+    assert fault in err, err
+    assert r["latency_periods"] <= 1
+    assert r["max_torque_after"] <= STOP_BOUND_PERMILLE
+    _assert_stopped_and_still(rec)
+
+
+def test_bus_off_stops_every_drive_in_its_cycle(rig: Rig, tmp_path: Path) -> None:
+    rec = rig.rec
+    fw = _start(rig, tmp_path)
+    with socket.socket(socket.PF_CAN, socket.SOCK_RAW, socket.CAN_RAW) as s:
+        s.bind((IFACE,))
+        t_inj = time.time()
+        s.send(struct.pack("=IB3x8s", CAN_ERR_FLAG | CAN_ERR_BUSOFF, 8, bytes(8)))
+    err = _finish(fw, tmp_path, 1)
+    r = _analyse(rec, t_inj)
+    print(f"bus-off: {r}; {err.strip().splitlines()[0]}")
+    assert "bus" in err
+    assert r["latency_periods"] <= 1
+    assert r["max_torque_after"] <= STOP_BOUND_PERMILLE
+
+
+def test_sigint_stops_every_drive_under_control_in_its_cycle(rig: Rig, tmp_path: Path) -> None:
+    rec = rig.rec
+    fw = _start(rig, tmp_path)
+    t_inj = time.time()
+    fw.send_signal(signal.SIGINT)
+    _finish(fw, tmp_path, 0)
+    r = _analyse(rec, t_inj)
+    print(f"SIGINT: {r}")
+    assert r["latency_periods"] <= 1
+    assert r["max_torque_after"] <= STOP_BOUND_PERMILLE
+    _assert_stopped_and_still(rec)
