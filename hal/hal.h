@@ -27,7 +27,8 @@ extern "C" {
 /* When og_hal.cycle_hook is called. */
 enum og_hal_hook {
     OG_HAL_CYCLE_BEGIN = 0, /* the cycle's feedback is in; og_app_cycle runs next */
-    OG_HAL_CYCLE_END,       /* og_app_cycle ran and its RPDOs are sent; MDI is served next */
+    OG_HAL_CYCLE_END,       /* og_app_cycle ran and its RPDOs are sent (lockstep: queued, to
+                               go out with the next SYNC in one batch); MDI is served next */
 };
 
 typedef struct og_hal {
@@ -38,7 +39,11 @@ typedef struct og_hal {
     int (*wait_until_us)(void *ctx, uint32_t t_us);
     /* Send one frame: 0, or -errno (counted by the port, the loop goes on). */
     int (*can_send)(void *ctx, const og_co_frame *f);
-    /* Receive one frame within timeout_us (0: only one already queued): 1, 0 none, -errno. */
+    /* Send n frames in order with as few system calls as the port can (NULL: can_send one by
+     * one): the count sent, or -errno when none was (the unsent are counted as errors). */
+    int (*can_send_batch)(void *ctx, const og_co_frame *f, int n);
+    /* Receive one frame within timeout_us (0: only one already queued): 1, 0 none, -errno.
+     * The loop asks with timeout 0 first and reads the clock only when it has to wait. */
     int (*can_recv)(void *ctx, og_co_frame *f, uint32_t timeout_us);
     /* The CAN controller's state: true when error passive or bus-off (*state: the port's code). */
     bool (*can_bus_fault)(void *ctx, int *state);

@@ -18,9 +18,15 @@ static uint32_t clock_now(const og_hal *h, const port_clock *c)
     return c->frozen ? c->t_us : h->now_us(h->ctx) - c->offset_us;
 }
 
-/* Send every frame the controller queued. */
+/* Send every frame the controller queued: in one batch when the port can. */
 static void flush(const og_hal *h, og_co_tx *tx, og_port_stats *st)
 {
+    if (tx->n > 0 && h->can_send_batch != NULL) {
+        const int sent = h->can_send_batch(h->ctx, tx->frame, tx->n);
+        st->tx_errors += (uint32_t)(tx->n - (sent > 0 ? sent : 0));
+        og_co_tx_clear(tx);
+        return;
+    }
     for (int i = 0; i < tx->n; i++) {
         if (h->can_send(h->ctx, &tx->frame[i]) < 0) {
             st->tx_errors++;
@@ -30,25 +36,51 @@ static void flush(const og_hal *h, og_co_tx *tx, og_port_stats *st)
 }
 
 /* Hand received frames to the controller for up to timeout_us (0: only what is queued); stop
- * early once every TPDO1 of the cycle is in when feedback is true. */
+ * early once every TPDO1 of the cycle is in when feedback is true. The clock is read once when
+ * a wait starts and again only when a wait must go on after frames came; frames are stamped
+ * with the last reading (real time) or the cycle's time (lockstep). */
 static void take(const og_hal *h, const port_clock *c, const og_app_params *p, og_app *a,
                  og_co_tx *tx, uint32_t timeout_us, bool feedback, og_port_stats *st)
 {
-    const uint32_t t0 = h->now_us(h->ctx);
+    if (feedback && og_app_feedback_complete(p, a)) {
+        return;
+    }
+    uint32_t t0_us = 0, now_us = c->t_us;
+    bool have_now = c->frozen;
+    if (timeout_us > 0) {
+        t0_us = h->now_us(h->ctx);
+        now_us = c->frozen ? c->t_us : t0_us - c->offset_us;
+        have_now = true;
+    }
+    og_co_frame f;
+    int r = h->can_recv(h->ctx, &f, timeout_us);
     for (;;) {
-        if (feedback && og_app_feedback_complete(p, a)) {
-            return;
+        if (r == 0 && timeout_us > 0) {
+            /* Nothing queued: wait for what is left of the timeout. */
+            const uint32_t wall_us = h->now_us(h->ctx);
+            const uint32_t spent = wall_us - t0_us;
+            if (!c->frozen) {
+                now_us = wall_us - c->offset_us;
+            }
+            if (spent < timeout_us) {
+                r = h->can_recv(h->ctx, &f, timeout_us - spent);
+            }
         }
-        const uint32_t spent = h->now_us(h->ctx) - t0;
-        og_co_frame f;
-        const int r = h->can_recv(h->ctx, &f, spent < timeout_us ? timeout_us - spent : 0);
         if (r <= 0) {
             st->rx_errors += r < 0;
             st->feedback_timeouts += feedback && r == 0;
             return;
         }
-        og_app_rx(p, a, &f, clock_now(h, c), tx);
+        if (!have_now) {
+            now_us = clock_now(h, c);
+            have_now = true;
+        }
+        og_app_rx(p, a, &f, now_us, tx);
         flush(h, tx, st);
+        if (feedback && og_app_feedback_complete(p, a)) {
+            return;
+        }
+        r = h->can_recv(h->ctx, &f, 0);
     }
 }
 
@@ -177,7 +209,11 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
             h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_BEGIN);
         }
         og_app_cycle(m, p, a, clock_now(h, &ck), &tx);
-        flush(h, &tx, st);
+        /* Lockstep: the RPDOs go out with the next SYNC, in one batch (the drives take them at
+         * that SYNC either way); real time: now. */
+        if (!ck.lockstep) {
+            flush(h, &tx, st);
+        }
         if (h->cycle_hook != NULL) {
             h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_END);
         }

@@ -139,18 +139,23 @@ int write_eds(const char *path, const std::string &eds)
     return 0;
 }
 
-// Send what the logic produced; -errno on a failure other than a full queue.
+// Send what the logic produced, in one batch (sendmmsg); -errno on a failure other than a full
+// queue (the frames that found it full are counted in dropped).
 int flush(hal_can *can, TxBuf &out, bool log, uint64_t now_us, uint64_t *dropped)
 {
     int rc = 0;
-    for (std::size_t i = 0; i < out.n; i++) {
-        const int r = hal_can_send(can, &out.frame[i]);
+    if (out.n > 0) {
+        const int r = hal_can_send_batch(can, out.frame.data(), out.n);
         if (r == -ENOBUFS) {
-            (*dropped)++;
-        } else if (r < 0 && rc == 0) {
+            *dropped += out.n;
+        } else if (r < 0) {
             rc = r;
+        } else if ((std::size_t)r < out.n) {
+            *dropped += out.n - (std::size_t)r;
         }
-        if (log) {
+    }
+    if (log) {
+        for (std::size_t i = 0; i < out.n; i++) {
             log_frame(now_us, "tx", out.frame[i]);
         }
     }
@@ -216,13 +221,17 @@ int run(const Options &o)
         // (the fewer system calls, the better inside User-Mode Linux). wall is the wall clock,
         // now the drives' time (the wall clock, or the bus clock of a lockstep run).
         BusClock clock(o.bus_clock ? (uint64_t)o.bus_timeout_ms * 1000u : 0u);
-        uint64_t wall = now;
+        uint64_t wall = now, clock_reads = 0;
         while (rc == 0 && !hal_periodic_stop_requested()) {
             const uint64_t wait =
                 std::min<uint64_t>(clock.wait_us(bus.next_deadline_us(), wall), kMaxWaitUs);
             og_co_frame f;
             hal_can_rx_time t{};
-            const int r = hal_can_recv(&can, &f, (int)wait, &t);
+            // Frames already in the HAL's ring come without a wait: they keep the last reading
+            // of the clock (the bus clock needs no finer time); only a frame that ends a wait
+            // brings its kernel timestamp (three clock readings in the HAL).
+            const bool queued = hal_can_recv_pending(&can) > 0;
+            const int r = hal_can_recv(&can, &f, (int)wait, queued || o.bus_clock ? nullptr : &t);
             if (r == -EINTR) {
                 continue;
             }
@@ -231,7 +240,14 @@ int run(const Options &o)
                 break;
             }
             if (r == 1) {
-                wall = std::max(wall, (uint64_t)(t.mono_ns / 1000));
+                if (!queued) {
+                    if (o.bus_clock) {
+                        wall = std::max(wall, mono_us());
+                        clock_reads++;
+                    } else {
+                        wall = std::max(wall, (uint64_t)(t.mono_ns / 1000));
+                    }
+                }
                 if ((f.flags & OG_CO_FLAG_ERR) != 0) {
                     error_frames++;
                     now = std::max(now, clock.idle(wall));
@@ -245,6 +261,7 @@ int run(const Options &o)
                 }
             } else {
                 wall = std::max(wall, mono_us());
+                clock_reads++;
                 now = std::max(now, clock.idle(wall));
             }
             bus.tick(now, out);
@@ -261,12 +278,18 @@ int run(const Options &o)
         std::fprintf(stderr,
                      "og-plant: %llu SYNC, %llu lockstep and %llu free-running periods, late "
                      "RPDO %u %u %u, %llu plant failures, %llu frames dropped, %llu error "
-                     "frames, %.2f s CPU, %s clock%s\n",
+                     "frames, %.2f s CPU (%.0f us per SYNC), %.2f CAN system calls and %.2f clock "
+                     "readings per SYNC, %s clock%s\n",
                      (unsigned long long)s.syncs, (unsigned long long)s.lockstep_steps,
                      (unsigned long long)s.free_steps, bus.node(0).late_rpdo(),
                      bus.node(1).late_rpdo(), bus.node(2).late_rpdo(),
                      (unsigned long long)s.plant_failures, (unsigned long long)dropped,
-                     (unsigned long long)error_frames, cpu_s, o.bus_clock ? "bus" : "wall",
+                     (unsigned long long)error_frames, cpu_s,
+                     s.syncs ? cpu_s * 1e6 / (double)s.syncs : 0.0,
+                     s.syncs ? (double)can.status.syscalls / (double)s.syncs : 0.0,
+                     s.syncs ? (double)(can.status.clock_reads + clock_reads) / (double)s.syncs
+                             : 0.0,
+                     o.bus_clock ? "bus" : "wall",
                      o.bus_clock ? (", " + std::to_string(clock.unlocks()) +
                                     " fall-backs on the wall clock").c_str()
                                  : "");

@@ -90,6 +90,8 @@ struct fw {
     struct figures fig;
     FILE *log;
     int64_t t_boot0_ns, t_cycle_ns;
+    /* system calls of the port outside the CAN HAL: clock readings, sleeps, MDI polls */
+    uint64_t clock_reads, sleeps, mdi_polls;
     bool was_enabled;
     double qd_prev[3];
 };
@@ -97,6 +99,12 @@ struct fw {
 static uint32_t now_us(void)
 {
     return (uint32_t)(hal_periodic_now_ns() / 1000);
+}
+
+/* A count of the whole run (boot included) per servo cycle. */
+static double per_cycle(double x, long cycles)
+{
+    return cycles > 0 ? x / (double)cycles : 0.0;
 }
 
 static int die(const char *fmt, const char *a)
@@ -189,7 +197,7 @@ static int load_config(struct fw *f, const char *config_path, struct figures *fi
 
 static uint32_t lx_now_us(void *ctx)
 {
-    (void)ctx;
+    ((struct fw *)ctx)->clock_reads++;
     return now_us();
 }
 
@@ -198,12 +206,19 @@ static int lx_wait_until_us(void *ctx, uint32_t t_us)
     struct fw *f = ctx;
     const int64_t t_ns = hal_periodic_now_ns();
     f->clk.next_ns = t_ns + (int64_t)(int32_t)(t_us - (uint32_t)(t_ns / 1000)) * 1000 + 1000;
+    f->clock_reads += 2; /* this reading and the one after the sleep */
+    f->sleeps++;
     return hal_periodic_wait(&f->clk);
 }
 
 static int lx_can_send(void *ctx, const og_co_frame *fr)
 {
     return hal_can_send(&((struct fw *)ctx)->can, fr);
+}
+
+static int lx_can_send_batch(void *ctx, const og_co_frame *fr, int n)
+{
+    return hal_can_send_batch(&((struct fw *)ctx)->can, fr, (size_t)n);
 }
 
 static int lx_can_recv(void *ctx, og_co_frame *fr, uint32_t timeout_us)
@@ -229,6 +244,7 @@ static int lx_mdi_poll(void *ctx, int *client, char *line, size_t n, bool *overl
 {
     struct fw *f = ctx;
     hal_mdi_request r;
+    f->mdi_polls++;
     if (hal_mdi_poll(&f->sock, &r) != 1) {
         return 0;
     }
@@ -530,6 +546,7 @@ int main(int argc, char **argv)
         .now_us = lx_now_us,
         .wait_until_us = lx_wait_until_us,
         .can_send = lx_can_send,
+        .can_send_batch = lx_can_send_batch,
         .can_recv = lx_can_recv,
         .can_bus_fault = lx_can_bus_fault,
         .stop_requested = lx_stop_requested,
@@ -579,7 +596,7 @@ int main(int argc, char **argv)
     const long cycles = (long)app_end->cycles, path_cycles = (long)app_end->run_cycles;
     unsigned long lost = (unsigned long)(st.rx_dropped + st.tx_dropped) + app_end->ss.tpdo_lost +
                          (unsigned long)pst.tx_errors;
-    char lines[4096], json[6400], pauses[200] = "[";
+    char lines[4096], json[6800], pauses[200] = "[";
     og_track_lines_json(&f.fig.track, lines, sizeof(lines));
     for (int k = 0; k < f.fig.pauses; k++) {
         const size_t used = strlen(pauses);
@@ -597,7 +614,9 @@ int main(int argc, char **argv)
              "\"lateness_mean_us\": %.1f, \"lateness_max_us\": %.1f, \"fault\": \"%s\", "
              "\"sched_fifo\": %s, \"clock\": \"%s\", \"wall_s\": %.3f, \"cpu_s\": %.3f, "
              "\"cpu_us_per_cycle\": %.1f, \"feedback_timeouts\": %lu, "
-             "\"lockstep_lag_s\": %.3f, \"pause_cycles\": %s, \"by_line\": %s}",
+             "\"lockstep_lag_s\": %.3f, \"can_syscalls_per_cycle\": %.2f, "
+             "\"clock_reads_per_cycle\": %.2f, \"sleeps_per_cycle\": %.2f, "
+             "\"mdi_polls_per_cycle\": %.2f, \"pause_cycles\": %s, \"by_line\": %s}",
              cycles, path_cycles, (double)path_cycles * period,
              f.fig.track.max_joint_error_m, og_track_rms_m(&f.fig.track),
              f.fig.track.max_cartesian_error_m, f.fig.peak_force,
@@ -609,7 +628,9 @@ int main(int argc, char **argv)
              app_end->ss.faulted ? og_servo_fault_name(app_end->ss.fault) : "",
              rt.fifo ? "true" : "false", lockstep ? "bus" : "realtime", wall_s, cpu_s,
              cycles ? cpu_s * 1e6 / (double)cycles : 0.0, (unsigned long)pst.feedback_timeouts,
-             (double)pst.lockstep_lag_us * 1e-6, pauses, lines);
+             (double)pst.lockstep_lag_us * 1e-6, per_cycle((double)st.syscalls, cycles),
+             per_cycle((double)(st.clock_reads + f.clock_reads + 2 * (uint64_t)cycles), cycles),
+             per_cycle((double)f.sleeps, cycles), per_cycle((double)f.mdi_polls, cycles), pauses, lines);
     if (mdi_path != NULL) {
         hal_mdi_flush(&f.sock, 100);
         hal_mdi_close(&f.sock);
