@@ -7,8 +7,9 @@
 //   og-plant --write-eds FILE        (FILE "-": standard output)
 //   og-plant --write-indicator-eds FILE
 //
-// The loop: wait for a frame until the bus logic's next deadline, hand it over with its kernel
-// receive time (CLOCK_MONOTONIC), send what the logic returns, run the logic's timers. Drive state
+// The loop: wait for a frame until the bus logic's next deadline, hand it over with the time
+// read when the wait ended (CLOCK_MONOTONIC), send what the logic returns in one batch, run the
+// logic's timers. Drive state
 // changes and EMCYs are reported on stderr (unless --quiet), frames on stdout with --log-frames.
 // --clock bus (lockstep with og-firmware --clock bus): the drives' time advances one period per
 // SYNC, frozen between SYNCs, so every timer of theirs counts in the controller's clock; after
@@ -217,21 +218,20 @@ int run(const Options &o)
                      o.can, indicator.c_str(), o.plant != nullptr ? o.plant : "(defaults)",
                      o.store != nullptr ? o.store : "(memory)");
         rc = flush(&can, out, o.log_frames, now, &dropped);
-        // Frames carry their kernel receive time; the clock is read only when the wait ran out
-        // (the fewer system calls, the better inside User-Mode Linux). wall is the wall clock,
-        // now the drives' time (the wall clock, or the bus clock of a lockstep run).
+        // The clock is read once per wake-up (the fewer system calls, the better inside
+        // User-Mode Linux). wall is the wall clock, now the drives' time (the wall clock, or the
+        // bus clock of a lockstep run).
         BusClock clock(o.bus_clock ? (uint64_t)o.bus_timeout_ms * 1000u : 0u);
         uint64_t wall = now, clock_reads = 0;
         while (rc == 0 && !hal_periodic_stop_requested()) {
             const uint64_t wait =
                 std::min<uint64_t>(clock.wait_us(bus.next_deadline_us(), wall), kMaxWaitUs);
             og_co_frame f;
-            hal_can_rx_time t{};
-            // Frames already in the HAL's ring come without a wait: they keep the last reading
-            // of the clock (the bus clock needs no finer time); only a frame that ends a wait
-            // brings its kernel timestamp (three clock readings in the HAL).
+            // Frames already in the HAL's ring come without a wait and keep the last reading
+            // of the clock; a frame that ends a wait reads it once (the drives' timers need no
+            // finer time than the wake-up, and a kernel timestamp costs three readings).
             const bool queued = hal_can_recv_pending(&can) > 0;
-            const int r = hal_can_recv(&can, &f, (int)wait, queued || o.bus_clock ? nullptr : &t);
+            const int r = hal_can_recv(&can, &f, (int)wait, nullptr);
             if (r == -EINTR) {
                 continue;
             }
@@ -241,12 +241,8 @@ int run(const Options &o)
             }
             if (r == 1) {
                 if (!queued) {
-                    if (o.bus_clock) {
-                        wall = std::max(wall, mono_us());
-                        clock_reads++;
-                    } else {
-                        wall = std::max(wall, (uint64_t)(t.mono_ns / 1000));
-                    }
+                    wall = std::max(wall, mono_us());
+                    clock_reads++;
                 }
                 if ((f.flags & OG_CO_FLAG_ERR) != 0) {
                     error_frames++;

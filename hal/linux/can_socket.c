@@ -445,7 +445,7 @@ int hal_can_recv(hal_can *c, og_co_frame *f, int timeout_us, hal_can_rx_time *t)
         return -EBADF;
     }
     struct timespec left = ns_to_timespec(timeout_us > 0 ? (int64_t)timeout_us * 1000 : 0);
-    for (;;) {
+    for (int pass = 0;; pass++) {
         /* From the ring, accounted for as if received now. */
         while (c->rx_count > 0) {
             const hal_can_rx_slot *s = &c->rx[c->rx_head++];
@@ -471,6 +471,16 @@ int hal_can_recv(hal_can *c, og_co_frame *f, int timeout_us, hal_can_rx_time *t)
             }
             return 1;
         }
+        /* The ring is empty. With a timeout, ppoll first (it returns at once when frames are
+         * queued), then one recvmmsg: two system calls, not a recvmmsg that finds nothing, a
+         * ppoll and another recvmmsg. A ppoll that said readable is not repeated before the
+         * recvmmsg it announced. */
+        if (timeout_us != 0 && pass == 0) {
+            int w = wait_fd(c, POLLIN, timeout_us < 0 ? NULL : &left);
+            if (w <= 0) {
+                return w;
+            }
+        }
         int n = rx_fill(c);
         if (n < 0) {
             return n;
@@ -478,7 +488,7 @@ int hal_can_recv(hal_can *c, og_co_frame *f, int timeout_us, hal_can_rx_time *t)
         if (n > 0) {
             continue;
         }
-        /* Nothing queued: wait for the socket, if there is time left. */
+        /* Nothing after all (or no timeout): wait for the socket, if there is time left. */
         if (timeout_us == 0 || (timeout_us > 0 && left.tv_sec == 0 && left.tv_nsec == 0)) {
             return 0;
         }

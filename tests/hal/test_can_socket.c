@@ -654,14 +654,10 @@ static void test_a_frame_arriving_during_the_wait_needs_no_clock_for_the_wait(vo
     assert_int_equal(rx.data[0], 0x5A);
     assert_true(t1 - t0 < 5000000000LL);
     assert_in_range(t.mono_ns, t0 - 5000000, t1 + 5000000);
-    /* recvmmsg (nothing), ppoll, recvmmsg; the clocks read only to convert the stamp. A frame
-     * received later than 1 ms into the call came during the wait (the first recvmmsg is a few
-     * µs in); a host stall before that one can let it in first, and then one call does. */
-    if (b.timestamping && t.mono_ns > t0 + 1000000) {
-        assert_int_equal(b.status.syscalls, 3);
-    } else {
-        assert_in_range(b.status.syscalls, 1, 3);
-    }
+    /* ppoll (the ring is empty and there is a timeout), then recvmmsg: two system calls,
+     * whether the frame came during the wait or was already there; the clocks read only to
+     * convert the stamp. */
+    assert_int_equal(b.status.syscalls, 2);
     if (b.timestamping) {
         assert_in_range(b.status.clock_reads, 3, 7); /* 3, or 5 or 7 after a preemption */
     } else {

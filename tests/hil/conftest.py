@@ -7,7 +7,7 @@ Two ways to run, docs/hil.md:
   consumers). The controller's time advances one period per SYNC whatever the host does, so
   the results are og-sim's, period for period, on any machine, however loaded.
 - real time (the tests of real-time behaviour: the SYNC period, late-cycle accounting, the
-  watchdog latency after a kill): --clock realtime with tests/hil/realtime.ini (4 ms, loose
+  watchdog latency after a kill): --clock realtime with tests/hil/realtime.ini (2 ms, loose
   supervision: a UML guest on a shared host stalls now and then); they assert only what holds on
   a loaded 2-core machine and print the rest as figures.
 """
@@ -32,7 +32,7 @@ IFACE = os.environ.get("OG_CAN_IFACE", "vcan0")
 MACHINE_INI = ROOT / "config" / "orthoglide.ini"
 PERIOD_S = 1e-3  # config/orthoglide.ini: the machine's servo period, run in lockstep
 REALTIME_INI = ROOT / "tests" / "hil" / "realtime.ini"
-REALTIME_PERIOD_S = 4e-3  # tests/hil/realtime.ini
+REALTIME_PERIOD_S = 2e-3  # tests/hil/realtime.ini
 # The incremental encoders: 1 increment = 1/960 mm (config/orthoglide.ini [drive]).
 INCREMENT_M = 1e-3 / 960
 
@@ -191,7 +191,7 @@ def plant(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
 
 @pytest.fixture
 def plant_realtime(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
-    """og-plant on the wall clock, its SYNC watchdog at 250 periods (1 s at 4 ms): inside UML
+    """og-plant on the wall clock, its SYNC watchdog at 250 periods (0.5 s at 2 ms): inside UML
     the host stalls the whole guest now and then for more than 3 periods (docs/hil.md)."""
     p = start_plant(tmp_path, 250, clock="realtime")
     yield p

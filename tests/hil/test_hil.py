@@ -81,7 +81,7 @@ def test_lockstep_thesis_path_at_1_ms_runs_with_every_frame_and_tracks_as_og_sim
 def test_realtime_run_syncs_on_its_period_and_accounts_for_every_period(
     plant_realtime: object, tmp_path: Path
 ) -> None:
-    """Real time (4 ms, tests/hil/realtime.ini): what holds on a loaded host is asserted (the
+    """Real time (2 ms, tests/hil/realtime.ini): what holds on a loaded host is asserted (the
     median SYNC period, every period of the grid either sent or counted as skipped, the path run
     to its end); the mean period, the late cycles and the tracking are printed as figures."""
     dump = tmp_path / "bus.log"
@@ -195,7 +195,7 @@ def _kill_and_measure(rec: Recorder, fw: subprocess.Popen[bytes], after_s: float
 def test_killing_og_firmware_in_real_time_trips_the_drives_sync_watchdog(
     plant_realtime: object, recorder: Recorder, tmp_path: Path
 ) -> None:
-    """Real time, the drives' SYNC watchdog at 250 periods (1 s at 4 ms: a loaded host stalls a
+    """Real time, the drives' SYNC watchdog at 250 periods (0.5 s at 2 ms: a loaded host stalls a
     UML guest for 10s to 100s of ms, which a 3-period watchdog would rightly take for a lost
     controller). Asserted: every drive quick-stops, not before the watchdog's time (not a stale
     frame) and within 250 ms after it; the latency is printed. The 3-period bound itself is
