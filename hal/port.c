@@ -205,6 +205,11 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
             continue; /* one cycle per SYNC sent: lockstep drives advance one period per SYNC */
         }
         take(h, &ck, p, a, &tx, ck.lockstep ? h->lockstep_wait_us : h->tpdo_wait_us, true, st);
+        /* A stop asked for since the top of the loop (during the sleep or the TPDO wait) is
+         * this cycle's: its quick stop goes out with this cycle's RPDOs. */
+        if (h->stop_requested != NULL && h->stop_requested(h->ctx, &value)) {
+            og_app_request_stop(a, value);
+        }
         if (h->cycle_hook != NULL) {
             h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_BEGIN);
         }

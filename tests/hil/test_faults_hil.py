@@ -71,14 +71,17 @@ def _is_quick_stop_cw(data: bytes) -> bool:
     return cw & 0x0006 == 0x0002  # enable voltage, quick stop (active low)
 
 
-def _analyse(rec: Recorder, t_inj: float) -> dict[str, float]:
-    """Latency (SYNCs after t_inj up to the first quick-stop controlword of each drive, the
-    cycle that sends it included), the largest |RPDO1| from then on."""
+def _analyse(rec: Recorder, t_inj: float, skip_node: int = 0) -> dict[str, float]:
+    """Latency (SYNCs after t_inj up to the first quick-stop controlword of each drive but
+    skip_node, whose own state machine left Operation enabled: the controller does not command
+    it), the largest |RPDO1| from then on. The RPDOs of a lockstep cycle go out with the next
+    SYNC, just before it: a quick stop of the cycle that took the frame counts 0 or 1 SYNC,
+    whether the frame came before that cycle's SYNC or during its TPDO wait."""
     rec.stop()
     syncs = [f.t for f in rec.of(0x080)]
     out: dict[str, float] = {"latency_periods": 0, "max_torque_after": 0}
     t_first_qs = None
-    for n in NODES:
+    for n in (n for n in NODES if n != skip_node):
         qs = [f for f in rec.of(0x300 + n) if f.t > t_inj and _is_quick_stop_cw(f.data)]
         assert qs, f"node {n}: no quick-stop controlword after the injection"
         t_first_qs = qs[0].t if t_first_qs is None else min(t_first_qs, qs[0].t)
@@ -119,11 +122,20 @@ def _assert_stopped_and_still(rec: Recorder) -> None:
 
 
 def _send(frame: can.Message) -> float:
+    """Send frame; its time on the bus (the kernel's timestamp of its own echo, not of another
+    frame that came in meanwhile)."""
     with can.Bus(interface="socketcan", channel=IFACE, receive_own_messages=True) as bus:
         bus.send(frame)
-        echo = bus.recv(timeout=1.0)
-        assert echo is not None
-        return float(echo.timestamp)
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:
+            echo = bus.recv(timeout=0.5)
+            if (
+                echo is not None
+                and echo.arbitration_id == frame.arbitration_id
+                and bytes(echo.data) == bytes(frame.data)
+            ):
+                return float(echo.timestamp)
+    raise AssertionError("the injected frame never came back from the bus")
 
 
 @dataclass
@@ -170,7 +182,7 @@ def test_og_plant_killed_stops_every_drive_within_3_periods(rig: Rig, tmp_path: 
 
 
 @pytest.mark.parametrize(
-    ("what", "frame", "fault"),
+    ("what", "frame", "fault", "skip_node"),
     [
         (
             "EMCY 0x2310 from node 2",
@@ -180,22 +192,24 @@ def test_og_plant_killed_stops_every_drive_within_3_periods(rig: Rig, tmp_path: 
                 data=bytes([0x10, 0x23, 0x02, 0, 0, 0, 0, 0]),
             ),
             "drive emergency 0x2310 (axis y, node 2)",
+            0,
         ),
         (
             "node 3 leaving Operation enabled",
             can.Message(arbitration_id=0x283, is_extended_id=False, data=bytes([0x40, 0x02, 0x0A])),
             "(axis z, node 3)",
+            3,
         ),
     ],
 )
 def test_a_drive_fault_stops_every_drive_in_its_cycle(
-    rig: Rig, tmp_path: Path, what: str, frame: can.Message, fault: str
+    rig: Rig, tmp_path: Path, what: str, frame: can.Message, fault: str, skip_node: int
 ) -> None:
     rec = rig.rec
     fw = _start(rig, tmp_path)
     t_inj = _send(frame)
     err = _finish(fw, tmp_path, 1)
-    r = _analyse(rec, t_inj)
+    r = _analyse(rec, t_inj, skip_node)
     print(f"{what}: {r}; {err.strip().splitlines()[0]}")
     assert fault in err, err
     assert r["latency_periods"] <= 1
