@@ -44,26 +44,40 @@ class Frame:
     data: bytes
 
 
-# What the recorder keeps: NMT, SYNC, EMCY, TPDO1 and TPDO2 (statusword), RPDO1 (torque) and
-# RPDO2 (controlword), heartbeats.
-RECORDED = "000:7FF,080:7FC,180:7FC,200:7FC,280:7FC,300:7FC,700:7FC"
+# What the recorder keeps: NMT, SYNC, EMCY, z's TPDO1, TPDO2 (statusword), RPDO1 (torque) and
+# RPDO2 (controlword), heartbeats: 8 frames per millisecond at 1 ms.
+RECORDED = "000:7FF,080:7FC,183:7FF,200:7FC,280:7FC,300:7FC,700:7FC"
+# candump's socket receive buffer (SO_RCVBUFFORCE as root): 8 MB, 30 s of the 1 ms bus, so that a
+# loaded host that leaves candump unscheduled for a while costs it no frame.
+RECORDER_RCVBUF = 8 << 20
 
 
 @dataclass
 class Recorder:
     """The frames of RECORDED on the bus with their kernel receive timestamps, by candump
-    (kernel filters, line-buffered into a file): a Python reader inside UML cannot keep up with
-    the 10 frames per millisecond of a 1 ms run, and would drop what matters."""
+    (kernel filters, a large receive buffer, line-buffered into a file, dropped frames
+    monitored): a Python reader inside UML cannot keep up with the frames of a 1 ms run."""
 
     path: Path
     frames: list[Frame] = field(default_factory=list)
+    dropped: int = 0
     _proc: subprocess.Popen[bytes] | None = None
     _offset: int = 0
 
     def start(self) -> None:
         with self.path.open("wb") as out:
             self._proc = subprocess.Popen(
-                ["stdbuf", "-oL", "candump", "-L", f"{IFACE},{RECORDED}"], stdout=out
+                [
+                    "stdbuf",
+                    "-oL",
+                    "candump",
+                    "-L",
+                    "-d",
+                    "-r",
+                    str(RECORDER_RCVBUF),
+                    f"{IFACE},{RECORDED}",
+                ],
+                stdout=out,
             )
         time.sleep(0.1)
 
@@ -74,16 +88,36 @@ class Recorder:
         complete = chunk[: chunk.rfind(b"\n") + 1]
         self._offset += len(complete)
         for line in complete.decode().splitlines():
+            if line.startswith("DROPCOUNT"):
+                # DROPCOUNT: dropped 3 CAN frames on 'vcan0' socket (total drops 3)
+                self.dropped = int(line.rsplit("total drops", 1)[1].strip(" )"))
+                continue
             # (1797505680.327905) vcan0 080#
             ts, _, frame = line.split()
             cob, _, data = frame.partition("#")
             self.frames.append(Frame(float(ts.strip("()")), int(cob, 16), bytes.fromhex(data)))
 
+    def settle(self, quiet_s: float = 0.3, timeout_s: float = 10.0) -> None:
+        """Wait until candump has written everything: its file unchanged for quiet_s."""
+        end = time.monotonic() + timeout_s
+        size, since = -1, time.monotonic()
+        while time.monotonic() < end:
+            now_size = self.path.stat().st_size
+            if now_size != size:
+                size, since = now_size, time.monotonic()
+            elif time.monotonic() - since >= quiet_s:
+                return
+            time.sleep(0.05)
+
     def stop(self) -> None:
+        """Stop candump once it has caught up; a frame it dropped fails the test that reads."""
         if self._proc is not None:
+            self.settle()
             self._proc.send_signal(signal.SIGINT)
             self._proc.wait(timeout=5)
+            self._proc = None
         self._read()
+        assert self.dropped == 0, f"candump dropped {self.dropped} frames: the record is incomplete"
 
     def of(self, cob_id: int) -> list[Frame]:
         self._read()

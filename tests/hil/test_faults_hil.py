@@ -173,7 +173,8 @@ def test_og_plant_killed_stops_every_drive_within_3_periods(rig: Rig, tmp_path: 
     rig.plant.send_signal(signal.SIGKILL)
     rig.plant.wait()
     err = _finish(fw, tmp_path, 1)
-    t_last = max(f.t for n in NODES for f in rec.of(0x180 + n))
+    rec.settle()
+    t_last = max(f.t for f in rec.of(0x183))  # the plant's last TPDO1 (its nodes send together)
     r = _analyse(rec, t_last)
     print(f"og-plant killed: {r}; {err.strip().splitlines()[0]}")
     assert "drive feedback (TPDO) missing" in err and "node " in err

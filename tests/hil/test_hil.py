@@ -172,6 +172,7 @@ def _kill_and_measure(rec: Recorder, fw: subprocess.Popen[bytes], after_s: float
     finally:
         if fw.poll() is None:
             fw.kill()
+    rec.settle()
     last_sync = rec.of(0x080)[-1].t
     z_before = int.from_bytes(rec.of(0x183)[-1].data[0:4], "little", signed=True)
     delays = []
@@ -241,7 +242,7 @@ def test_sigterm_stops_under_control_and_disables_every_drive(
     time.sleep(1.0)
     fw.send_signal(signal.SIGTERM)
     _, err = fw.communicate(timeout=10)
-    time.sleep(0.3)  # candump's last lines
+    recorder.settle()  # candump's last lines
     summary = json.loads((tmp_path / "s.json").read_text())
     last = [statusword(recorder.of(0x280 + n)[-1]) for n in NODES]
     print(
