@@ -111,6 +111,15 @@ static void serve_mdi(const og_hal *h, const port_clock *c, const og_machine *m,
     }
 }
 
+/* A stop asked from outside (signal, button) goes to the controller. */
+static void poll_stop(const og_hal *h, og_app *a)
+{
+    int value = 0;
+    if (h->stop_requested != NULL && h->stop_requested(h->ctx, &value)) {
+        og_app_request_stop(a, value);
+    }
+}
+
 /* Lockstep: the controller's time of this cycle, and the wait that keeps it from running ahead
  * of real time. Returns 0, or -EINTR when a signal cut the wait short. */
 static int lockstep_wake(const og_hal *h, const og_app_params *p, const og_app *a, port_clock *c,
@@ -151,10 +160,7 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
     }
     const bool mdi = h->mdi_poll != NULL && h->mdi_request != NULL;
     while (!og_app_done(a)) {
-        int value = 0;
-        if (h->stop_requested != NULL && h->stop_requested(h->ctx, &value)) {
-            og_app_request_stop(a, value);
-        }
+        poll_stop(h, a);
         if (!og_app_cyclic(a)) {
             /* Boot, configuration, halted: frames handled as they come, up to the next
              * wake-up. Leaving lockstep, the time goes on from where the cycles left it. */
@@ -207,9 +213,7 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
         take(h, &ck, p, a, &tx, ck.lockstep ? h->lockstep_wait_us : h->tpdo_wait_us, true, st);
         /* A stop asked for since the top of the loop (during the sleep or the TPDO wait) is
          * this cycle's: its quick stop goes out with this cycle's RPDOs. */
-        if (h->stop_requested != NULL && h->stop_requested(h->ctx, &value)) {
-            og_app_request_stop(a, value);
-        }
+        poll_stop(h, a);
         if (h->cycle_hook != NULL) {
             h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_BEGIN);
         }

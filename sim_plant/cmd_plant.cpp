@@ -9,8 +9,8 @@
 //
 // The loop: wait for a frame until the bus logic's next deadline, hand it over with the time
 // read when the wait ended (CLOCK_MONOTONIC), send what the logic returns in one batch, run the
-// logic's timers. Drive state
-// changes and EMCYs are reported on stderr (unless --quiet), frames on stdout with --log-frames.
+// logic's timers. Drive state changes and EMCYs are reported on stderr (unless --quiet), frames
+// on stdout with --log-frames.
 // --clock bus (lockstep with og-firmware --clock bus): the drives' time advances one period per
 // SYNC, frozen between SYNCs, so every timer of theirs counts in the controller's clock; after
 // --bus-timeout-ms (3000) of wall time without SYNC it runs on the wall clock again, and the
@@ -27,8 +27,6 @@
 #include <limits>
 #include <memory>
 #include <string>
-
-#include <sys/resource.h>
 
 #include "hal/linux/can_socket.h"
 #include "hal/linux/periodic.h"
@@ -267,10 +265,7 @@ int run(const Options &o)
             rc = flush(&can, out, o.log_frames, wall, &dropped);
         }
         const og::drivesim::BusStats &s = bus.stats();
-        struct rusage ru = {};
-        getrusage(RUSAGE_SELF, &ru);
-        const double cpu_s = (double)(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
-                             (double)(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
+        const double cpu_s = hal_periodic_cpu_s();
         std::fprintf(stderr,
                      "og-plant: %llu SYNC, %llu lockstep and %llu free-running periods, late "
                      "RPDO %u %u %u, %llu plant failures, %llu frames dropped, %llu error "

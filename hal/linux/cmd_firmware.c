@@ -33,8 +33,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <sys/resource.h>
-
 #include "firmware/app.h"
 #include "firmware/canopen.h"
 #include "firmware/cia402.h"
@@ -564,11 +562,7 @@ int main(int argc, char **argv)
     og_port_stats pst;
     int exit_code = og_port_run(&hal, mach, P, &f.app, &pst);
     const double wall_s = (double)(hal_periodic_now_ns() - f.t_boot0_ns) * 1e-9;
-    struct rusage ru;
-    memset(&ru, 0, sizeof(ru));
-    getrusage(RUSAGE_SELF, &ru);
-    const double cpu_s = (double)(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
-                         (double)(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
+    const double cpu_s = hal_periodic_cpu_s();
     const og_app *app = &f.app;
     if (exit_code < 0) {
         die("%s", "the controller refused its parameters");
@@ -627,10 +621,11 @@ int main(int argc, char **argv)
              (double)f.clk.stats.lateness_max_ns / 1e3,
              app_end->ss.faulted ? og_servo_fault_name(app_end->ss.fault) : "",
              rt.fifo ? "true" : "false", lockstep ? "bus" : "realtime", wall_s, cpu_s,
-             cycles ? cpu_s * 1e6 / (double)cycles : 0.0, (unsigned long)pst.feedback_timeouts,
+             per_cycle(cpu_s * 1e6, cycles), (unsigned long)pst.feedback_timeouts,
              (double)pst.lockstep_lag_us * 1e-6, per_cycle((double)st.syscalls, cycles),
              per_cycle((double)(st.clock_reads + f.clock_reads + 2 * (uint64_t)cycles), cycles),
-             per_cycle((double)f.sleeps, cycles), per_cycle((double)f.mdi_polls, cycles), pauses, lines);
+             per_cycle((double)f.sleeps, cycles), per_cycle((double)f.mdi_polls, cycles), pauses,
+             lines);
     if (mdi_path != NULL) {
         hal_mdi_flush(&f.sock, 100);
         hal_mdi_close(&f.sock);

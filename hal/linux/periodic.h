@@ -63,6 +63,10 @@ double hal_periodic_mean_lateness_ns(const hal_periodic_stats *s);
 /* CLOCK_MONOTONIC now, ns. */
 int64_t hal_periodic_now_ns(void);
 
+/* CPU time this process has used so far (user + system, s; getrusage), for the figures of a
+ * run. */
+double hal_periodic_cpu_s(void);
+
 /* What hal_periodic_rt obtained. */
 typedef struct hal_periodic_rt_info {
     bool slack;         /* timer slack of the thread set to 1 ns (PR_SET_TIMERSLACK; Linux's

@@ -14,7 +14,6 @@ Two ways to run, docs/hil.md:
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import signal
@@ -24,7 +23,11 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import canopen
 import pytest
+
+# og-firmware's log against og-sim's, period by period: ogtool report --compare-logs's own.
+from ogtool.report import compare_logs, motion_rows  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("OG_BIN", ROOT / "build" / "bin"))
@@ -33,6 +36,8 @@ MACHINE_INI = ROOT / "config" / "orthoglide.ini"
 PERIOD_S = 1e-3  # config/orthoglide.ini: the machine's servo period, run in lockstep
 REALTIME_INI = ROOT / "tests" / "hil" / "realtime.ini"
 REALTIME_PERIOD_S = 2e-3  # tests/hil/realtime.ini
+NODES = (1, 2, 3)  # the drives x, y, z
+DRIVE_EDS = ROOT / "config" / "drive.eds"
 # The incremental encoders: 1 increment = 1/960 mm (config/orthoglide.ini [drive]).
 INCREMENT_M = 1e-3 / 960
 
@@ -138,6 +143,33 @@ def is_quick_stop_active(sw: int) -> bool:
 
 def is_switch_on_disabled(sw: int) -> bool:
     return sw & 0x4F == 0x40
+
+
+def wait_enabled(rec: Recorder, fw: subprocess.Popen[bytes], timeout: float) -> bool:
+    """True once every drive reports Operation enabled on the record; False if og-firmware
+    ended first or the time ran out."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and fw.poll() is None:
+        last = [rec.of(0x280 + n) for n in NODES]
+        if all(f and is_operation_enabled(statusword(f[-1])) for f in last):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def positions_inc(nodes: tuple[int, ...] = NODES) -> list[int]:
+    """0x6064 (position actual, increments) of each drive of nodes, by SDO."""
+    network = canopen.Network()
+    network.connect(interface="socketcan", channel=IFACE)
+    try:
+        out = []
+        for n in nodes:
+            node = canopen.RemoteNode(n, str(DRIVE_EDS))
+            network.add_node(node)
+            out.append(int.from_bytes(node.sdo.upload(0x6064, 0), "little", signed=True))
+        return out
+    finally:
+        network.disconnect()
 
 
 @pytest.fixture
@@ -292,35 +324,6 @@ def og_sim(*args: str, config: Path = MACHINE_INI) -> dict:
         cwd=ROOT,
     )
     return json.loads(out.stdout)
-
-
-def read_log(path: Path) -> list[dict[str, float]]:
-    """A CSV log of og-firmware or og-sim, rows as floats; og-firmware's rows of the run phase
-    only (t_s >= 0), so that row k is period k of the program in both."""
-    with path.open() as f:
-        rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
-    return [r for r in rows if r["t_s"] >= 0]
-
-
-def compare_logs(hil: Path, sim: Path) -> dict[str, float]:
-    """Row by row, period by period: the torque commands (permille, as sent) must be the same
-    integers; the joints differ by what the encoder quantization changes (og-firmware logs the
-    measured joints, og-sim the true ones: at most half an increment). Returns the figures."""
-    a, b = read_log(hil), read_log(sim)
-    n = min(len(a), len(b))
-    cmd_diff = 0
-    dq = 0.0
-    for ra, rb in zip(a[:n], b[:n]):
-        for i in (1, 2, 3):
-            cmd_diff += ra[f"cmd{i}_permille"] != rb[f"cmd{i}_permille"]
-            dq = max(dq, abs(ra[f"q{i}_m"] - rb[f"q{i}_m"]))
-    return {
-        "rows": n,
-        "rows_hil": len(a),
-        "rows_sim": len(b),
-        "cmd_mismatches": cmd_diff,
-        "max_joint_difference_m": dq,
-    }
 
 
 def assert_by_line_equal(

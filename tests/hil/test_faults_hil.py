@@ -19,22 +19,21 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import can
-import canopen
 import pytest
 from conftest import (
     IFACE,
+    NODES,
     ROOT,
     Recorder,
     firmware_cmd,
-    is_operation_enabled,
     is_switch_on_disabled,
+    positions_inc,
     start_plant,
     statusword,
     stop_plant,
+    wait_enabled,
 )
 
-NODES = (1, 2, 3)
-EDS = ROOT / "config" / "drive.eds"
 PROGRAM = ROOT / "examples" / "thesis_circle.ngc"
 STOP_BOUND_PERMILLE = 400  # config/orthoglide.ini [servo] stop_force_max_permille
 CAN_ERR_BUSOFF = 0x040  # <linux/can/error.h>
@@ -51,14 +50,9 @@ def _start(rig: Rig, tmp_path: Path) -> subprocess.Popen[bytes]:
         stderr=(tmp_path / "og-firmware.err").open("wb"),
         cwd=ROOT,
     )
-    end = time.monotonic() + 20
-    while True:
-        last = [rec.of(0x280 + n) for n in NODES]
-        if all(f and is_operation_enabled(statusword(f[-1])) for f in last):
-            break
+    if not wait_enabled(rec, fw, 20):
         assert fw.poll() is None, (tmp_path / "og-firmware.err").read_text()
-        assert time.monotonic() < end, "the drives never reached Operation enabled"
-        time.sleep(0.05)
+        raise AssertionError("the drives never reached Operation enabled")
     time.sleep(0.3)
     assert fw.poll() is None, (tmp_path / "og-firmware.err").read_text()
     return fw
@@ -99,28 +93,14 @@ def _analyse(
     return out
 
 
-def _positions_inc() -> list[int]:
-    network = canopen.Network()
-    network.connect(interface="socketcan", channel=IFACE)
-    try:
-        out = []
-        for n in NODES:
-            node = canopen.RemoteNode(n, str(EDS))
-            network.add_node(node)
-            out.append(int.from_bytes(node.sdo.upload(0x6064, 0), "little", signed=True))
-        return out
-    finally:
-        network.disconnect()
-
-
 def _assert_stopped_and_still(rec: Recorder) -> None:
     """Every drive disabled (Switch on disabled, or Fault), nothing moving any more."""
     for n in NODES:
         sw = statusword(rec.of(0x280 + n)[-1])
         assert is_switch_on_disabled(sw) or sw & 0x4F == 0x08, f"node {n}: statusword {sw:#06x}"
-    before = _positions_inc()
+    before = positions_inc()
     time.sleep(0.3)
-    assert _positions_inc() == before
+    assert positions_inc() == before
 
 
 def _send(frame: can.Message) -> float:

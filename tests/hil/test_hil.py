@@ -12,29 +12,30 @@ from pathlib import Path
 
 import can
 import canopen
+import numpy as np
 import pytest
 from conftest import (
+    DRIVE_EDS,
     IFACE,
     INCREMENT_M,
+    NODES,
     PERIOD_S,
     REALTIME_INI,
     REALTIME_PERIOD_S,
     ROOT,
     Recorder,
     firmware_cmd,
-    is_operation_enabled,
     is_quick_stop_active,
     is_switch_on_disabled,
+    motion_rows,
     og_sim,
-    read_log,
+    positions_inc,
     run_firmware,
     start_plant,
     statusword,
     stop_plant,
+    wait_enabled,
 )
-
-NODES = (1, 2, 3)
-EDS = ROOT / "config" / "drive.eds"
 
 
 def test_boot_reaches_operation_enabled_within_1_s(plant: object, tmp_path: Path) -> None:
@@ -45,8 +46,9 @@ def test_boot_reaches_operation_enabled_within_1_s(plant: object, tmp_path: Path
 
 
 def _max_joint_error_after(log: Path, t0_s: float) -> float:
-    rows = [r for r in read_log(log) if r["t_s"] >= t0_s]
-    return max(abs(r[f"q{i}_d_m"] - r[f"q{i}_m"]) for r in rows for i in (1, 2, 3))
+    cols = motion_rows(log, ["t_s", *(f"q{i}{d}_m" for i in (1, 2, 3) for d in ("", "_d"))])
+    late = cols["t_s"] >= t0_s
+    return max(float(np.max(np.abs(cols[f"q{i}_d_m"] - cols[f"q{i}_m"])[late])) for i in (1, 2, 3))
 
 
 def test_lockstep_thesis_path_at_1_ms_runs_with_every_frame_and_tracks_as_og_sim(
@@ -119,7 +121,7 @@ def test_python_canopen_reads_each_drive_and_gets_an_abort_for_an_absent_object(
     network.connect(interface="socketcan", channel=IFACE)
     try:
         for n in NODES:
-            node = canopen.RemoteNode(n, str(EDS))
+            node = canopen.RemoteNode(n, str(DRIVE_EDS))
             network.add_node(node)
             assert node.sdo.upload(0x1000, 0) == (0x00020192).to_bytes(4, "little")
             sw = int.from_bytes(node.sdo.upload(0x6041, 0), "little")
@@ -133,18 +135,6 @@ def test_python_canopen_reads_each_drive_and_gets_an_abort_for_an_absent_object(
         network.disconnect()
 
 
-def _wait_enabled(rec: Recorder, fw: subprocess.Popen[bytes], timeout: float) -> bool:
-    """True once every drive reports Operation enabled; False if og-firmware ended first or the
-    time ran out."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and fw.poll() is None:
-        last = [rec.of(0x280 + n) for n in NODES]
-        if all(f and is_operation_enabled(statusword(f[-1])) for f in last):
-            return True
-        time.sleep(0.05)
-    return False
-
-
 def _start_enabled(rec: Recorder, *args: str, clock: str = "bus") -> subprocess.Popen[bytes]:
     """og-firmware running with every drive enabled."""
     fw = subprocess.Popen(
@@ -153,7 +143,7 @@ def _start_enabled(rec: Recorder, *args: str, clock: str = "bus") -> subprocess.
         stderr=subprocess.PIPE,
         cwd=ROOT,
     )
-    if not _wait_enabled(rec, fw, 10):
+    if not wait_enabled(rec, fw, 10):
         fw.kill()
         _, err = fw.communicate()
         raise AssertionError(f"the drives did not reach Operation enabled: {err.decode()}")
@@ -181,14 +171,7 @@ def _kill_and_measure(rec: Recorder, fw: subprocess.Popen[bytes], after_s: float
         qs = [f for f in stops if is_quick_stop_active(statusword(f))]
         assert qs, f"node {n} never reported Quick stop active after the last SYNC"
         delays.append(qs[0].t - last_sync)
-    network = canopen.Network()
-    network.connect(interface="socketcan", channel=IFACE)
-    try:
-        node = canopen.RemoteNode(3, str(EDS))
-        network.add_node(node)
-        z_after = int.from_bytes(node.sdo.upload(0x6064, 0), "little", signed=True)
-    finally:
-        network.disconnect()
+    (z_after,) = positions_inc((3,))
     assert abs(z_after - z_before) < 960, (z_before, z_after)  # 1 mm = 960 increments
     return delays
 

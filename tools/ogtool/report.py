@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import statistics
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import can
+import numpy as np
 
 from ogtool.errors import OgToolError
+from ogtool.logcsv import Columns, read_log
 
 SYNC_ID = 0x080
 
@@ -44,17 +46,21 @@ def _um(x: float) -> str:
     return f"{x * 1e6:.1f} um"
 
 
-def _read_log(path: Path) -> list[dict[str, float]]:
-    try:
-        with path.open() as f:
-            rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
-    except OSError as e:
-        raise OgToolError(f"{path}: cannot read the log: {e.strerror}") from None
-    except (ValueError, KeyError) as e:
-        raise OgToolError(f"{path}: not a log of og-firmware or og-sim: {e}") from None
-    if rows and "t_s" not in rows[0]:
-        raise OgToolError(f"{path}: no t_s column: not a log of og-firmware or og-sim")
-    return [r for r in rows if r["t_s"] >= 0]
+# The columns compare_logs reads from an og-firmware or og-sim log.
+COMPARED_COLUMNS = (
+    "t_s",
+    *(f"q{i}_m" for i in (1, 2, 3)),
+    *(f"cmd{i}_permille" for i in (1, 2, 3)),
+)
+
+
+def motion_rows(path: Path, columns: Sequence[str] = COMPARED_COLUMNS) -> Columns:
+    """The rows of a log from the motion's start (t_s >= 0: og-firmware logs -1 before it), so
+    that row k is period k of the program in og-firmware's log and og-sim's. Raises OgToolError
+    as ogtool.logcsv.read_log does (file, row, column)."""
+    cols = read_log(path, columns)
+    keep = cols["t_s"] >= 0
+    return {name: v[keep] for name, v in cols.items()}
 
 
 def compare_logs(hil_csv: Path, sim_csv: Path) -> dict[str, float]:
@@ -62,17 +68,22 @@ def compare_logs(hil_csv: Path, sim_csv: Path) -> dict[str, float]:
     torque commands (permille, as sent) differ, and the largest joint difference (og-firmware
     logs the joints it measures, og-sim the true ones: the encoder's half increment at most when
     the runs are the same)."""
-    a, b = _read_log(hil_csv), _read_log(sim_csv)
-    n = min(len(a), len(b))
-    mismatches, dq = 0, 0.0
-    for ra, rb in zip(a[:n], b[:n]):
-        for i in (1, 2, 3):
-            try:
-                mismatches += ra[f"cmd{i}_permille"] != rb[f"cmd{i}_permille"]
-                dq = max(dq, abs(ra[f"q{i}_m"] - rb[f"q{i}_m"]))
-            except KeyError as e:
-                raise OgToolError(f"{hil_csv} or {sim_csv}: column {e} missing") from None
-    return {"rows": n, "cmd_mismatches": mismatches, "max_joint_difference_m": dq}
+    a, b = motion_rows(hil_csv), motion_rows(sim_csv)
+    n = min(len(a["t_s"]), len(b["t_s"]))
+    mismatches = sum(
+        int(np.count_nonzero(a[f"cmd{i}_permille"][:n] != b[f"cmd{i}_permille"][:n]))
+        for i in (1, 2, 3)
+    )
+    dq = max(
+        float(np.max(np.abs(a[f"q{i}_m"][:n] - b[f"q{i}_m"][:n]), initial=0.0)) for i in (1, 2, 3)
+    )
+    return {
+        "rows": n,
+        "rows_hil": len(a["t_s"]),
+        "rows_sim": len(b["t_s"]),
+        "cmd_mismatches": mismatches,
+        "max_joint_difference_m": dq,
+    }
 
 
 def hil_report(
