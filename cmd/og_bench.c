@@ -93,8 +93,8 @@ static double run_control_step(struct bench_data *d, int k)
     og_traj_sample_at(m, d->traj, t, &des);
     /* Measured state: the desired one 5 um off, as in tracking. */
     og_real q[3] = {des.q_m[0] + OG_R(5e-6), des.q_m[1] - OG_R(5e-6), des.q_m[2]};
-    if (og_ctl_step(m, &d->ctl, &st, des.q_m, des.qd_m_s, des.qdd_m_s2, q, des.qd_m_s,
-                    m->servo_period_s, &out) != OG_OK) {
+    if (og_ctl_step(m, &d->ctl, &st, des.q_m, des.qd_m_s, des.qd_m_s, des.qdd_m_s2, q,
+                    des.qd_m_s, m->servo_period_s, &out) != OG_OK) {
         og_ctl_reset(&st);
     }
     return (double)out.force_n[0];

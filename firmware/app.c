@@ -632,14 +632,17 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
             a->d.qd_m_s[i] = a->d.qdd_m_s2[i] = 0;
             a->d.pd_m_s[i] = a->d.pdd_m_s2[i] = 0;
         }
+        a->ff = a->d;
     } else if (a->have_hold) {
         og_mot_step(&a->mo, m, m->servo_period_s, &a->d);
+        og_mot_lead(&a->mo, m, p->servo.feedforward_lead_periods * m->servo_period_s, &a->ff);
     }
 
     /* The servo cycle. Its torque goes out from the start: a drive applies it only in
      * Operation enabled, so the z axis is held from the moment its brake opens. */
     if (a->have_hold) {
-        og_servo_cycle(m, &p->servo, &a->ss, &a->d, &a->fb, t_s, m->servo_period_s, &a->cmd);
+        og_servo_cycle(m, &p->servo, &a->ss, &a->d, &a->ff, &a->fb, t_s, m->servo_period_s,
+                       &a->cmd);
     }
     /* A fault latched in this cycle after the drives stepped (a drive's own state change, the
      * servo's following error, missing feedback, saturation): every drive is stepped again

@@ -129,6 +129,7 @@ typedef struct og_app {
     uint32_t enabled_cycle;        /* og_app_cycle count when it was */
     og_servo_feedback fb;
     og_traj_sample d;              /* desired state */
+    og_traj_sample ff;             /* ... feedforward_lead_periods later (og_mot_lead) */
     og_servo_command cmd;          /* measured state, forces, torque */
     og_real p_m[3];                /* MGD of the measured joints */
     og_cia402_out c4out[OG_APP_AXES];

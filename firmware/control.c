@@ -18,6 +18,17 @@ void og_ctl_params_from_omega(const og_machine *m, og_real omega_rad_s, og_real 
     }
     p->sat_budget_s = sat_budget_s;
     p->hold_omega_rad_s = OG_R(0.5) * omega_rad_s;
+    p->restore_integral = true;
+}
+
+/* Forget the integrals kept across rests. */
+static void rest_memory_clear(og_ctl_state *s)
+{
+    for (int i = 0; i < 3; i++) {
+        s->moving[i] = false;
+        s->have_motion_end[i] = false;
+        s->motion_end_integral_m_s[i] = 0;
+    }
 }
 
 void og_ctl_init(og_ctl_state *s)
@@ -31,7 +42,9 @@ void og_ctl_init(og_ctl_state *s)
     s->faulted = false;
     s->fault_code = OG_OK;
     s->have_last_q = false;
+    s->restores = 0;
     s->steps = 0;
+    rest_memory_clear(s);
 }
 
 void og_ctl_reset(og_ctl_state *s)
@@ -42,6 +55,7 @@ void og_ctl_reset(og_ctl_state *s)
     s->sat_time_s = 0;
     s->faulted = false;
     s->fault_code = OG_OK;
+    rest_memory_clear(s);
 }
 
 void og_ctl_fault(og_ctl_state *s, int code)
@@ -154,8 +168,9 @@ static void law(const og_ctl_params *p, const og_dyn_terms *t, const og_real fri
 }
 
 int og_ctl_step(const og_machine *m, const og_ctl_params *p, og_ctl_state *s,
-                const og_real q_d_m[3], const og_real qd_d_m_s[3], const og_real qdd_d_m_s2[3],
-                const og_real q_m[3], const og_real qd_m_s[3], og_real dt_s, og_ctl_output *out)
+                const og_real q_d_m[3], const og_real qd_d_m_s[3], const og_real qd_ff_m_s[3],
+                const og_real qdd_ff_m_s2[3], const og_real q_m[3], const og_real qd_m_s[3],
+                og_real dt_s, og_ctl_output *out)
 {
     og_real p_m[3], e[3], ed[3], integ[3], fric[3], raw[3];
     og_dyn_terms t;
@@ -180,7 +195,7 @@ int og_ctl_step(const og_machine *m, const og_ctl_params *p, og_ctl_state *s,
 
     /* Inputs: anything non-finite or a non-positive period is OG_EINVAL; then the MGD's code. */
     if (!og_all_finite(q_d_m, 3) || !og_all_finite(qd_d_m_s, 3) ||
-        !og_all_finite(qdd_d_m_s2, 3) || !og_all_finite(q_m, 3) || !og_all_finite(qd_m_s, 3) ||
+        !og_all_finite(qd_ff_m_s, 3) || !og_all_finite(qdd_ff_m_s2, 3) || !og_all_finite(q_m, 3) || !og_all_finite(qd_m_s, 3) ||
         !isfinite(dt_s) || !(dt_s > 0)) {
         og_ctl_fault(s, OG_EINVAL);
         return safe_stop(m, p, s, q_m, p_m, q_ok, qd_m_s, out);
@@ -190,14 +205,27 @@ int og_ctl_step(const og_machine *m, const og_ctl_params *p, og_ctl_state *s,
         return safe_stop(m, p, s, q_m, p_m, false, qd_m_s, out);
     }
 
-    /* PID with rectangular integration of this step's error; Coulomb on the desired velocity. */
+    /* Across a rest: an axis whose desired motion starts again takes back the integral its
+     * previous motion ended with (the one wound up against static friction meanwhile is
+     * dropped). */
+    bool moving[3];
+    for (int i = 0; i < 3; i++) {
+        moving[i] = qd_d_m_s[i] != 0 || qd_ff_m_s[i] != 0 || qdd_ff_m_s2[i] != 0;
+        if (p->restore_integral && moving[i] && !s->moving[i] && s->have_motion_end[i]) {
+            s->integral_m_s[i] = s->motion_end_integral_m_s[i];
+            s->restores++;
+        }
+    }
+
+    /* PID with rectangular integration of this step's error; Coulomb on the feedforward
+     * velocity. */
     for (int i = 0; i < 3; i++) {
         e[i] = q_d_m[i] - q_m[i];
         ed[i] = qd_d_m_s[i] - qd_m_s[i];
         integ[i] = s->integral_m_s[i] + e[i] * dt_s;
     }
-    og_dyn_friction(m, qd_m_s, qd_d_m_s, fric);
-    law(p, &t, fric, e, ed, qdd_d_m_s2, integ, raw);
+    og_dyn_friction(m, qd_m_s, qd_ff_m_s, fric);
+    law(p, &t, fric, e, ed, qdd_ff_m_s2, integ, raw);
 
     /* Conditional integration: an axis saturated with its error pushing further into the limit
      * keeps its previous integral; the force is then recomputed with the integral kept. */
@@ -210,7 +238,7 @@ int og_ctl_step(const og_machine *m, const og_ctl_params *p, og_ctl_state *s,
         }
     }
     if (frozen) {
-        law(p, &t, fric, e, ed, qdd_d_m_s2, integ, raw);
+        law(p, &t, fric, e, ed, qdd_ff_m_s2, integ, raw);
     }
     if (!og_all_finite(raw, 3)) {
         og_ctl_fault(s, OG_ESINGULAR);
@@ -219,6 +247,11 @@ int og_ctl_step(const og_machine *m, const og_ctl_params *p, og_ctl_state *s,
     for (int i = 0; i < 3; i++) {
         s->integral_m_s[i] = integ[i];
         out->error_m[i] = e[i];
+        if (s->moving[i] && !moving[i]) {
+            s->motion_end_integral_m_s[i] = integ[i];
+            s->have_motion_end[i] = true;
+        }
+        s->moving[i] = moving[i];
     }
     saturate(p, raw, out);
 

@@ -218,6 +218,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
         go_idle(mo, &s, OG_MOT_END_STOPPED);
     }
 
+    mo->last_on_plan = false;
     if (mo->state == OG_MOT_IDLE) {
         hold_sample(mo, d);
     } else if (mo->state == OG_MOT_PAUSED) {
@@ -229,6 +230,11 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
             const og_real r_next =
                 mo->state == OG_MOT_STOPPING ? stop_next_rate(m, &s, r, dt_s) : (og_real)1;
             const og_real rd = (r_next - r) / dt_s;
+            mo->last_on_plan = true;
+            mo->last_entry = mo->entry;
+            mo->last_tau_s = mo->tau_s;
+            mo->last_rate = r;
+            mo->last_rate_dot_1_s = rd;
             /* The plan's state at the scaled clock. */
             for (int i = 0; i < 3; i++) {
                 d->p_m[i] = s.p_m[i];
@@ -243,6 +249,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
         }
     }
     if (err != OG_OK) {
+        mo->last_on_plan = false;
         /* Cannot happen for a plan built without error: end it, holding the last pose. */
         if (mo->state != OG_MOT_IDLE) {
             go_idle(mo, &mo->last, OG_MOT_END_ERROR);
@@ -252,6 +259,82 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     }
     mo->last = *d;
     return err;
+}
+
+int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_sample *ff)
+{
+    if (mo == NULL || m == NULL || ff == NULL) {
+        return OG_EINVAL;
+    }
+    *ff = mo->last;
+    if (!isfinite(lead_s) || lead_s < 0) {
+        return OG_EINVAL;
+    }
+    if (!mo->last_on_plan || mo->plan == NULL || lead_s == 0) {
+        return OG_OK;
+    }
+    /* The clock rate lead_s ahead, its change held (a stop's rate floored at 0, where the
+     * plan's clock stops: at rest). */
+    const og_real r0 = mo->last_rate;
+    og_real rd = mo->last_rate_dot_1_s;
+    og_real r1 = r0 + rd * lead_s;
+    og_real dtau = lead_s * (r0 + r1) / 2;
+    if (r1 <= 0) {
+        dtau = rd < 0 ? r0 * r0 / (-2 * rd) : 0;
+        r1 = 0;
+        rd = 0;
+    }
+    const og_real tau = mo->last_tau_s + dtau;
+
+    /* The entry running at tau: walk past motions and dwells that are over; a pause or the
+     * END holds at rest; a stop never goes past the running motion. */
+    const bool stopping = mo->state == OG_MOT_STOPPING;
+    size_t k = mo->last_entry;
+    for (;;) {
+        const og_plan_entry *e = &mo->plan->entries[k];
+        const bool over = tau >= e->start_s + e->duration_s;
+        if (e->kind == OG_PLAN_PAUSE || e->kind == OG_PLAN_END || k + 1 >= mo->plan->count ||
+            (e->kind == OG_PLAN_MOTION && over && stopping)) {
+            og_traj_sample s;
+            int err = e->kind == OG_PLAN_MOTION
+                          ? og_traj_sample_at(m, &e->traj, e->duration_s, &s)
+                          : og_plan_rest_sample(m, e->hold_m, &s);
+            if (err != OG_OK) {
+                return err;
+            }
+            if (e->kind == OG_PLAN_MOTION) {
+                /* A motion ends at rest: only its end pose. */
+                for (int i = 0; i < 3; i++) {
+                    s.pd_m_s[i] = s.pdd_m_s2[i] = s.qd_m_s[i] = s.qdd_m_s2[i] = 0;
+                }
+            }
+            *ff = s;
+            return OG_OK;
+        }
+        if (!over) {
+            break;
+        }
+        k++;
+    }
+    const og_plan_entry *e = &mo->plan->entries[k];
+    og_traj_sample s;
+    int err = sample_entry(m, e, tau, &s);
+    if (err != OG_OK) {
+        return err;
+    }
+    if (e->kind != OG_PLAN_MOTION) {
+        *ff = s;
+        return OG_OK;
+    }
+    for (int i = 0; i < 3; i++) {
+        ff->p_m[i] = s.p_m[i];
+        ff->pd_m_s[i] = s.pd_m_s[i] * r1;
+        ff->pdd_m_s2[i] = s.pdd_m_s2[i] * r1 * r1 + s.pd_m_s[i] * rd;
+        ff->q_m[i] = s.q_m[i];
+        ff->qd_m_s[i] = s.qd_m_s[i] * r1;
+        ff->qdd_m_s2[i] = s.qdd_m_s2[i] * r1 * r1 + s.qd_m_s[i] * rd;
+    }
+    return OG_OK;
 }
 
 int og_mot_line(const og_mot *mo)

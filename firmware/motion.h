@@ -27,6 +27,7 @@
 #include "planner.h"
 #include "trajectory.h"
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #ifdef __cplusplus
@@ -60,6 +61,12 @@ typedef struct og_mot {
     og_real hold_p_m[3]; /* pose held when idle (m) */
     og_real hold_q_m[3]; /* its joints (m) */
     og_traj_sample last; /* the last desired state given */
+    /* where the last sample came from, for og_mot_lead */
+    bool last_on_plan;   /* sampled from a MOTION of the running or stopping plan */
+    size_t last_entry;   /* ... that entry */
+    og_real last_tau_s;  /* ... at this program time */
+    og_real last_rate;   /* ... at this clock rate */
+    og_real last_rate_dot_1_s; /* ... changing this fast (1/s, < 0 while stopping) */
     enum og_mot_end last_end;
     int err;        /* OG_MOT_END_ERROR: the sampling code */
     unsigned ended; /* plans ended so far (a caller waiting for the end compares it) */
@@ -91,6 +98,17 @@ int og_mot_resume(og_mot *mo);
  * Returns OG_OK, OG_EINVAL (NULL argument, dt_s not positive or not finite), or a kinematic
  * code as above (d then holds the last pose at rest). */
 int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
+
+/* The desired state lead_s seconds (>= 0) after the last one og_mot_step gave, into ff: the
+ * inverse-dynamics feedforward of a command that acts later than it is computed (the actuation
+ * delay, docs/controller.md). It looks ahead across the plan's entries (a motion ending into a
+ * dwell, the END or the next motion, a pause at rest), during a controlled stop with the clock
+ * rate extrapolated at its current rate of change (floored at 0, and not past the running
+ * motion's end, where the stop ends), and at rest when idle or paused. No state changes.
+ * Returns OG_OK, OG_EINVAL (NULL argument, lead_s negative or not finite; ff then holds the last
+ * sample), or a sampling code (impossible for a plan built without error; ff holds the last
+ * sample). */
+int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_sample *ff);
 
 /* Source line of what runs now (the running entry's line), 0 when idle. */
 int og_mot_line(const og_mot *mo);

@@ -10,6 +10,7 @@ void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real 
                               og_servo_config *c)
 {
     og_ctl_params_from_omega(m, omega_rad_s, sat_budget_s, &c->ctl);
+    c->feedforward_lead_periods = OG_R(1.5);
     c->following_error_max_m = OG_R(1e-3);
     c->tpdo_missing_max = 3;
     for (int i = 0; i < 3; i++) {
@@ -112,10 +113,14 @@ static void safe_stop(const og_machine *m, const og_servo_config *c, og_servo_st
 }
 
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
-                   const og_traj_sample *d, const og_servo_feedback *fb, og_real t_s,
-                   og_real dt_s, og_servo_command *cmd)
+                   const og_traj_sample *d, const og_traj_sample *ff,
+                   const og_servo_feedback *fb, og_real t_s, og_real dt_s,
+                   og_servo_command *cmd)
 {
     s->cycles++;
+    if (ff == NULL) {
+        ff = d;
+    }
 
     /* Feedback: a missing TPDO reuses the last values and counts toward the fault. */
     for (int i = 0; i < 3; i++) {
@@ -164,8 +169,8 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     }
     const bool fresh = missing == 0 || missing > OG_SERVO_HOLD_MISSING;
     if (!s->faulted && fresh) {
-        int rc = og_ctl_step(m, &c->ctl, &s->ctl, d->q_m, d->qd_m_s, d->qdd_m_s2, cmd->q_m,
-                             cmd->qd_m_s, dt_s, &cmd->ctl);
+        int rc = og_ctl_step(m, &c->ctl, &s->ctl, d->q_m, d->qd_m_s, ff->qd_m_s, ff->qdd_m_s2,
+                             cmd->q_m, cmd->qd_m_s, dt_s, &cmd->ctl);
         if (rc != OG_OK && !s->faulted) {
             og_servo_raise(s, s->ctl.fault_code == OG_EFORCE ? OG_SERVO_FORCE : OG_SERVO_CONTROL,
                            -1, (og_real)s->ctl.fault_code, t_s);

@@ -55,6 +55,10 @@ enum og_servo_fault {
 /* Constant supervision and control parameters. */
 typedef struct og_servo_config {
     og_ctl_params ctl;
+    og_real feedforward_lead_periods; /* the feedforward's sample lead (servo periods, >= 0): the
+                                         callers give og_servo_cycle og_mot_lead's sample this
+                                         far ahead; 1.5 = the centre of the period the command
+                                         acts in (docs/controller.md) */
     og_real following_error_max_m; /* per-axis joint following error limit */
     unsigned tpdo_missing_max;     /* consecutive cycles without feedback before a fault */
     og_real stop_force_max_n[3];   /* safe stop: bound of each axis's command (N) */
@@ -103,7 +107,7 @@ typedef struct og_servo_state {
 } og_servo_state;
 
 /* Defaults: control gains from omega_rad_s and m's drive limit, saturation budget sat_budget_s,
- * following error limit 1 mm, 3 missing TPDOs, safe stop held on every axis within 400 permille
+ * feedforward lead 1.5 periods, following error limit 1 mm, 3 missing TPDOs, safe stop held on every axis within 400 permille
  * of the rated force (600 N with the default drive: the gravity hold of z is 420-530 N). */
 void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
                               og_servo_config *c);
@@ -111,12 +115,14 @@ void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real 
 /* Reset s: no fault, no feedback yet, zero integral. */
 void og_servo_init(og_servo_state *s);
 
-/* One cycle at time t_s (s, for the fault record) of period dt_s: desired state d, feedback fb
- * -> cmd. Returns OG_OK, or OG_EFAULT when faulted (now or before): cmd->quick_stop is then
+/* One cycle at time t_s (s, for the fault record) of period dt_s: desired state d at t_s (the
+ * reference of the PID and of the following error), the feedforward sample ff (og_mot_lead's,
+ * feedforward_lead_periods later; NULL: d), feedback fb -> cmd. Returns OG_OK, or OG_EFAULT when faulted (now or before): cmd->quick_stop is then
  * true and the torque is the safe-stop command (law above). */
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
-                   const og_traj_sample *d, const og_servo_feedback *fb, og_real t_s,
-                   og_real dt_s, og_servo_command *cmd);
+                   const og_traj_sample *d, const og_traj_sample *ff,
+                   const og_servo_feedback *fb, og_real t_s, og_real dt_s,
+                   og_servo_command *cmd);
 
 /* Latch fault f (axis 0..2 or -1, value for the record) found outside the cycle at t_s. The
  * first fault is kept; later ones are ignored. */

@@ -1,6 +1,6 @@
 // og-sim - the computed-torque loop of the firmware core against the plant, in one process.
 //
-//   og-sim [--config F] [--plant F] [--path thesis-circle | --program PROG.ngc] [--duration S]
+//   og-sim [--config F]... [--plant F] [--path thesis-circle | --program PROG.ngc] [--duration S]
 //          [--log FILE.csv] [--summary-json FILE] [--pause-cycles N[,N...]]
 //
 // A program (docs/gcode.md) is pre-checked as a whole first (refused with its violations, nothing
@@ -33,7 +33,7 @@ extern "C" {
 namespace {
 
 const char usage[] =
-    "usage: og-sim [--config F] [--plant F] [--path thesis-circle | --program PROG.ngc]\n"
+    "usage: og-sim [--config F]... [--plant F] [--path thesis-circle | --program PROG.ngc]\n"
     "              [--duration S] [--log FILE.csv] [--summary-json FILE]\n"
     "              [--pause-cycles N[,N...]]\n";
 
@@ -69,7 +69,8 @@ std::string summary_json(const og::sim::SimSummary &s, double wall_s, double per
 
 int main(int argc, char **argv)
 {
-    const char *config_path = nullptr, *plant_path = nullptr, *log_path = nullptr;
+    std::vector<const char *> config_paths;
+    const char *plant_path = nullptr, *log_path = nullptr;
     const char *summary_path = nullptr, *path_name = nullptr, *program_path = nullptr;
     double duration_s = -1;
     std::vector<long> pause_cycles;
@@ -86,7 +87,7 @@ int main(int argc, char **argv)
         }
         const char *val = argv[++a];
         if (std::strcmp(arg, "--config") == 0) {
-            config_path = val;
+            config_paths.push_back(val);
         } else if (std::strcmp(arg, "--plant") == 0) {
             plant_path = val;
         } else if (std::strcmp(arg, "--path") == 0) {
@@ -138,7 +139,7 @@ int main(int argc, char **argv)
 
     og_config cfg;
     og_config_defaults(&cfg);
-    if (config_path != nullptr) {
+    for (const char *config_path : config_paths) {
         char err[512];
         if (og_config_load(config_path, &cfg, err, sizeof(err)) != 0) {
             return fail(err);

@@ -152,6 +152,7 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
         pending[i] = og_drive_force_to_permille(&m, hold[i], nullptr);
     }
     plant.set_force_permille(pending);
+    plant.settle_force();
 
     SimSummary sum;
     og_track track, measured;
@@ -193,9 +194,12 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
             throw std::runtime_error("og-sim: the plan cannot be sampled at t = " +
                                      std::to_string(t));
         }
+        og_traj_sample ff;
+        og_mot_lead(&mo, &m, servo_cfg.feedforward_lead_periods * m.servo_period_s, &ff);
         paused_cycles += mo.state == OG_MOT_PAUSED ? 1 : 0;
         og_servo_command out;
-        int rc = og_servo_cycle(&m, &servo_cfg, &st, &d, &fb, (og_real)t, m.servo_period_s, &out);
+        int rc = og_servo_cycle(&m, &servo_cfg, &st, &d, &ff, &fb, (og_real)t, m.servo_period_s,
+                                &out);
         if (rc != OG_OK && sum.fault == OG_SERVO_OK) {
             sum.fault = st.fault;
             sum.fault_time_s = t;

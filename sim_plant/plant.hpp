@@ -47,6 +47,14 @@ class Plant {
     // Throws std::invalid_argument when not finite.
     void set_force_n(const Eigen::Vector3d &force_n);
 
+    // The current loop has settled on the command held: the applied force equals it now (a
+    // drive that was already holding it, as og-sim's start at rest; without it a current lag
+    // starts from zero force).
+    void settle_force()
+    {
+        applied_force_n_ = command_force_n_;
+    }
+
     // Advance the physics by dt_s (usually the servo period) in n = ceil(dt / h) equal RK4
     // substeps, h = servo_period_s / substeps, the command held. On a kinematic failure the
     // state stays at the start of the failing substep (or at a friction reversal located inside

@@ -85,6 +85,8 @@ const Key kKeys[] = {
      [](PlantParams &p, const double *v) { p.servo_period_s = v[0]; }},
     {"servo", "omega_rad_s", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},
     {"servo", "saturation_budget_s", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},
+    {"servo", "feedforward_lead_periods", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},
+    {"servo", "restore_integral", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},
     {"servo", "following_error_max_m", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},
     {"servo", "tpdo_missing_max", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},
     {"servo", "overrun_fault_periods", Shape::scalar, -kInf, kInf, false, 1.0, nullptr},

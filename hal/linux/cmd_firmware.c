@@ -1,12 +1,14 @@
 /* og-firmware - the machine controller: CANopen master of three CiA 402 drives in cyclic
  * synchronous torque over SocketCAN, running the computed-torque servo loop at the SYNC period.
  *
- *   og-firmware --can IFACE [--config F] [--path thesis-circle | --program PROG.ngc]
+ *   og-firmware --can IFACE [--config F]... [--path thesis-circle | --program PROG.ngc]
  *               [--mdi SOCKET] [--duration S] [--log FILE.csv] [--summary-json FILE]
  *               [--boot-timeout S] [--rt PRIORITY] [--clock realtime|bus]
  *               [--bus-wait-ms MS]
- *   og-firmware --check PROG.ngc [--config F]
+ *   og-firmware --check PROG.ngc [--config F]...
  *
+ * --config F (up to 8, in order): each file sets keys over the previous ones (an identified
+ * [dynamics] fragment over the machine's config, docs/identification.md).
  * --check: the whole-program pre-check (docs/gcode.md), no CAN: duration, peaks, every violation
  * with its line; exit 0 when clean, 1 otherwise. Otherwise: boot (NMT reset communication,
  * boot-ups awaited), configuration of every drive by SDO, NMT start, CiA 402 enable, then the
@@ -52,15 +54,16 @@
 #include "hal/linux/periodic.h"
 
 #define N_AXES 3
+#define MAX_CONFIGS 8 /* --config files, loaded in order: later keys override earlier ones */
 #define SETTLE_S 0.05       /* error figures skip the first 50 ms of the path, as og-sim */
 #define TPDO_WAIT_FRAC 0.85 /* wait for the TPDOs at most this fraction of a period */
 
 static const char usage[] =
-    "usage: og-firmware --can IFACE [--config F] [--path thesis-circle | --program PROG.ngc]\n"
+    "usage: og-firmware --can IFACE [--config F]... [--path thesis-circle | --program PROG.ngc]\n"
     "                   [--mdi SOCKET] [--duration S] [--log FILE.csv] [--summary-json FILE]\n"
     "                   [--boot-timeout S] [--rt PRIO] [--exit-on-fault]\n"
     "                   [--clock realtime|bus] [--bus-wait-ms MS]\n"
-    "       og-firmware --check PROG.ngc [--config F]\n";
+    "       og-firmware --check PROG.ngc [--config F]...\n";
 
 /* Figures of the run (the og-sim summary keys plus the bus and timing ones). */
 struct figures {
@@ -156,12 +159,13 @@ static void status_json(char *buf, size_t n, const og_app *app)
 }
 
 /* The configuration and the bus budget: everything checked before anything is sent. */
-static int load_config(struct fw *f, const char *config_path, struct figures *fig)
+static int load_config(struct fw *f, const char *const *config_paths, int n_config,
+                       struct figures *fig)
 {
     og_config_defaults(&f->cfg);
-    if (config_path != NULL) {
+    for (int k = 0; k < n_config; k++) {
         char err[512];
-        if (og_config_load(config_path, &f->cfg, err, sizeof(err)) != 0) {
+        if (og_config_load(config_paths[k], &f->cfg, err, sizeof(err)) != 0) {
             return die("%s", err);
         }
     }
@@ -323,7 +327,9 @@ int main(int argc, char **argv)
     static og_program prog;
     static og_plan_entry path_st[2];
     static og_plan path_plan;
-    const char *config_path = NULL, *log_path = NULL, *summary_path = NULL;
+    const char *config_paths[MAX_CONFIGS];
+    int n_config = 0;
+    const char *log_path = NULL, *summary_path = NULL;
     const char *path_name = NULL, *program_path = NULL, *check_path = NULL, *mdi_path = NULL;
     double duration_s = -1, boot_timeout_s = 5.0;
     int rt_prio = 0;
@@ -350,7 +356,12 @@ int main(int argc, char **argv)
         if (strcmp(opt, "--can") == 0) {
             f.ifname = val;
         } else if (strcmp(opt, "--config") == 0) {
-            config_path = val;
+            if (n_config == MAX_CONFIGS) {
+                fprintf(stderr, "og-firmware: --config %s: more than %d config files\n", val,
+                        MAX_CONFIGS);
+                return 2;
+            }
+            config_paths[n_config++] = val;
         } else if (strcmp(opt, "--path") == 0) {
             path_name = val;
         } else if (strcmp(opt, "--program") == 0) {
@@ -402,7 +413,7 @@ int main(int argc, char **argv)
     }
     if (check_path != NULL) {
         /* The pre-check alone: no CAN. */
-        if (load_config(&f, config_path, &f.fig) != 0) {
+        if (load_config(&f, config_paths, n_config, &f.fig) != 0) {
             return 1;
         }
         char err[512];
@@ -430,7 +441,7 @@ int main(int argc, char **argv)
 
     /* Configuration, the bus budget, the path or the program: all checked before anything is
      * sent. */
-    if (load_config(&f, config_path, &f.fig) != 0) {
+    if (load_config(&f, config_paths, n_config, &f.fig) != 0) {
         return 1;
     }
     const og_machine *mach = &f.cfg.machine;

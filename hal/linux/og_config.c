@@ -53,6 +53,8 @@ static const struct key keys[] = {
     K("servo", "period_us", machine.servo_period_s, 1, 100.0, 100000.0, 1e-6),
     K("servo", "omega_rad_s", omega_rad_s, 1, 1.0, 2000.0, 1.0),
     K("servo", "saturation_budget_s", sat_budget_s, 1, 0.0, 60.0, 1.0),
+    K("servo", "feedforward_lead_periods", feedforward_lead_periods, 1, 0.0, 10.0, 1.0),
+    KI("servo", "restore_integral", restore_integral, 0, 1),
     K("servo", "following_error_max_m", following_error_max_m, 1, 1e-6, 0.1, 1.0),
     KI("servo", "tpdo_missing_max", tpdo_missing_max, 1, 1000),
     KI("servo", "overrun_fault_periods", overrun_fault_periods, 1, 100000),
@@ -94,6 +96,8 @@ void og_config_defaults(og_config *c)
     og_thesis_circle_defaults(&c->circle);
     c->omega_rad_s = 50;
     c->sat_budget_s = 0.2;
+    c->feedforward_lead_periods = 1.5;
+    c->restore_integral = 1;
     c->following_error_max_m = 1e-3;
     c->tpdo_missing_max = 3;
     c->overrun_fault_periods = 3;
@@ -262,6 +266,8 @@ int og_config_load(const char *path, og_config *c, char *err, size_t err_len)
 void og_config_servo(const og_config *c, og_servo_config *s)
 {
     og_servo_config_defaults(&c->machine, c->omega_rad_s, c->sat_budget_s, s);
+    s->feedforward_lead_periods = c->feedforward_lead_periods;
+    s->ctl.restore_integral = c->restore_integral != 0;
     s->following_error_max_m = c->following_error_max_m;
     s->tpdo_missing_max = (unsigned)c->tpdo_missing_max;
     for (int i = 0; i < 3; i++) {

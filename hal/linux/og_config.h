@@ -18,6 +18,8 @@ typedef struct og_config {
     og_thesis_circle circle;
     og_real omega_rad_s;  /* computed-torque bandwidth (triple pole at -omega) */
     og_real sat_budget_s; /* force saturation allowed before a fault, 0 = no limit */
+    og_real feedforward_lead_periods; /* the feedforward's sample lead (servo periods) */
+    int restore_integral; /* 1: a motion starts with the integral its previous one ended with */
     og_real following_error_max_m; /* servo fault above this joint following error */
     int tpdo_missing_max;          /* consecutive cycles without a drive's TPDO1: fault */
     int overrun_fault_periods;     /* a cycle this many periods late: servo overrun fault */

@@ -172,7 +172,7 @@ static void test_force_is_computed_torque_with_desired_velocity_coulomb(void **s
             qdd_d[i] = (og_real)og_rng_uniform(&r, -10.0, 10.0);
         }
         og_ctl_init(&s);
-        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, qd_d, qdd_d, q, qd, DT, &out), OG_OK);
+        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, qd_d, qd_d, qdd_d, q, qd, DT, &out), OG_OK);
         assert_int_equal(og_dyn_terms_eval(&m, q, qd, &t), OG_OK);
 
         double w[3], f[3], scale = 1.0;
@@ -184,9 +184,8 @@ static void test_force_is_computed_torque_with_desired_velocity_coulomb(void **s
                    125000.0 * e * (double)DT;
         }
         for (int i = 0; i < 3; i++) {
-            f[i] = (double)t.a[i][0] * w[0] + (double)t.a[i][1] * w[1] +
-                   (double)t.a[i][2] * w[2] + (double)t.coriolis_n[i] + (double)t.gravity_n[i] +
-                   40.0 * (double)qd[i] +
+            f[i] = (double)t.a[i][0] * w[0] + (double)t.a[i][1] * w[1] + (double)t.a[i][2] * w[2] +
+                   (double)t.coriolis_n[i] + (double)t.gravity_n[i] + 40.0 * (double)qd[i] +
                    30.0 * tanh((double)qd_d[i] / (double)m.coulomb_smooth_m_s);
             scale = fmax(scale, fabs(f[i]));
         }
@@ -235,7 +234,7 @@ static void test_error_decays_within_triple_pole_envelope(void **state)
     double worst = 0;
     for (int k = 0; k <= 400; k++) {
         double t = (double)k * (double)DT;
-        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, pl.q, pl.qd, DT, &out),
+        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, zero, pl.q, pl.qd, DT, &out),
                          OG_OK);
         for (int i = 0; i < 3; i++) {
             assert_false(out.saturated[i]);
@@ -293,7 +292,7 @@ static double track_quintic(const og_machine *m, const og_machine *m_plant, cons
             qdd_d[i] = (og_real)(d * r[2] / (t_f * t_f));
         }
         assert_int_equal(og_kin_check_joints(m, q_d, NULL), OG_OK);
-        assert_int_equal(og_ctl_step(m, &p, &s, q_d, qd_d, qdd_d, pl.q, pl.qd, DT, &out),
+        assert_int_equal(og_ctl_step(m, &p, &s, q_d, qd_d, qd_d, qdd_d, pl.q, pl.qd, DT, &out),
                          OG_OK);
         for (int i = 0; i < 3; i++) {
             assert_false(out.saturated[i]);
@@ -342,12 +341,12 @@ static void test_quintic_move_with_coulomb_is_tracked_within_3_microns(void **st
 
 /* Result of a step response run. */
 typedef struct step_run {
-    int saturated_steps;  /* steps with any axis saturated */
-    double overshoot_m;   /* largest excursion past the target on x */
-    double max_integral;  /* largest |integral| on x */
+    int saturated_steps;   /* steps with any axis saturated */
+    double overshoot_m;    /* largest excursion past the target on x */
+    double max_integral;   /* largest |integral| on x */
     double integral_desat; /* integral on x at the first unsaturated step after saturation */
-    double plain_desat;   /* plain sum of e dt on x at that step */
-    double final_error_m; /* largest |e| at the end */
+    double plain_desat;    /* plain sum of e dt on x at that step */
+    double final_error_m;  /* largest |e| at the end */
 } step_run;
 
 /* Step of step_m on x with the force limit lowered to 800 N, 1.5 s. plain_integral makes the
@@ -380,7 +379,7 @@ static step_run step_response(og_real step_m, bool plain_integral)
     double plain = 0;
     bool desat = false;
     for (int k = 0; k < 1500; k++) {
-        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, pl.q, pl.qd, DT, &out),
+        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, zero, pl.q, pl.qd, DT, &out),
                          OG_OK);
         plain += (double)out.error_m[0] * (double)DT;
         if (plain_integral) {
@@ -391,8 +390,7 @@ static step_run step_response(og_real step_m, bool plain_integral)
             assert_true(og_fabs(out.force_n[i]) <= p.force_limit_n[i]);
             if (out.saturated[i]) {
                 any = true;
-                assert_true(out.force_n[i] ==
-                            og_copysign(p.force_limit_n[i], out.force_raw_n[i]));
+                assert_true(out.force_n[i] == og_copysign(p.force_limit_n[i], out.force_raw_n[i]));
             } else {
                 assert_true(out.force_n[i] == out.force_raw_n[i]);
             }
@@ -477,7 +475,7 @@ static void test_integrator_freezes_only_when_error_drives_into_saturation(void 
         q_d[i] = q[i] + OG_R(1e-4);
     }
     q_d[0] = q[0] + OG_R(0.05);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, qdd_d, q, zero, DT, &out), OG_OK);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, qdd_d, q, zero, DT, &out), OG_OK);
     assert_true(out.saturated[0] && out.force_n[0] == p.force_limit_n[0]);
     assert_false(out.saturated[1] || out.saturated[2]);
     assert_true(s.integral_m_s[0] == 0);
@@ -500,20 +498,20 @@ static void test_integrator_freezes_only_when_error_drives_into_saturation(void 
     /* x: error -1 mm but feedforward 1000 m/s^2 keeps it saturated positive: it integrates. */
     q_d[0] = q[0] - OG_R(1e-3);
     qdd_d[0] = OG_R(1000.0);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, qdd_d, q, zero, DT, &out), OG_OK);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, qdd_d, q, zero, DT, &out), OG_OK);
     assert_true(out.saturated[0] && out.force_n[0] == p.force_limit_n[0]);
     assert_near(s.integral_m_s[0], (q_d[0] - q[0]) * DT, OG_TOL(1e-18, 1e-12));
     assert_near(s.sat_time_s, 2e-3, OG_TOL(1e-18, 1e-9));
 
     /* Same pushing the other way: -1000 m/s^2 with error -1 mm, saturated negative: frozen. */
     qdd_d[0] = OG_R(-1000.0);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, qdd_d, q, zero, DT, &out), OG_OK);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, qdd_d, q, zero, DT, &out), OG_OK);
     assert_true(out.saturated[0] && out.force_n[0] == -p.force_limit_n[0]);
     assert_near(s.integral_m_s[0], (q_d[0] - q[0]) * DT, OG_TOL(1e-18, 1e-12));
 
     /* Unsaturated: integrates, saturation time back to 0. */
     qdd_d[0] = 0;
-    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, qdd_d, q, zero, DT, &out), OG_OK);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, qdd_d, q, zero, DT, &out), OG_OK);
     assert_false(out.saturated[0] || out.saturated[1] || out.saturated[2]);
     assert_near(s.integral_m_s[0], OG_R(2.0) * (q_d[0] - q[0]) * DT, OG_TOL(1e-18, 1e-12));
     assert_true(s.sat_time_s == 0);
@@ -552,7 +550,7 @@ static void test_saturation_beyond_budget_latches_force_fault_and_holds(void **s
     int rc = OG_OK, k = 0;
     for (; k < 100 && rc == OG_OK; k++) {
         og_real q_meas[3] = {pl.q[0], pl.q[1], pl.q[2]};
-        rc = og_ctl_step(&m, &p, &s, q_d, zero, zero, pl.q, pl.qd, DT, &out);
+        rc = og_ctl_step(&m, &p, &s, q_d, zero, zero, zero, pl.q, pl.qd, DT, &out);
         if (rc != OG_OK) {
             for (int i = 0; i < 3; i++) {
                 hold[i] = q_meas[i];
@@ -571,7 +569,7 @@ static void test_saturation_beyond_budget_latches_force_fault_and_holds(void **s
 
     /* Latched: the hold law at every step, whatever is desired. */
     for (int n = 0; n < 1000; n++) {
-        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, pl.q, pl.qd, DT, &out),
+        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, zero, pl.q, pl.qd, DT, &out),
                          OG_EFAULT);
         expected_hold(&m, &p, hold, pl.q, pl.qd, f);
         for (int i = 0; i < 3; i++) {
@@ -588,7 +586,8 @@ static void test_saturation_beyond_budget_latches_force_fault_and_holds(void **s
     /* At rest at the held pose: exactly the gravity force. */
     og_real g[3];
     gravity_at(&m, hold, g);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, hold, zero, DT, &out), OG_EFAULT);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q_d, zero, zero, zero, hold, zero, DT, &out),
+                     OG_EFAULT);
     for (int i = 0; i < 3; i++) {
         assert_near(out.force_n[i], g[i], OG_TOL(1e-9, 1e-3));
     }
@@ -601,7 +600,7 @@ static void test_saturation_beyond_budget_latches_force_fault_and_holds(void **s
     for (int i = 0; i < 3; i++) {
         assert_true(s.integral_m_s[i] == 0);
     }
-    assert_int_equal(og_ctl_step(&m, &p, &s, hold, zero, zero, hold, zero, DT, &out), OG_OK);
+    assert_int_equal(og_ctl_step(&m, &p, &s, hold, zero, zero, zero, hold, zero, DT, &out), OG_OK);
 }
 
 /* f. NaN in the measured q after good steps: OG_EFAULT with fault_code OG_EINVAL, a finite
@@ -623,10 +622,10 @@ static void test_nan_measured_q_latches_invalid_and_holds_gravity(void **state)
     const og_real zero[3] = {0, 0, 0};
     joints_of(&m, OG_R(0.05), OG_R(-0.1), OG_R(0.12), q);
     for (int n = 0; n < 5; n++) {
-        assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, q, zero, DT, &out), OG_OK);
+        assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, zero, q, zero, DT, &out), OG_OK);
     }
     og_real bad[3] = {q[0], (og_real)NAN, q[2]};
-    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, bad, zero, DT, &out), OG_EFAULT);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, zero, bad, zero, DT, &out), OG_EFAULT);
     assert_true(s.faulted);
     assert_int_equal(s.fault_code, OG_EINVAL);
     gravity_at(&m, q, g);
@@ -640,7 +639,7 @@ static void test_nan_measured_q_latches_invalid_and_holds_gravity(void **state)
     /* A good measurement again, slightly off and moving: the hold law. */
     og_real q2[3] = {q[0] + OG_R(1e-3), q[1], q[2] - OG_R(2e-3)};
     og_real qd2[3] = {OG_R(0.01), OG_R(-0.02), OG_R(0.0)};
-    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, q2, qd2, DT, &out), OG_EFAULT);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, zero, q2, qd2, DT, &out), OG_EFAULT);
     expected_hold(&m, &p, q, q2, qd2, f);
     for (int i = 0; i < 3; i++) {
         assert_near(out.force_n[i], f[i], OG_TOL(1e-9, 1e-3));
@@ -652,7 +651,8 @@ static void test_nan_measured_q_latches_invalid_and_holds_gravity(void **state)
     const og_real q_iso[3] = {m.leg_length_m, m.leg_length_m, m.leg_length_m};
     og_real inf[3] = {(og_real)INFINITY, q_iso[1], q_iso[2]};
     og_ctl_init(&s);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q_iso, zero, zero, inf, zero, DT, &out), OG_EFAULT);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q_iso, zero, zero, zero, inf, zero, DT, &out),
+                     OG_EFAULT);
     assert_int_equal(s.fault_code, OG_EINVAL);
     gravity_at(&m, q_iso, g);
     for (int i = 0; i < 3; i++) {
@@ -687,7 +687,8 @@ static void test_invalid_inputs_latch_their_fault_codes(void **state)
         const og_real *qd = (c == 3) ? nanv : zero;
         const og_real dt = (c == 4) ? 0 : (c == 5) ? -DT : (c == 6) ? (og_real)INFINITY : DT;
         og_ctl_init(&s);
-        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, qd_d, qdd_d, q, qd, dt, &out), OG_EFAULT);
+        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, qd_d, qd_d, qdd_d, q, qd, dt, &out),
+                         OG_EFAULT);
         assert_int_equal(s.fault_code, OG_EINVAL);
         for (int i = 0; i < 3; i++) {
             assert_true(s.hold_q_m[i] == q[i]);
@@ -697,8 +698,8 @@ static void test_invalid_inputs_latch_their_fault_codes(void **state)
 
     const og_real far[3] = {2, 2, 2};
     og_ctl_init(&s);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, q, zero, DT, &out), OG_OK);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, far, zero, DT, &out), OG_EFAULT);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, zero, q, zero, DT, &out), OG_OK);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, zero, far, zero, DT, &out), OG_EFAULT);
     assert_int_equal(s.fault_code, OG_EUNREACHABLE);
     for (int i = 0; i < 3; i++) {
         assert_near(out.force_n[i], g[i], OG_TOL(1e-9, 1e-3));
@@ -724,14 +725,14 @@ static void test_external_fault_latches_until_reset(void **state)
     const og_real zero[3] = {0, 0, 0};
     joints_of(&m, OG_R(0.1), OG_R(0.1), OG_R(-0.25), q);
     joints_of(&m, OG_R(0.1), OG_R(0.1), OG_R(-0.249), q2);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, q, zero, DT, &out), OG_OK);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q, zero, zero, zero, q, zero, DT, &out), OG_OK);
 
     og_ctl_fault(&s, OG_EJOINTRANGE);
     assert_true(s.faulted);
     og_ctl_fault(&s, OG_EFORCE);
     assert_int_equal(s.fault_code, OG_EJOINTRANGE);
     for (int n = 0; n < 3; n++) {
-        assert_int_equal(og_ctl_step(&m, &p, &s, q2, zero, zero, q2, zero, DT, &out),
+        assert_int_equal(og_ctl_step(&m, &p, &s, q2, zero, zero, zero, q2, zero, DT, &out),
                          OG_EFAULT);
         expected_hold(&m, &p, q, q2, zero, f);
         for (int i = 0; i < 3; i++) {
@@ -742,13 +743,13 @@ static void test_external_fault_latches_until_reset(void **state)
     assert_int_equal(s.fault_code, OG_EJOINTRANGE);
 
     og_ctl_reset(&s);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q2, zero, zero, q2, zero, DT, &out), OG_OK);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q2, zero, zero, zero, q2, zero, DT, &out), OG_OK);
     assert_int_equal(s.fault_code, OG_OK);
 
     /* A fault without a reason still reads as a fault. */
     og_ctl_fault(&s, OG_OK);
     assert_int_equal(s.fault_code, OG_EFAULT);
-    assert_int_equal(og_ctl_step(&m, &p, &s, q2, zero, zero, q2, zero, DT, &out), OG_EFAULT);
+    assert_int_equal(og_ctl_step(&m, &p, &s, q2, zero, zero, zero, q2, zero, DT, &out), OG_EFAULT);
 }
 
 int main(void)

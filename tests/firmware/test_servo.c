@@ -45,7 +45,7 @@ static void test_cycle_at_rest_commands_the_weight_in_permille(void **state)
     og_servo_init(&s);
     og_traj_sample d = rest();
     og_servo_feedback fb = feedback(d.q_m);
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd), OG_OK);
     assert_false(cmd.quick_stop);
     /* 421.83 N on z (43 kg x 9.81) is 281 permille of 1500 N. */
     assert_int_equal(cmd.torque_permille[2], 281);
@@ -65,19 +65,22 @@ static void test_feedback_missing_for_three_cycles_latches_a_quick_stop(void **s
     og_servo_init(&s);
     og_traj_sample d = rest();
     og_servo_feedback fb = feedback(d.q_m);
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd), OG_OK);
     /* Two missing cycles then fresh again: no fault, the count restarts. */
     fb.fresh[1] = false;
     for (int k = 0; k < 2; k++) {
-        assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+        assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd),
+                         OG_OK);
     }
     fb.fresh[1] = true;
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd), OG_OK);
     /* Three in a row: the third latches, on axis y. */
     fb.fresh[1] = false;
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0.010, m.servo_period_s, &cmd), OG_OK);
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0.011, m.servo_period_s, &cmd), OG_OK);
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0.012, m.servo_period_s, &cmd),
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0.010, m.servo_period_s, &cmd),
+                     OG_OK);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0.011, m.servo_period_s, &cmd),
+                     OG_OK);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0.012, m.servo_period_s, &cmd),
                      OG_EFAULT);
     assert_true(cmd.quick_stop);
     assert_int_equal(s.fault, OG_SERVO_TPDO_MISSING);
@@ -96,7 +99,8 @@ static void test_no_feedback_before_the_first_cycle_is_a_fault_at_once(void **st
     og_traj_sample d = rest();
     og_servo_feedback fb = feedback(d.q_m);
     fb.fresh[2] = false;
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_EFAULT);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd),
+                     OG_EFAULT);
     assert_int_equal(s.fault, OG_SERVO_TPDO_MISSING);
     assert_int_equal(s.fault_axis, 2);
 }
@@ -111,10 +115,10 @@ static void test_following_error_over_the_limit_latches_naming_axis_and_value(vo
     og_traj_sample d = rest();
     og_real q[3] = {d.q_m[0], d.q_m[1], d.q_m[2] - OG_R(0.9e-3)};
     og_servo_feedback fb = feedback(q);
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd), OG_OK);
     q[2] = d.q_m[2] - OG_R(1.5e-3);
     fb = feedback(q);
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0.001, m.servo_period_s, &cmd),
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0.001, m.servo_period_s, &cmd),
                      OG_EFAULT);
     assert_int_equal(s.fault, OG_SERVO_FOLLOWING_ERROR);
     assert_int_equal(s.fault_axis, 2);
@@ -134,7 +138,7 @@ static void test_fault_raised_outside_keeps_the_first_and_reset_clears_it(void *
     og_servo_feedback fb = feedback(d.q_m);
     og_servo_raise(&s, OG_SERVO_HEARTBEAT_LOST, 0, 0, 1.0);
     og_servo_raise(&s, OG_SERVO_EMCY, 1, 0, 2.0);
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 3.0, m.servo_period_s, &cmd),
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 3.0, m.servo_period_s, &cmd),
                      OG_EFAULT);
     assert_true(cmd.quick_stop);
     assert_int_equal(s.fault, OG_SERVO_HEARTBEAT_LOST);
@@ -144,7 +148,8 @@ static void test_fault_raised_outside_keeps_the_first_and_reset_clears_it(void *
     assert_true(cmd.torque_permille[2] > 250);
     assert_string_equal(og_servo_fault_name(s.fault), "drive heartbeat lost");
     og_servo_reset(&s);
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 3.001, m.servo_period_s, &cmd), OG_OK);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 3.001, m.servo_period_s, &cmd),
+                     OG_OK);
     assert_false(cmd.quick_stop);
 }
 
@@ -165,14 +170,13 @@ static void test_saturation_beyond_its_budget_latches_a_force_fault(void **state
     og_servo_feedback fb = feedback(d.q_m);
     int rc = OG_OK, k = 0;
     for (; k < 20 && rc == OG_OK; k++) {
-        rc = og_servo_cycle(&m, &tight, &s, &d, &fb, (og_real)k * m.servo_period_s,
+        rc = og_servo_cycle(&m, &tight, &s, &d, NULL, &fb, (og_real)k * m.servo_period_s,
                             m.servo_period_s, &cmd);
     }
     assert_int_equal(rc, OG_EFAULT);
     assert_int_equal(s.fault, OG_SERVO_FORCE);
     assert_true(k >= 5 && k <= 7);
 }
-
 
 /* A move in progress: desired velocity 0.2 m/s on x, the machine following it. */
 static void moving(og_traj_sample *d, og_servo_feedback *fb, og_real v_m_s)
@@ -194,7 +198,8 @@ static void test_missing_feedback_holds_the_last_command_unchanged(void **state)
     og_servo_feedback fb;
     moving(&d, &fb, OG_R(0.2));
     for (int k = 0; k < 5; k++) {
-        assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+        assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd),
+                         OG_OK);
     }
     int16_t before[3];
     for (int i = 0; i < 3; i++) {
@@ -204,7 +209,8 @@ static void test_missing_feedback_holds_the_last_command_unchanged(void **state)
     fb.fresh[0] = false;
     d.qdd_m_s2[0] = OG_R(5.0);
     for (int k = 0; k < 2; k++) {
-        assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_OK);
+        assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd),
+                         OG_OK);
         for (int i = 0; i < 3; i++) {
             assert_int_equal(cmd.torque_permille[i], before[i]);
         }
@@ -222,7 +228,7 @@ static void test_safe_stop_does_not_grow_when_the_feedback_is_dead(void **state)
     og_servo_feedback fb;
     moving(&d, &fb, OG_R(0.3));
     for (int k = 0; k < 5; k++) {
-        og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+        og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd);
     }
     /* The plant dies: no TPDO from now on; the fault latches on the third cycle. From then on
      * the command is the gravity hold at the pose of the last feedback, every cycle the same,
@@ -233,7 +239,7 @@ static void test_safe_stop_does_not_grow_when_the_feedback_is_dead(void **state)
     int16_t first[3] = {0, 0, 0};
     bool have = false;
     for (int k = 0; k < 2000; k++) {
-        og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+        og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd);
         if (!s.faulted) {
             continue;
         }
@@ -263,16 +269,17 @@ static void test_safe_stop_damps_the_measured_velocity_within_its_bound(void **s
     og_traj_sample d;
     og_servo_feedback fb;
     moving(&d, &fb, OG_R(0.1));
-    og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+    og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd);
     og_servo_raise(&s, OG_SERVO_STOP_REQUEST, -1, 0, 0);
-    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd), OG_EFAULT);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd),
+                     OG_EFAULT);
     /* x moves at +0.1 m/s: pushed back by D v = 2 omega_h A_xx v (omega_h 25 rad/s). */
     assert_true(cmd.ctl.force_n[0] < 0);
     assert_near(cmd.ctl.force_n[0], -s.stop_damping_n_s_m[0] * 0.1, OG_TOL(1e-6, 1e-2));
     assert_true(s.stop_damping_n_s_m[0] > 0);
     /* Fast: the bound holds. */
     fb.velocity_inc_s[0] = og_drive_m_s_to_inc_s(&m, OG_R(2.0), NULL);
-    og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+    og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd);
     assert_near(cmd.ctl.force_n[0], -cfg.stop_force_max_n[0], OG_TOL(1e-9, 1e-3));
     assert_int_equal(cmd.torque_permille[0], -400);
     assert_true(cmd.ctl.saturated[0]);
@@ -288,10 +295,10 @@ static void test_safe_stop_zero_torque_axis_commands_zero(void **state)
     og_servo_init(&s);
     og_traj_sample d = rest();
     og_servo_feedback fb = feedback(d.q_m);
-    og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+    og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd);
     assert_int_equal(cmd.torque_permille[2], 281);
     og_servo_raise(&s, OG_SERVO_EMCY, 2, 0x2310, 0);
-    og_servo_cycle(&m, &cfg, &s, &d, &fb, 0, m.servo_period_s, &cmd);
+    og_servo_cycle(&m, &cfg, &s, &d, NULL, &fb, 0, m.servo_period_s, &cmd);
     assert_int_equal(cmd.torque_permille[2], 0);
     assert_true(cmd.quick_stop);
 }

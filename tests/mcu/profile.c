@@ -21,11 +21,13 @@ volatile double og_prof_canary;
 int __real_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
 int __wrap_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
 int __real_og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
-                          const og_traj_sample *d, const og_servo_feedback *fb, og_real t_s,
-                          og_real dt_s, og_servo_command *cmd);
+                          const og_traj_sample *d, const og_traj_sample *ff,
+                          const og_servo_feedback *fb, og_real t_s, og_real dt_s,
+                          og_servo_command *cmd);
 int __wrap_og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
-                          const og_traj_sample *d, const og_servo_feedback *fb, og_real t_s,
-                          og_real dt_s, og_servo_command *cmd);
+                          const og_traj_sample *d, const og_traj_sample *ff,
+                          const og_servo_feedback *fb, og_real t_s, og_real dt_s,
+                          og_servo_command *cmd);
 uint16_t __real_og_cia402_step(const og_cia402_cfg *cfg, og_cia402 *s, uint16_t statusword,
                                int8_t mode_display, enum og_cia402_request req, uint32_t now_us,
                                og_cia402_out *out);
@@ -76,14 +78,15 @@ int __wrap_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sa
 
 /* The servo cycle (feedback, supervision, computed torque). */
 int __wrap_og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
-                          const og_traj_sample *d, const og_servo_feedback *fb, og_real t_s,
-                          og_real dt_s, og_servo_command *cmd)
+                          const og_traj_sample *d, const og_traj_sample *ff,
+                          const og_servo_feedback *fb, og_real t_s, og_real dt_s,
+                          og_servo_command *cmd)
 {
     const uint32_t t = enter();
 #ifdef OG_MCU_CANARY_DOUBLE
     og_prof_canary = og_prof_canary * 0.5 + (double)t_s;
 #endif
-    const int r = __real_og_servo_cycle(m, c, s, d, fb, t_s, dt_s, cmd);
+    const int r = __real_og_servo_cycle(m, c, s, d, ff, fb, t_s, dt_s, cmd);
     leave(OG_PROF_SERVO, t);
     return r;
 }
