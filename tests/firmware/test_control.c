@@ -142,10 +142,12 @@ static void test_gains_from_omega_place_a_triple_pole(void **state)
     assert_true(p.hold_omega_rad_s == OG_R(25.0));
 }
 
-/* The force is A w + H + Fv qd + Fs tanh(qd_d / scale) with w from the PID and the integral
- * e dt after the first step: Coulomb follows the desired velocity even against the measured
- * one. 200 random states, relative 1e-12 (float 1e-5) of max(|force|, 1 N). */
-static void test_force_is_computed_torque_with_desired_velocity_coulomb(void **state)
+/* The force is A w + H + Fv qd + Fs tanh(qd_ff / scale) with w = qdd_ff + the PID on the
+ * reference (q_d, qd_d) and the integral e dt after the first step: the feedforward (qd_ff,
+ * qdd_ff, the lead sample) is independent of the reference, and Coulomb follows its velocity
+ * even against the measured one and the reference's. 200 random states, relative 1e-12 (float
+ * 1e-5) of max(|force|, 1 N). */
+static void test_force_is_computed_torque_with_the_feedforward_and_its_coulomb(void **state)
 {
     (void)state;
     og_machine m;
@@ -159,7 +161,7 @@ static void test_force_is_computed_torque_with_desired_velocity_coulomb(void **s
     og_rng_seed(&r, 21);
 
     for (int n = 0; n < 200; n++) {
-        og_real pose[3], q[3], qd[3], qd_d[3], qdd_d[3], q_d[3];
+        og_real pose[3], q[3], qd[3], qd_d[3], qd_ff[3], qdd_ff[3], q_d[3];
         og_ctl_state s;
         og_ctl_output out;
         og_dyn_terms t;
@@ -168,11 +170,12 @@ static void test_force_is_computed_torque_with_desired_velocity_coulomb(void **s
         for (int i = 0; i < 3; i++) {
             q_d[i] = q[i] + (og_real)og_rng_uniform(&r, -1e-3, 1e-3);
             qd[i] = (og_real)og_rng_uniform(&r, -0.5, 0.5);
-            qd_d[i] = -qd[i] + (og_real)og_rng_uniform(&r, -0.01, 0.01);
-            qdd_d[i] = (og_real)og_rng_uniform(&r, -10.0, 10.0);
+            qd_d[i] = qd[i] + (og_real)og_rng_uniform(&r, -0.01, 0.01);
+            qd_ff[i] = -qd[i] + (og_real)og_rng_uniform(&r, -0.01, 0.01);
+            qdd_ff[i] = (og_real)og_rng_uniform(&r, -10.0, 10.0);
         }
         og_ctl_init(&s);
-        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, qd_d, qd_d, qdd_d, q, qd, DT, &out), OG_OK);
+        assert_int_equal(og_ctl_step(&m, &p, &s, q_d, qd_d, qd_ff, qdd_ff, q, qd, DT, &out), OG_OK);
         assert_int_equal(og_dyn_terms_eval(&m, q, qd, &t), OG_OK);
 
         double w[3], f[3], scale = 1.0;
@@ -180,13 +183,13 @@ static void test_force_is_computed_torque_with_desired_velocity_coulomb(void **s
             double e = (double)q_d[i] - (double)q[i];
             assert_near(s.integral_m_s[i], e * (double)DT, OG_TOL(1e-18, 1e-10));
             assert_near(out.error_m[i], e, OG_TOL(1e-15, 1e-7));
-            w[i] = (double)qdd_d[i] + 7500.0 * e + 150.0 * ((double)qd_d[i] - (double)qd[i]) +
+            w[i] = (double)qdd_ff[i] + 7500.0 * e + 150.0 * ((double)qd_d[i] - (double)qd[i]) +
                    125000.0 * e * (double)DT;
         }
         for (int i = 0; i < 3; i++) {
             f[i] = (double)t.a[i][0] * w[0] + (double)t.a[i][1] * w[1] + (double)t.a[i][2] * w[2] +
                    (double)t.coriolis_n[i] + (double)t.gravity_n[i] + 40.0 * (double)qd[i] +
-                   30.0 * tanh((double)qd_d[i] / (double)m.coulomb_smooth_m_s);
+                   30.0 * tanh((double)qd_ff[i] / (double)m.coulomb_smooth_m_s);
             scale = fmax(scale, fabs(f[i]));
         }
         for (int i = 0; i < 3; i++) {
@@ -194,6 +197,74 @@ static void test_force_is_computed_torque_with_desired_velocity_coulomb(void **s
             assert_true(out.force_n[i] == out.force_raw_n[i]);
             assert_false(out.saturated[i]);
         }
+    }
+}
+
+/* Steps of the law on axis x with error e_m (others on target), moving (qd_d = 0.1 m/s) or at
+ * rest (every desired derivative exactly zero, as a plan's rest samples). Returns the error the
+ * law saw (e_m rounded at q's magnitude in the float build). */
+static double steps_x(const og_machine *m, const og_ctl_params *p, og_ctl_state *s, int n,
+                      bool moving, og_real e_m)
+{
+    og_real q[3], q_d[3], v[3] = {0, 0, 0}, zero[3] = {0, 0, 0};
+    og_ctl_output out;
+    joints_of(m, 0, 0, 0, q);
+    for (int i = 0; i < 3; i++) {
+        q_d[i] = q[i];
+    }
+    q_d[0] += e_m;
+    v[0] = moving ? OG_R(0.1) : OG_R(0.0);
+    for (int k = 0; k < n; k++) {
+        assert_int_equal(og_ctl_step(m, p, s, q_d, v, v, zero, q, zero, DT, &out), OG_OK);
+    }
+    return (double)(q_d[0] - q[0]);
+}
+
+/* The integral across rests: the first motion runs on the integral it finds; when a motion
+ * ends the integral is kept, the rest winds it further (here a constant 10 um error for 0.5 s),
+ * and the next motion starts from the kept value (plus its own first step); the y and z axes,
+ * which never moved, keep theirs. With restore_integral off, or after og_ctl_reset, the wound
+ * integral stays. Exact arithmetic of e dt sums: 1e-15 (float 1e-9) m s. */
+static void test_an_axis_starting_again_takes_back_the_integral_its_motion_ended_with(void **state)
+{
+    (void)state;
+    og_machine m;
+    og_ctl_params p;
+    og_ctl_state s;
+    og_machine_defaults(&m);
+    og_ctl_params_from_omega(&m, OMEGA, 0, &p);
+    const double tol = OG_TOL(1e-15, 1e-9);
+    double e_move = 2e-6, e_rest = 1e-5;
+
+    for (int variant = 0; variant < 3; variant++) {
+        p.restore_integral = variant != 1;
+        og_ctl_init(&s);
+        e_rest = steps_x(&m, &p, &s, 100, false, (og_real)1e-5); /* held before the motion */
+        const double before = (double)s.integral_m_s[0];
+        e_move = steps_x(&m, &p, &s, 1, true, (og_real)2e-6);
+        /* The first motion: no motion ended before it, nothing restored. */
+        assert_near(s.integral_m_s[0], before + e_move * (double)DT, tol);
+        steps_x(&m, &p, &s, 199, true, (og_real)2e-6);
+        const double at_end = (double)s.integral_m_s[0] + e_rest * (double)DT;
+        steps_x(&m, &p, &s, 500, false, (og_real)1e-5); /* the motion ended: at rest */
+        assert_near(s.integral_m_s[0], at_end + 499 * e_rest * (double)DT, tol);
+        const double wound = (double)s.integral_m_s[0];
+        if (variant == 2) {
+            og_ctl_reset(&s);
+            steps_x(&m, &p, &s, 1, false, (og_real)1e-5);
+        }
+        const double base = (double)s.integral_m_s[0];
+        steps_x(&m, &p, &s, 1, true, (og_real)2e-6);
+        if (variant == 0) {
+            assert_near(s.integral_m_s[0], at_end + e_move * (double)DT, tol);
+            assert_int_equal((int)s.restores, 1);
+        } else {
+            assert_near(s.integral_m_s[0], base + e_move * (double)DT, tol);
+            assert_int_equal((int)s.restores, 0);
+            assert_true(variant == 2 || fabs(base - wound) <= tol);
+        }
+        assert_near(s.integral_m_s[1], 0, tol);
+        assert_near(s.integral_m_s[2], 0, tol);
     }
 }
 
@@ -756,7 +827,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_gains_from_omega_place_a_triple_pole),
-        cmocka_unit_test(test_force_is_computed_torque_with_desired_velocity_coulomb),
+        cmocka_unit_test(test_force_is_computed_torque_with_the_feedforward_and_its_coulomb),
+        cmocka_unit_test(test_an_axis_starting_again_takes_back_the_integral_its_motion_ended_with),
         cmocka_unit_test(test_error_decays_within_triple_pole_envelope),
         cmocka_unit_test(test_quintic_move_is_tracked_within_microns),
         cmocka_unit_test(test_quintic_move_with_coulomb_is_tracked_within_3_microns),

@@ -135,8 +135,7 @@ static double off_circle(const og_real p[3])
     return fmax(fabs(sqrt(dx * dx + dy * dy) - 0.150), fabs((double)p[2] - c));
 }
 
-static void test_a_stop_decelerates_on_the_path_within_the_joint_limits_and_ends_at_rest(
-    void **st)
+static void test_a_stop_decelerates_on_the_path_within_the_joint_limits_and_ends_at_rest(void **st)
 {
     (void)st;
     og_machine m = machine();
@@ -174,8 +173,8 @@ static void test_a_stop_decelerates_on_the_path_within_the_joint_limits_and_ends
                 double dq = (double)(d.q_m[i] - prev.q_m[i]);
                 double dq_trap = 0.5 * DT * (double)(d.qd_m_s[i] + prev.qd_m_s[i]);
                 fd_err = fmax(fd_err, fabs(dq - dq_trap));
-                speed_ratio = fmax(speed_ratio, fabs((double)d.qd_m_s[i]) -
-                                                    (double)m.qd_max_m_s[i]);
+                speed_ratio =
+                    fmax(speed_ratio, fabs((double)d.qd_m_s[i]) - (double)m.qd_max_m_s[i]);
             }
             prev = d;
         }
@@ -191,6 +190,140 @@ static void test_a_stop_decelerates_on_the_path_within_the_joint_limits_and_ends
         assert_true(off_circle(mo.hold_p_m) <= PATH_TOL);
         /* Stopping takes time: it does not jump (at least ~1 cm/s of speed was there). */
         assert_true(n >= 3);
+    }
+}
+
+/* og_mot_lead while running: the plan's own sample lead_s after the last one (the planner's
+ * og_plan_sample_at at t + lead), across entries: the rapid into the dwell, the dwell into the
+ * next rapid, the last rapid into the END. */
+static void test_the_lead_sample_is_the_plan_ahead_across_entries(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, "G0 X10\nG4 P0.1\nG0 X-20 Y15\nM2\n");
+    og_mot mo;
+    idle_at_iso(&m, &mo);
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+    const og_real lead = (og_real)(1.5 * DT);
+    long k = 0, crossings = 0;
+    double worst = 0;
+    size_t last_index = 0;
+    while (mo.state != OG_MOT_IDLE) {
+        og_traj_sample d, ff, ref;
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        assert_int_equal(og_mot_lead(&mo, &m, lead, &ff), OG_OK);
+        if (mo.state == OG_MOT_IDLE) {
+            break;
+        }
+        const og_real t = (og_real)(k * DT) + lead;
+        size_t index = 0;
+        if (t < p.plan.duration_s) {
+            assert_int_equal(og_plan_sample_at(&m, &p.plan, t, &ref, &index), OG_OK);
+        } else {
+            assert_int_equal(og_plan_rest_sample(&m, p.plan.entries[p.plan.count - 1].hold_m, &ref),
+                             OG_OK);
+            index = p.plan.count - 1;
+        }
+        crossings += index != mo.entry && index != last_index ? 1 : 0;
+        last_index = index;
+        for (int i = 0; i < 3; i++) {
+            worst = fmax(worst, fabs((double)(ff.q_m[i] - ref.q_m[i])));
+            worst = fmax(worst, fabs((double)(ff.qd_m_s[i] - ref.qd_m_s[i])) * DT);
+            worst = fmax(worst, fabs((double)(ff.qdd_m_s2[i] - ref.qdd_m_s2[i])) * DT * DT);
+        }
+        k++;
+        assert_true(k < 100000);
+    }
+    assert_true(worst <= SAMPLE_TOL);
+    /* The lead saw the dwell, the second rapid and the END before the supervisor did. */
+    assert_true(crossings >= 3);
+}
+
+/* At rest the lead is the rest: idle, at an M0 (the motion after it waits for the operator),
+ * lead 0 is the sample itself, a negative or non-finite lead is refused. */
+static void test_the_lead_sample_rests_when_idle_paused_or_at_zero_lead(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, "G0 X10\nM0\nG0 X20\nM2\n");
+    og_mot mo;
+    idle_at_iso(&m, &mo);
+    og_traj_sample d, ff;
+    assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    assert_int_equal(og_mot_lead(&mo, &m, (og_real)0.5, &ff), OG_OK);
+    assert_memory_equal(&d, &ff, sizeof(d));
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+    int guard = 0, ahead_rest = 0;
+    while (mo.state == OG_MOT_RUNNING && guard++ < 100000) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        assert_int_equal(og_mot_lead(&mo, &m, 0, &ff), OG_OK);
+        assert_memory_equal(&d, &ff, sizeof(d));
+        assert_int_equal(og_mot_lead(&mo, &m, (og_real)(20 * DT), &ff), OG_OK);
+        if (d.qd_m_s[0] != 0 && ff.qd_m_s[0] == 0) {
+            /* The first rapid's last 20 ms: the lead holds at the M0's pose, at rest. */
+            ahead_rest++;
+            assert_near(ff.p_m[0], 0.010, OG_TOL(1e-12, 1e-6));
+            assert_near(ff.qdd_m_s2[0], 0, 0);
+        }
+    }
+    assert_true(ahead_rest >= 15);
+    assert_int_equal(mo.state, OG_MOT_PAUSED);
+    for (int k = 0; k < 10; k++) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        assert_int_equal(og_mot_lead(&mo, &m, (og_real)(1.5 * DT), &ff), OG_OK);
+        assert_memory_equal(&d, &ff, sizeof(d));
+    }
+    assert_int_equal(og_mot_lead(&mo, &m, (og_real)-1e-3, &ff), OG_EINVAL);
+    assert_int_equal(og_mot_lead(&mo, &m, (og_real)NAN, &ff), OG_EINVAL);
+    assert_int_equal(og_mot_lead(NULL, &m, 0, &ff), OG_EINVAL);
+    assert_int_equal(og_mot_lead(&mo, &m, 0, NULL), OG_EINVAL);
+}
+
+/* During a controlled stop the lead follows the clock rate's fall: one period ahead it is the
+ * next step's position and velocity (the rate changes linearly over a period), and it never
+ * passes the running motion's end nor goes past rest. */
+static void test_the_lead_sample_during_a_stop_is_the_next_step(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, thesis_program);
+    const double arc_start = (double)p.plan.entries[1].start_s;
+    const double arc_t = (double)p.plan.entries[1].duration_s;
+    for (int c = 2; c <= 8; c += 3) {
+        og_mot mo;
+        idle_at_iso(&m, &mo);
+        assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+        og_traj_sample d, ff, far;
+        const long k_stop = lround((arc_start + arc_t * c / 10.0) / DT);
+        for (long k = 0; k < k_stop; k++) {
+            assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        }
+        assert_int_equal(og_mot_stop(&mo), OG_OK);
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        double worst = 0;
+        long n = 0;
+        while (mo.state == OG_MOT_STOPPING) {
+            assert_int_equal(og_mot_lead(&mo, &m, (og_real)DT, &ff), OG_OK);
+            /* Far ahead: at rest on the circle, the stop's clock floored at 0. */
+            assert_int_equal(og_mot_lead(&mo, &m, (og_real)10.0, &far), OG_OK);
+            assert_true(off_circle(far.p_m) <= PATH_TOL);
+            for (int i = 0; i < 3; i++) {
+                assert_near(far.qd_m_s[i], 0, 0);
+                assert_near(far.qdd_m_s2[i], 0, 0);
+            }
+            assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+            for (int i = 0; i < 3; i++) {
+                worst = fmax(worst, fabs((double)(ff.q_m[i] - d.q_m[i])));
+                worst = fmax(worst, fabs((double)(ff.qd_m_s[i] - d.qd_m_s[i])) * DT);
+            }
+            n++;
+            assert_true(n < 100000);
+        }
+        assert_true(n >= 3);
+        assert_true(worst <= SAMPLE_TOL);
     }
 }
 
@@ -233,8 +366,8 @@ static void test_a_stop_during_a_dwell_or_a_pause_ends_at_once_at_rest(void **st
     assert_int_equal(mo.state, OG_MOT_IDLE);
 }
 
-static void test_the_joint_approach_takes_slowdown_times_its_minimum_and_ends_at_the_target(
-    void **st)
+static void
+test_the_joint_approach_takes_slowdown_times_its_minimum_and_ends_at_the_target(void **st)
 {
     (void)st;
     og_machine m = machine();
@@ -321,6 +454,9 @@ int main(void)
         cmocka_unit_test(
             test_a_stop_decelerates_on_the_path_within_the_joint_limits_and_ends_at_rest),
         cmocka_unit_test(test_a_stop_during_a_dwell_or_a_pause_ends_at_once_at_rest),
+        cmocka_unit_test(test_the_lead_sample_is_the_plan_ahead_across_entries),
+        cmocka_unit_test(test_the_lead_sample_rests_when_idle_paused_or_at_zero_lead),
+        cmocka_unit_test(test_the_lead_sample_during_a_stop_is_the_next_step),
         cmocka_unit_test(
             test_the_joint_approach_takes_slowdown_times_its_minimum_and_ends_at_the_target),
         cmocka_unit_test(test_bad_calls_are_refused_and_change_nothing),

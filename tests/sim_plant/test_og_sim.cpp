@@ -9,12 +9,18 @@
 #include "sim_plant/og_sim.hpp"
 #include "sim_plant/plant_params.hpp"
 
+extern "C" {
+#include "firmware/gcode.h"
+#include "firmware/planner.h"
+}
+
 // cmocka's macros (fail, ...) clash with the C++ headers: include it last.
 extern "C" {
 #include "og_test.h"
 }
 
-namespace {
+namespace
+{
 
 struct Run {
     og::sim::SimSummary sum;
@@ -48,9 +54,10 @@ Run run(const og::plant::PlantParams &plant, double duration_s, bool with_log)
 }
 
 // Thesis path, plant = controller model (zero errors), 12 s as in the thesis. Targets of the
-// issue: max joint error after 50 ms <= 15 um, RMS <= 5 um (measured 11.1 um and 1.19 um in
-// the double build). The float core keeps the same bounds.
-void test_thesis_path_tracks_within_15_um_max_and_5_um_rms_when_plant_equals_model(void **state)
+// issues: max joint error after 50 ms <= 5 um, RMS <= 1.5 um (measured 3.0 um and 0.98 um in
+// the double build with the feedforward 1.5 periods ahead; 11.1 um and 1.19 um without). The
+// float core keeps the same bounds.
+void test_thesis_path_tracks_within_5_um_max_and_1_5_um_rms_when_plant_equals_model(void **state)
 {
     (void)state;
     Run r = run(og::plant::PlantParams{}, 12.0, false);
@@ -59,15 +66,15 @@ void test_thesis_path_tracks_within_15_um_max_and_5_um_rms_when_plant_equals_mod
                 r.sum.peak_force_n);
     assert_int_equal(r.sum.cycles, 12000);
     assert_int_equal(r.sum.fault, OG_SERVO_OK);
-    assert_true(r.sum.max_joint_error_m <= 15e-6);
-    assert_true(r.sum.rms_joint_error_m <= 5e-6);
-    assert_true(r.sum.max_cartesian_error_m <= 20e-6);
+    assert_true(r.sum.max_joint_error_m <= 5e-6);
+    assert_true(r.sum.rms_joint_error_m <= 1.5e-6);
+    assert_true(r.sum.max_cartesian_error_m <= 7e-6);
     /* The run moved: the z drive carries the weight, 421.8 N at rest. */
     assert_true(r.sum.peak_force_n > 400);
 }
 
 // Masses +10 %, friction +20 % in the plant only: the integrator and feedback absorb it
-// (measured 59 um max, 5.3 um RMS); bounds with a margin of about 1.7x.
+// (measured 58 um max, 5.4 um RMS); bounds with a margin of about 1.7x.
 void test_heavier_plant_with_more_friction_tracks_within_100_um(void **state)
 {
     (void)state;
@@ -89,6 +96,141 @@ void test_heavier_plant_with_more_friction_tracks_within_100_um(void **state)
     assert_true(r.sum.max_joint_error_m > 2 * nominal.sum.max_joint_error_m);
 }
 
+// A program's plan from its text (firmware parser and planner, from the isotropic pose).
+struct Program {
+    og_gcode_block blocks[32];
+    og_plan_entry entries[33];
+    og_plan plan;
+};
+
+void plan_program(const og_machine &m, const std::string &text, Program &p)
+{
+    size_t n = 0;
+    og_gcode_error e;
+    assert_int_equal(og_gcode_parse(text.data(), text.size(), nullptr, p.blocks, 32, &n, &e),
+                     OG_OK);
+    og_plan_init(&p.plan, p.entries, 33);
+    assert_int_equal(og_plan_build(&m, p.blocks, n, &p.plan, nullptr), OG_OK);
+}
+
+// The max joint error (m) of each program line 1..9 (0 when the line has no samples) of a run
+// of text through og-sim's loop: cfg's servo, plant.
+struct Lines {
+    double max_m[10] = {0};
+    og::sim::SimSummary sum;
+};
+
+Lines run_program(const og_config &cfg, const og::plant::PlantParams &plant,
+                  const std::string &text)
+{
+    static Program p;
+    plan_program(cfg.machine, text, p);
+    og::sim::SimOptions opt;
+    opt.duration_s = (double)p.plan.duration_s + 0.5;
+    Lines l;
+    l.sum = og::sim::run_closed_loop(cfg, plant, p.plan, opt);
+    assert_int_equal(l.sum.fault, OG_SERVO_OK);
+    for (int k = 0; k < l.sum.track.n_lines; k++) {
+        const og_track_line &tl = l.sum.track.lines[k];
+        if (tl.line >= 0 && tl.line < 10) {
+            l.max_m[tl.line] = tl.max_joint_error_m;
+        }
+    }
+    return l;
+}
+
+// examples/thesis_circle.ngc without its comments: rapid (line 2), dwell (3), arc (4).
+const char thesis_text[] = "G17 G21 G90\n"
+                           "G0 X83.1 Y-66.9 Z-66.9\n"
+                           "G4 P0.5\n"
+                           "G3 X-66.9 Y-216.9 I-150 J0 F53014.376\n"
+                           "M30\n";
+
+og_config config_at(double period_s, double lead_periods)
+{
+    og_config cfg;
+    og_config_defaults(&cfg);
+    cfg.machine.servo_period_s = (og_real)period_s;
+    cfg.feedforward_lead_periods = (og_real)lead_periods;
+    return cfg;
+}
+
+// The thesis program, plant = model. Targets of the issue: every line <= 10 um at 1 ms and
+// <= 30 um at 4 ms (measured, double: rapid 7.6, dwell 3.4, arc 4.4 um at 1 ms; 21.2, 21.9,
+// 18.3 um at 4 ms; without the lead and the restored integral 127, 128, 81 um at 1 ms).
+void test_thesis_program_tracks_every_line_within_10_um_at_1_ms_and_30_um_at_4_ms(void **state)
+{
+    (void)state;
+    const double bound[2] = {10e-6, 30e-6}, period[2] = {1e-3, 4e-3};
+    for (int c = 0; c < 2; c++) {
+        Lines l = run_program(config_at(period[c], 1.5), og::plant::PlantParams{}, thesis_text);
+        std::printf("%.0f ms: rapid %.2f um, dwell %.2f um, arc %.2f um\n", period[c] * 1e3,
+                    l.max_m[2] * 1e6, l.max_m[3] * 1e6, l.max_m[4] * 1e6);
+        for (int line = 2; line <= 4; line++) {
+            assert_true(l.max_m[line] > 0); /* the line ran */
+            assert_true(l.max_m[line] <= bound[c]);
+        }
+    }
+}
+
+// The feedforward acts where the command does, 1.5 periods after the feedback: a lead of 1.5
+// periods tracks the rapid at least 3x better than 1 or 2 periods (measured 7.6 um against
+// 42.7 and 50.3 um at 1 ms), and no lead at all is worse still (127 um).
+void test_feedforward_lead_of_one_and_a_half_periods_beats_one_and_two(void **state)
+{
+    (void)state;
+    const double leads[4] = {0.0, 1.0, 1.5, 2.0};
+    double rapid[4];
+    for (int k = 0; k < 4; k++) {
+        rapid[k] =
+            run_program(config_at(1e-3, leads[k]), og::plant::PlantParams{}, thesis_text).max_m[2];
+        std::printf("lead %.1f periods: rapid %.2f um\n", leads[k], rapid[k] * 1e6);
+    }
+    assert_true(3 * rapid[2] <= rapid[1]);
+    assert_true(3 * rapid[2] <= rapid[3]);
+    assert_true(rapid[1] <= rapid[0]);
+}
+
+// A drive's current loop (first-order lag tau) delays the force by tau more: the best lead moves
+// to 1.5 + tau / T. With tau = 0.5 ms at 1 ms, 2 periods track the rapid at least 2x better than
+// 1.5 and 2.5 (measured 10.9 um against 42.9 and 51.3 um).
+void test_with_a_current_lag_the_best_lead_grows_by_the_lag(void **state)
+{
+    (void)state;
+    og::plant::PlantParams plant;
+    plant.current_lag_s = 0.5e-3;
+    const double leads[3] = {1.5, 2.0, 2.5};
+    double rapid[3];
+    for (int k = 0; k < 3; k++) {
+        rapid[k] = run_program(config_at(1e-3, leads[k]), plant, thesis_text).max_m[2];
+        std::printf("current lag 0.5 ms, lead %.1f periods: rapid %.2f um\n", leads[k],
+                    rapid[k] * 1e6);
+    }
+    assert_true(2 * rapid[1] <= rapid[0]);
+    assert_true(2 * rapid[1] <= rapid[2]);
+}
+
+// The integral across rests: the dwell winds the integral up against static friction; restored
+// at the arc's start, the arc tracks within 10 um whatever the dwell (0.5 s or 2 s; measured
+// 4.4 and 4.4 um), where the wound integral gives at least 3x more (measured 21.8 and 83.6 um).
+void test_restoring_the_integral_keeps_the_arc_after_a_dwell_of_any_length(void **state)
+{
+    (void)state;
+    const char *dwell[2] = {"G4 P0.5\n", "G4 P2\n"};
+    for (int d = 0; d < 2; d++) {
+        std::string text = thesis_text;
+        text.replace(text.find("G4 P0.5\n"), 8, dwell[d]);
+        og_config on = config_at(1e-3, 1.5), off = on;
+        off.restore_integral = 0;
+        const double arc_on = run_program(on, og::plant::PlantParams{}, text).max_m[4];
+        const double arc_off = run_program(off, og::plant::PlantParams{}, text).max_m[4];
+        std::printf("dwell %.1f s: arc %.2f um restored, %.2f um wound\n", d == 0 ? 0.5 : 2.0,
+                    arc_on * 1e6, arc_off * 1e6);
+        assert_true(arc_on <= 10e-6);
+        assert_true(3 * arc_on <= arc_off);
+    }
+}
+
 void test_same_run_twice_gives_an_identical_log(void **state)
 {
     (void)state;
@@ -105,7 +247,7 @@ void test_force_applied_is_the_command_of_two_rows_before(void **state)
     (void)state;
     Run r = run(og::plant::PlantParams{}, 0.5, true);
     const char *line = std::strchr(r.log.c_str(), '\n') + 1; /* skip the header */
-    double cmd[2][3] = {{0, 0, 0}, {0, 0, 0}}; /* rows k - 2 and k - 1 */
+    double cmd[2][3] = {{0, 0, 0}, {0, 0, 0}};               /* rows k - 2 and k - 1 */
     int rows = 0, moving = 0;
     while (*line != '\0') {
         double v[32];
@@ -166,9 +308,9 @@ void test_cli_writes_the_summary_json_with_every_key(void **state)
     buf[n] = '\0';
     std::fclose(f);
     std::remove("/tmp/og-sim-test.json");
-    for (const char *key : {"\"max_joint_error_m\"", "\"rms_joint_error_m\"",
-                            "\"max_cartesian_error_m\"", "\"peak_force_n\"",
-                            "\"realtime_factor\"", "\"cycles\": 300"}) {
+    for (const char *key :
+         {"\"max_joint_error_m\"", "\"rms_joint_error_m\"", "\"max_cartesian_error_m\"",
+          "\"peak_force_n\"", "\"realtime_factor\"", "\"cycles\": 300"}) {
         if (std::strstr(buf, key) == nullptr) {
             print_error("summary lacks %s: %s\n", key, buf);
             fail();
@@ -185,9 +327,8 @@ void test_cli_rejects_bad_input_naming_it_and_writes_nothing(void **state)
     std::fputs("[dynamics]\nplatform_mass_kg = heavy\n", f);
     std::fclose(f);
     std::remove("/tmp/og-sim-test.csv");
-    assert_int_equal(og_sim_cli("--plant /tmp/og-sim-bad-plant.ini --log /tmp/og-sim-test.csv",
-                                err),
-                     1);
+    assert_int_equal(
+        og_sim_cli("--plant /tmp/og-sim-bad-plant.ini --log /tmp/og-sim-test.csv", err), 1);
     assert_non_null(std::strstr(err.c_str(), "/tmp/og-sim-bad-plant.ini:2"));
     assert_non_null(std::strstr(err.c_str(), "platform_mass_kg"));
     assert_null(std::fopen("/tmp/og-sim-test.csv", "r"));
@@ -207,7 +348,12 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(
-            test_thesis_path_tracks_within_15_um_max_and_5_um_rms_when_plant_equals_model),
+            test_thesis_path_tracks_within_5_um_max_and_1_5_um_rms_when_plant_equals_model),
+        cmocka_unit_test(
+            test_thesis_program_tracks_every_line_within_10_um_at_1_ms_and_30_um_at_4_ms),
+        cmocka_unit_test(test_feedforward_lead_of_one_and_a_half_periods_beats_one_and_two),
+        cmocka_unit_test(test_with_a_current_lag_the_best_lead_grows_by_the_lag),
+        cmocka_unit_test(test_restoring_the_integral_keeps_the_arc_after_a_dwell_of_any_length),
         cmocka_unit_test(test_heavier_plant_with_more_friction_tracks_within_100_um),
         cmocka_unit_test(test_same_run_twice_gives_an_identical_log),
         cmocka_unit_test(test_force_applied_is_the_command_of_two_rows_before),
