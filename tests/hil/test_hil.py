@@ -56,9 +56,11 @@ def test_lockstep_thesis_path_at_1_ms_runs_with_every_frame_and_tracks_as_og_sim
 ) -> None:
     """The machine's configuration at 1 ms over the CAN stack, in lockstep, on the 12 s thesis
     path (--path: an approach from the isotropic pose and a hold first, where og-sim starts at
-    rest on the path: the integrator's state differs at t = 0, so the errors are compared by
-    bound once that transient is over; the program tests in test_program_mdi compare period by
-    period)."""
+    rest on the path, so the errors are compared by bound, not period by period as the program
+    tests in test_program_mdi do). The path starts with the integral the approach ended with
+    (restore_integral): the hold's wind-up against static friction does not reach the path, and
+    the whole run tracks as og-sim's (measured 2.6 um against 3.4 um; 82 um in the first 0.3 s
+    before the integral was restored)."""
     rc, hil, err = run_firmware(tmp_path, "--duration", "12", "--log", str(tmp_path / "hil.csv"))
     assert rc == 0, err + (tmp_path / "og-plant.err").read_text()
     sim = og_sim("--log", str(tmp_path / "sim.csv"))
@@ -74,6 +76,7 @@ def test_lockstep_thesis_path_at_1_ms_runs_with_every_frame_and_tracks_as_og_sim
     assert hil["clock"] == "bus" and hil["fault"] == ""
     assert hil["path_cycles"] == round(12 / PERIOD_S)
     assert late[0] <= 2 * late[1] + INCREMENT_M
+    assert hil["max_joint_error_m"] <= 1.2 * sim["max_joint_error_measured_m"] + INCREMENT_M
     # Nothing lost on the bus, no cycle without its feedback, no skipped period.
     assert hil["lost_frames"] == 0 and hil["tpdo_missing_cycles"] == 0
     assert hil["feedback_timeouts"] == 0 and hil["skipped_syncs"] == 0
