@@ -6,9 +6,11 @@
  * torque (MGD, J, A, H, PID) for the three axes. sim_realtime_factor is og-sim's: simulated time
  * over wall time of the 12 s thesis run (plant with its default integration, no log), median of
  * SIM_RUNS runs. motion_step_ns is one period of the motion supervisor on the thesis path (plan
- * entry walk + quintic sample); mdi_request_us one MDI line interpreted, planned and pre-checked
- * as a program (a 150 mm rapid from the isotropic pose, the calibration's longest move), median
- * of MDI_RUNS: og-firmware does it at the end of a cycle, so it delays the next wake-up. */
+ * entry walk + quintic sample), motion_step_lead_ns the same with the feedforward's lead sample
+ * (og_mot_lead, a second quintic sample); mdi_request_us one MDI line interpreted, planned and
+ * pre-checked as a program (a 150 mm rapid from the isotropic pose, the calibration's longest
+ * move), median of MDI_RUNS: og-firmware does it at the end of a cycle, so it delays the next
+ * wake-up. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -93,8 +95,8 @@ static double run_control_step(struct bench_data *d, int k)
     og_traj_sample_at(m, d->traj, t, &des);
     /* Measured state: the desired one 5 um off, as in tracking. */
     og_real q[3] = {des.q_m[0] + OG_R(5e-6), des.q_m[1] - OG_R(5e-6), des.q_m[2]};
-    if (og_ctl_step(m, &d->ctl, &st, des.q_m, des.qd_m_s, des.qd_m_s, des.qdd_m_s2, q,
-                    des.qd_m_s, m->servo_period_s, &out) != OG_OK) {
+    if (og_ctl_step(m, &d->ctl, &st, des.q_m, des.qd_m_s, des.qd_m_s, des.qdd_m_s2, q, des.qd_m_s,
+                    m->servo_period_s, &out) != OG_OK) {
         og_ctl_reset(&st);
     }
     return (double)out.force_n[0];
@@ -116,6 +118,15 @@ static double run_motion_step(struct bench_data *d, int k)
     }
     og_mot_step(&bench_mot, &d->cfg->machine, d->cfg->machine.servo_period_s, &s);
     return (double)s.q_m[0];
+}
+
+/* The same period with the feedforward's lead sample (1.5 periods ahead), as the cycle does. */
+static double run_motion_step_lead(struct bench_data *d, int k)
+{
+    og_traj_sample ff;
+    double q = run_motion_step(d, k);
+    og_mot_lead(&bench_mot, &d->cfg->machine, OG_R(1.5) * d->cfg->machine.servo_period_s, &ff);
+    return q + (double)ff.qdd_m_s2[0];
 }
 
 /* Median wall time (us) of one MDI request planned and checked from the isotropic pose. */
@@ -202,6 +213,7 @@ int main(int argc, char **argv)
         return 1;
     }
     double mot = median_ns(&d, run_motion_step);
+    double mot_lead = median_ns(&d, run_motion_step_lead);
     double mdi = mdi_request_us(&cfg.machine);
     double period_ns = (double)cfg.machine.servo_period_s * 1e9;
 
@@ -223,8 +235,8 @@ int main(int argc, char **argv)
            "\"control_step_ns\": %.1f, \"servo_period_ns\": %.0f, "
            "\"control_step_fraction_of_period\": %.6f, \"sim_realtime_factor\": %.1f, "
            "\"sim_duration_s\": %.1f, \"sim_max_joint_error_m\": %.3e, "
-           "\"motion_step_ns\": %.1f, \"mdi_request_us\": %.1f}\n",
+           "\"motion_step_ns\": %.1f, \"motion_step_lead_ns\": %.1f, \"mdi_request_us\": %.1f}\n",
            OG_REAL_NAME, BATCHES, CALLS, mgi, mgd, dyn, ctl, period_ns, ctl / period_ns, sim_rt,
-           SIM_DURATION_S, sim_err, mot, mdi);
+           SIM_DURATION_S, sim_err, mot, mot_lead, mdi);
     return 0;
 }
