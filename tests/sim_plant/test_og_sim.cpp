@@ -342,6 +342,44 @@ void test_cli_rejects_bad_input_naming_it_and_writes_nothing(void **state)
     assert_non_null(std::strstr(err.c_str(), "/nonexistent/dir/x.csv: cannot write"));
 }
 
+// --config given twice: the second file's keys override the first's (an identified [dynamics]
+// over the machine's config); a bad overlay is refused naming its file and line, nothing run.
+void test_cli_config_overlays_apply_in_order_and_a_bad_one_is_named(void **state)
+{
+    (void)state;
+    std::string err;
+    std::FILE *f = std::fopen("/tmp/og-sim-overlay.ini", "w");
+    assert_non_null(f);
+    std::fputs("[servo]\nperiod_us = 4000\n", f);
+    std::fclose(f);
+    std::remove("/tmp/og-sim-overlay.json");
+    assert_int_equal(og_sim_cli("--config config/orthoglide.ini --config /tmp/og-sim-overlay.ini "
+                                "--duration 0.1 --summary-json /tmp/og-sim-overlay.json",
+                                err),
+                     0);
+    std::FILE *j = std::fopen("/tmp/og-sim-overlay.json", "r");
+    assert_non_null(j);
+    char buf[4096];
+    size_t n = std::fread(buf, 1, sizeof(buf) - 1, j);
+    buf[n] = '\0';
+    std::fclose(j);
+    assert_non_null(std::strstr(buf, "\"servo_period_s\": 0.004,"));
+    assert_non_null(std::strstr(buf, "\"cycles\": 25,"));
+    f = std::fopen("/tmp/og-sim-overlay.ini", "w");
+    assert_non_null(f);
+    std::fputs("[dynamics]\n\ncarriage_mass_kg = 15 16\n", f);
+    std::fclose(f);
+    std::remove("/tmp/og-sim-overlay.json");
+    assert_int_equal(og_sim_cli("--config config/orthoglide.ini --config /tmp/og-sim-overlay.ini "
+                                "--summary-json /tmp/og-sim-overlay.json",
+                                err),
+                     1);
+    assert_non_null(std::strstr(err.c_str(), "/tmp/og-sim-overlay.ini:3"));
+    assert_non_null(std::strstr(err.c_str(), "carriage_mass_kg"));
+    assert_null(std::fopen("/tmp/og-sim-overlay.json", "r"));
+    std::remove("/tmp/og-sim-overlay.ini");
+}
+
 } // namespace
 
 int main(void)
@@ -359,6 +397,7 @@ int main(void)
         cmocka_unit_test(test_force_applied_is_the_command_of_two_rows_before),
         cmocka_unit_test(test_cli_writes_the_summary_json_with_every_key),
         cmocka_unit_test(test_cli_rejects_bad_input_naming_it_and_writes_nothing),
+        cmocka_unit_test(test_cli_config_overlays_apply_in_order_and_a_bad_one_is_named),
     };
     return cmocka_run_group_tests_name("og-sim", tests, NULL, NULL);
 }
