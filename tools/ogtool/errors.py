@@ -35,3 +35,9 @@ class OffsetsError(OgToolError):
 class OffsetsBusError(OffsetsError, OgCanError):
     """An ``ogtool offsets`` failure caused by the bus or an SDO transfer; ``__cause__`` is the
     ``can.CanError``, ``canopen.SdoAbortedError`` or ``canopen.SdoCommunicationError``."""
+
+
+class IdentificationError(OgToolError):
+    """A refused or failed dynamic identification (``ogtool identify``): bad log or config,
+    too few usable samples, a poor excitation, a missing program. The message names the file,
+    the row, the column or parameter and the value; nothing was written."""
