@@ -180,6 +180,147 @@ def _add_offsets_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]
     off.set_defaults(func=_cmd_offsets)
 
 
+def _identify_configs(args: argparse.Namespace) -> list[Path]:
+    if args.config:
+        return [Path(c) for c in args.config]
+    default = Path(__file__).resolve().parents[2] / "config" / "orthoglide.ini"
+    return [default] if default.is_file() else []
+
+
+def _cmd_identify_excite(args: argparse.Namespace) -> int:
+    from ogtool.identify.config import read_config
+    from ogtool.identify.excite import excite
+
+    configs = _identify_configs(args)
+    text, _ = excite(
+        Path(args.output),
+        configs,
+        read_config(configs),
+        seed=args.seed,
+        duration_s=args.duration,
+        candidates=args.candidates,
+        margin_m=args.margin_m,
+        og_sim=args.og_sim,
+        og_firmware=args.og_firmware,
+    )
+    print(text)
+    return 0
+
+
+def _cmd_identify_run(args: argparse.Namespace) -> int:
+    from ogtool.identify.config import read_config
+    from ogtool.identify.estimate import Options, identify, read_ident_log, summary, write_outputs
+
+    configs = [Path(c) for c in args.config]
+    cfg = read_config(configs)
+    opt = Options(
+        delay_periods=args.delay_periods,
+        cutoff_hz=args.cutoff_hz,
+        decimate=args.decimate,
+        rest_m_s=args.rest_m_s,
+        min_rows=args.min_samples,
+        max_cond=args.max_cond,
+        max_rel_std_pct=args.max_rel_std,
+    )
+    if opt.decimate is not None and opt.decimate < 1:
+        raise OgToolError(f"--decimate {opt.decimate}: must be >= 1")
+    res = identify(read_ident_log(Path(args.log), cfg), cfg, opt)
+    report = Path(args.report) if args.report else None
+    write_outputs(res, Path(args.output), report)
+    print(summary(res))
+    print(f"wrote {args.output}" + (f" and {args.report}" if report else ""))
+    return 0
+
+
+def _add_identify_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from ogtool.identify import estimate as est
+    from ogtool.identify import excite as exc
+
+    ident = sub.add_parser(
+        "identify", help="dynamic identification: masses and friction (docs/identification.md)"
+    )
+    actions = ident.add_subparsers(dest="action", required=True)
+    ex = actions.add_parser("excite", help="write an excitation program (G-code)")
+    ex.add_argument("-o", "--output", required=True, help="EXC.ngc to write")
+    ex.add_argument(
+        "--config",
+        action="append",
+        help="controller ini, repeatable, later files override (default config/orthoglide.ini)",
+    )
+    ex.add_argument("--seed", type=int, default=exc.DEFAULT_SEED, help="random seed (1)")
+    ex.add_argument(
+        "--duration",
+        type=float,
+        default=exc.DEFAULT_DURATION_S,
+        help=f"program duration, s, about (default {exc.DEFAULT_DURATION_S:g})",
+    )
+    ex.add_argument(
+        "--candidates",
+        type=int,
+        default=exc.DEFAULT_CANDIDATES,
+        help=f"random programs compared (default {exc.DEFAULT_CANDIDATES})",
+    )
+    ex.add_argument(
+        "--margin-m",
+        type=float,
+        default=exc.DEFAULT_MARGIN_M,
+        help=f"workspace cube shrunk by this, m (default {exc.DEFAULT_MARGIN_M:g})",
+    )
+    ex.add_argument("--og-sim", help="og-sim (default: $OG_BIN, build/bin, PATH)")
+    ex.add_argument("--og-firmware", help="og-firmware (default: $OG_BIN, build/bin, PATH)")
+    ex.set_defaults(func=_cmd_identify_excite)
+
+    run = actions.add_parser("run", help="identify from an og-sim or og-firmware log")
+    run.add_argument("log", help="LOG.csv of og-sim --log or og-firmware --log")
+    run.add_argument(
+        "--config",
+        action="append",
+        required=True,
+        help="the controller ini of the run (a-priori values, period), repeatable",
+    )
+    run.add_argument("-o", "--output", required=True, help="FRAG.ini: the [dynamics] overlay")
+    run.add_argument("--report", help="REPORT.json")
+    run.add_argument(
+        "--delay-periods",
+        type=float,
+        default=est.DEFAULT_DELAY_PERIODS,
+        help=f"command to force delay, servo periods (default {est.DEFAULT_DELAY_PERIODS:g})",
+    )
+    run.add_argument(
+        "--cutoff-hz",
+        type=float,
+        default=est.DEFAULT_CUTOFF_HZ,
+        help=f"parallel filter cutoff, positions at twice it (default {est.DEFAULT_CUTOFF_HZ:g})",
+    )
+    run.add_argument("--decimate", type=int, help="keep one sample in N (default 1 / (5 T fc))")
+    run.add_argument(
+        "--rest-m-s",
+        type=float,
+        default=est.DEFAULT_REST_M_S,
+        help=f"an axis slower than this is at rest: its rows dropped (default "
+        f"{est.DEFAULT_REST_M_S:g})",
+    )
+    run.add_argument(
+        "--min-samples",
+        type=int,
+        default=est.DEFAULT_MIN_ROWS,
+        help=f"usable rows needed per axis (default {est.DEFAULT_MIN_ROWS})",
+    )
+    run.add_argument(
+        "--max-cond",
+        type=float,
+        default=est.DEFAULT_MAX_COND,
+        help=f"largest condition number accepted (default {est.DEFAULT_MAX_COND:g})",
+    )
+    run.add_argument(
+        "--max-rel-std",
+        type=float,
+        default=est.DEFAULT_MAX_REL_STD_PCT,
+        help=f"largest relative std dev accepted, %% (default {est.DEFAULT_MAX_REL_STD_PCT:g})",
+    )
+    run.set_defaults(func=_cmd_identify_run)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="ogtool", description=__doc__)
@@ -242,6 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("-o", "--output", help="RESULT.json, written only on success")
     cal.set_defaults(func=_cmd_calibrate)
     _add_offsets_parser(sub)
+    _add_identify_parser(sub)
     return parser
 
 

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from ogtool.errors import IdentificationError, OgToolError
 from ogtool.files import write_text_atomic
@@ -36,7 +35,7 @@ DEFAULT_CUTOFF_HZ = 20.0
 DEFAULT_DELAY_PERIODS = 1.5
 DEFAULT_REST_M_S = 0.02
 DEFAULT_MIN_ROWS = 200
-DEFAULT_MAX_COND = 100.0
+DEFAULT_MAX_COND = 300.0
 DEFAULT_MAX_REL_STD_PCT = 5.0
 # A column whose part not explained by the columns accepted before it is below this fraction of
 # its norm (scaled regressor) is structurally unidentifiable: kept at its a-priori value.
@@ -190,6 +189,8 @@ def read_ident_log(path: Path, cfg: IdentConfig) -> Log:
 
 def _lowpass(x: FloatArray, cutoff_hz: float, period_s: float) -> FloatArray:
     """Fourth-order Butterworth, forward and backward (zero phase), along axis 0."""
+    from scipy import signal  # slow to import: not for the argument parser
+
     nyq = 0.5 / period_s
     if not 0 < cutoff_hz < nyq:
         raise IdentificationError(

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -15,12 +16,11 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from ogtool.errors import IdentificationError, OgToolError
+from ogtool.errors import IdentificationError
 from ogtool.files import write_text_atomic
-from ogtool.identify.config import IdentConfig
+from ogtool.identify.config import IdentConfig, read_config
 from ogtool.identify.estimate import DEFAULT_REST_M_S, base_parameters
 from ogtool.identify.model import kinematics, regressor
-from ogtool.logcsv import read_log
 
 FloatArray = npt.NDArray[np.float64]
 REPO = Path(__file__).resolve().parents[3]
@@ -131,7 +131,7 @@ class Evaluation:
     """A candidate run through og-sim (plant = model) on the planner's trajectory."""
 
     condition_number: float
-    duration_s: float
+    duration_s: float  # the program (og-firmware --check), else the og-sim run
     qd_peak: FloatArray
     qdd_peak: FloatArray
     rank: int
@@ -152,22 +152,32 @@ def evaluate(program: Path, config: list[Path], og_sim: Path, workdir: Path) -> 
     cmd = [str(og_sim)]
     for c in config:
         cmd += ["--config", str(c)]
-    cmd += ["--plant", str(config[-1]) if config else str(REPO / "config" / "plant.ini")]
+    # Only the desired trajectory is used: the plant is the base config (plant = model).
+    cmd += ["--plant", str(config[0]) if config else str(REPO / "config" / "plant.ini")]
     cmd += ["--program", str(program), "--log", str(log)]
     r = _run(cmd)
     if r.returncode != 0:
         raise IdentificationError(f"og-sim refused the candidate: {r.stderr.strip()}")
+    # og-sim's own log, not user input: read fast, only the desired joint columns.
     try:
-        d = read_log(log, ["q1_d_m", "qd1_d_m_s", "qdd1_d_m_s2"])
-    except OgToolError as e:
-        raise IdentificationError(str(e)) from e
+        with log.open() as f:
+            header = [h.strip() for h in f.readline().split(",")]
+        names = [
+            f"{v}{i}_d_{u}"
+            for v, u in (("q", "m"), ("qd", "m_s"), ("qdd", "m_s2"))
+            for i in (1, 2, 3)
+        ]
+        data = np.loadtxt(log, delimiter=",", skiprows=1, usecols=[header.index(c) for c in names])
+    except (OSError, ValueError) as e:
+        raise IdentificationError(f"{log}: cannot read og-sim's log: {e}") from e
+    data = np.atleast_2d(data)
 
     def cols(pat: str) -> FloatArray:
-        return np.stack([d[pat.format(i)] for i in (1, 2, 3)], axis=1)[::10]
+        j = names.index(pat.format(1))
+        out: FloatArray = data[::10, j : j + 3]
+        return out
 
     q, qd, qdd = cols("q{}_d_m"), cols("qd{}_d_m_s"), cols("qdd{}_d_m_s2")
-    from ogtool.identify.config import read_config
-
     cfg = read_config(config)
     w = regressor(q, qd, qdd, cfg)
     moving = np.abs(qd) >= DEFAULT_REST_M_S
@@ -175,11 +185,10 @@ def evaluate(program: Path, config: list[Path], og_sim: Path, workdir: Path) -> 
     kept, _, norms = base_parameters(stacked, cfg)
     wb = stacked[:, kept] / norms[kept]
     sv = np.linalg.svd(wb, compute_uv=False)
-    full = np.stack([d[f"qd{i}_d_m_s"] for i in (1, 2, 3)], axis=1)
-    acc = np.stack([d[f"qdd{i}_d_m_s2"] for i in (1, 2, 3)], axis=1)
+    full, acc = data[:, 3:6], data[:, 6:9]
     return Evaluation(
         condition_number=float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf,
-        duration_s=float(d["t_s"][-1]) if "t_s" in d else float(len(full)) * cfg.period_s,
+        duration_s=float(len(full) - 1) * cfg.period_s,
         qd_peak=np.max(np.abs(full), axis=0),
         qdd_peak=np.max(np.abs(acc), axis=0),
         rank=len(kept),
@@ -221,31 +230,35 @@ def excite(
     sim = find_binary("og-sim", og_sim)
     fw = find_binary("og-firmware", og_firmware)
     rng = np.random.default_rng(seed)
-    best: tuple[float, str, Evaluation] | None = None
+    best: tuple[float, str, Evaluation, int, str] | None = None
     errors: list[str] = []
     with tempfile.TemporaryDirectory(prefix="og-excite-") as tmp:
         work = Path(tmp)
         prog = work / "candidate.ngc"
         for _ in range(candidates):
-            text, _moves = candidate_program(rng, cfg, duration_s, margin_m)
+            text, moves = candidate_program(rng, cfg, duration_s, margin_m)
             prog.write_text(text)
             try:
                 ev = evaluate(prog, config, sim, work)
-                check_program(prog, config, fw)
+                check = check_program(prog, config, fw)
             except IdentificationError as e:
                 errors.append(str(e))
                 continue
             if best is None or ev.condition_number < best[0]:
-                best = (ev.condition_number, text, ev)
+                best = (ev.condition_number, text, ev, moves, check)
     if best is None:
         raise IdentificationError(
             f"no acceptable excitation among {candidates} candidates; the last refusal:\n"
             + errors[-1]
         )
-    _, text, ev = best
+    _, text, ev, moves, check = best
+    m = re.search(r"duration ([0-9.eE+-]+) s", check)
+    if m:
+        ev.duration_s = float(m.group(1))
     write_text_atomic(output, text)
     out = [
-        f"wrote {output}: {text.count(chr(10)) - 4} moves, duration {ev.duration_s:.3f} s, "
+        f"wrote {output}: {moves} moves and G28, duration {ev.duration_s:.3f} s "
+        f"(og-firmware --check: no violation), "
         f"condition number {ev.condition_number:.4g} (best of {candidates}, seed {seed})",
         "  peak joint speed  " + "  ".join(f"{a} {v:.3f} m/s" for a, v in zip("xyz", ev.qd_peak)),
         "  peak joint accel  " + "  ".join(f"{a} {v:.2f} m/s2" for a, v in zip("xyz", ev.qdd_peak)),
