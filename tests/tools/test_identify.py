@@ -1,0 +1,488 @@
+"""ogtool identify: the regressor against independent computations, a synthetic round trip, the
+masses and friction of the two perturbed plants recovered end to end through og-sim, the
+refusals (nothing written), the fragment written atomically and accepted by og-sim."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ogtool.cli import main
+from ogtool.identify.config import IdentConfig, read_config
+from ogtool.identify.estimate import Options, identify, read_ident_log
+from ogtool.identify.excite import igm
+from ogtool.identify.model import PARAMS, inverse_dynamics, mgd, regressor, theta_from_config
+from ogtool.logcsv import read_log
+
+REPO = Path(__file__).resolve().parents[2]
+CONFIG = REPO / "config" / "orthoglide.ini"
+# make test runs tests/tools before it builds build/bin: the sanitizer build of make check.
+_BINS = [Path(os.environ["OG_BIN"])] if os.environ.get("OG_BIN") else []
+_BINS += [REPO / "build" / "bin", REPO / "build" / "double-san" / "bin"]
+NOMINAL = read_config([CONFIG])
+
+
+def binary(name: str) -> Path:
+    for d in _BINS:
+        if (d / name).is_file():
+            return d / name
+    pytest.fail(f"{name} not built (looked in {', '.join(map(str, _BINS))}): run make all")
+
+
+def og_sim(program: Path, plant: Path, log: Path, *configs: Path) -> None:
+    cmd = [str(binary("og-sim"))]
+    for c in configs or (CONFIG,):
+        cmd += ["--config", str(c)]
+    cmd += ["--plant", str(plant), "--program", str(program), "--log", str(log)]
+    r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+
+
+def plant_theta(path: Path) -> np.ndarray:
+    """θ of a plant file (the same [dynamics] keys), over the nominal plant's values."""
+    return theta_from_config(read_config([REPO / "config" / "plant.ini", path]))
+
+
+def cols(d: dict[str, np.ndarray], pattern: str) -> np.ndarray:
+    return np.stack([d[pattern.format(i)] for i in (1, 2, 3)], axis=1)
+
+
+# ---------------------------------------------------------------------------------------------
+# The regressor
+
+
+def _lagrangian(q: np.ndarray, qd: np.ndarray, cfg: IdentConfig, h: float = 1e-6) -> float:
+    """T - V from the bodies, velocities by finite differences of the MGD (no J): carriages,
+    platform, legs as uniform bars T = m/6 (|a|² + a·b + |b|²)."""
+    leg = cfg.leg_length_m
+    p = mgd(q[None, :], leg)[0]
+    pd = (mgd((q + h * qd)[None, :], leg)[0] - mgd((q - h * qd)[None, :], leg)[0]) / (2 * h)
+    t = 0.5 * cfg.platform_mass_kg * pd @ pd
+    g = cfg.gravity_m_s2
+    v = -cfg.platform_mass_kg * g @ p
+    for i in range(3):
+        a = np.zeros(3)
+        a[i] = qd[i]
+        ci = np.zeros(3)
+        ci[i] = q[i]
+        mc, ml = cfg.carriage_mass_kg[i], cfg.leg_mass_kg[i]
+        t += 0.5 * mc * qd[i] ** 2 + ml / 6 * (a @ a + a @ pd + pd @ pd)
+        v -= mc * g @ ci + ml * g @ (ci + p) / 2
+    return float(t - v)
+
+
+def test_regressor_equals_lagrange_equations_of_the_body_energies() -> None:
+    # Unequal masses so that an index mix-up shows; Γ = d/dt ∂L/∂q̇ - ∂L/∂q by central
+    # differences along q(t) = q0 + a sin(w t), at 20 instants anywhere in the workspace.
+    cfg = IdentConfig(
+        carriage_mass_kg=np.array([11.0, 17.0, 23.0]),
+        leg_mass_kg=np.array([2.0, 5.0, 7.0]),
+        platform_mass_kg=13.0,
+        viscous_n_s_m=np.zeros(3),
+        coulomb_n=np.zeros(3),
+    )
+    theta = theta_from_config(cfg)
+    rng = np.random.default_rng(3)
+    q0 = igm(rng.uniform(-0.2, 0.1, (20, 3)), cfg.leg_length_m)
+    amp, w = rng.uniform(0.02, 0.05, (20, 3)), rng.uniform(3, 9, (20, 3))
+    # T is quadratic in q̇: a central difference of step 1 m/s is exact for ∂L/∂q̇.
+    h, e, eq = 1e-4, 1.0, 1e-5
+    worst = 0.0
+    for k in range(20):
+
+        def q(t: float, k: int = k) -> np.ndarray:
+            return q0[k] + amp[k] * np.sin(w[k] * t)
+
+        def qd(t: float, k: int = k) -> np.ndarray:
+            return amp[k] * w[k] * np.cos(w[k] * t)
+
+        t0 = 0.3
+        qdd0 = -amp[k] * w[k] ** 2 * np.sin(w[k] * t0)
+
+        def dl_dqd(t: float) -> np.ndarray:
+            out = np.zeros(3)
+            for j in range(3):
+                dv = np.zeros(3)
+                dv[j] = e
+                out[j] = _lagrangian(q(t), qd(t) + dv, cfg) - _lagrangian(q(t), qd(t) - dv, cfg)
+            return out / (2 * e)
+
+        dl_dq = np.zeros(3)
+        for j in range(3):
+            dq = np.zeros(3)
+            dq[j] = eq
+            dl_dq[j] = _lagrangian(q(t0) + dq, qd(t0), cfg) - _lagrangian(q(t0) - dq, qd(t0), cfg)
+        gamma = (dl_dqd(t0 + h) - dl_dqd(t0 - h)) / (2 * h) - dl_dq / (2 * eq)
+        got = inverse_dynamics(q(t0)[None], qd(t0)[None], qdd0[None], cfg, theta)[0]
+        worst = max(worst, float(np.max(np.abs(got - gamma))))
+    # Measured 2e-4 N (the nested finite differences) on forces of up to ~500 N.
+    assert worst < 2e-3
+
+
+def test_regressor_reproduces_og_sims_applied_forces_with_the_plant_equal_to_the_model(
+    tmp_path: Path,
+) -> None:
+    # og-sim logs the true state and the force applied over the last period (the command of
+    # two rows before, exactly: the 1 permille quantum is the command's unit). Over one period
+    # the mean acceleration is Δq̇ / T; at the mid-period state W θ_nominal must give that force
+    # within 0.01 N (measured 5 mN: the force is constant over the period, the state is not),
+    # except where an axis crosses zero velocity inside the period (Coulomb flips: ±Fs).
+    log = tmp_path / "run.csv"
+    og_sim(REPO / "examples" / "thesis_circle.ngc", REPO / "config" / "plant.ini", log)
+    d = read_log(log, [])
+    q, qd, qdd = cols(d, "q{}_m"), cols(d, "qd{}_m_s"), cols(d, "qdd{}_m_s2")
+    force, cmd = cols(d, "force{}_n"), cols(d, "cmd{}_permille")
+    assert np.array_equal(force[2:], 1.5 * cmd[:-2])
+    qm, qdm = (q[1:] + q[:-1]) / 2, (qd[1:] + qd[:-1]) / 2
+    model = inverse_dynamics(qm, qdm, qdd[1:], NOMINAL, theta_from_config(NOMINAL))
+    sliding = (np.abs(qdm) > 1e-3) & (np.sign(qd[1:]) == np.sign(qd[:-1]))
+    err = np.abs(model - force[1:])[sliding]
+    assert sliding.sum() > 4000
+    assert err.max() < 0.01
+    # ... and the identification's own pipeline (filters, delay, rest removal) with θ nominal
+    # leaves a residual RMS under 0.1 N per axis (measured 0.04 N).
+    res = identify(read_ident_log(log, NOMINAL), NOMINAL, Options(max_cond=1e9, min_rows=10))
+    assert max(res.residual_rms_n_ols) < 0.1
+
+
+# ---------------------------------------------------------------------------------------------
+# Synthetic round trip
+
+
+def _write_sim_log(path: Path, q: np.ndarray, cmd: np.ndarray, period: float) -> None:
+    n = q.shape[0]
+    header = "t_s," + ",".join(f"q{i}_m" for i in (1, 2, 3))
+    header += "," + ",".join(f"cmd{i}_permille" for i in (1, 2, 3)) + ",fault"
+    rows = [header]
+    for k in range(n):
+        rows.append(
+            f"{k * period:.6f},"
+            + ",".join(f"{v:.10f}" for v in q[k])
+            + ","
+            + ",".join(f"{v:.4f}" for v in cmd[k])
+            + ",0"
+        )
+    path.write_text("\n".join(rows) + "\n")
+
+
+def test_identify_recovers_parameters_and_offsets_from_synthetic_forces_with_noise(
+    tmp_path: Path,
+) -> None:
+    # q(t): sums of sines about points of the workspace, forces W θ + offsets + 1 N Gaussian
+    # noise, commands shifted by the 1.5-period delay, through the log reader and the whole
+    # pipeline.
+    period = 1e-3
+    t = np.arange(0, 20, period)
+    rng = np.random.default_rng(5)
+    q = np.full((t.size, 3), NOMINAL.leg_length_m)
+    qd = np.zeros_like(q)
+    qdd = np.zeros_like(q)
+    for i in range(3):
+        for amp, f in zip(rng.uniform(0.03, 0.07, 3), rng.uniform(0.3, 2.0, 3)):
+            ph = rng.uniform(0, 2 * np.pi)
+            w = 2 * np.pi * f
+            q[:, i] += amp * np.sin(w * t + ph) - 0.04
+            qd[:, i] += amp * w * np.cos(w * t + ph)
+            qdd[:, i] -= amp * w**2 * np.sin(w * t + ph)
+    truth = theta_from_config(NOMINAL) * rng.uniform(0.85, 1.15, len(PARAMS))
+    truth[13:] = [2.0, -3.0, 5.0]
+    w = regressor(q, qd, qdd, NOMINAL)
+    force = np.einsum("kip,p->ki", w, truth) + rng.normal(0, 1.0, (t.size, 3))
+    # The force acting at t_k is cmd of row k - 1.5: cmd_k = force(t_k + 1.5 T).
+    cmd = np.stack([np.interp(t + 1.5 * period, t, force[:, i]) for i in range(3)], axis=1) / 1.5
+    log = tmp_path / "synthetic.csv"
+    _write_sim_log(log, q, cmd, period)
+    res = identify(read_ident_log(log, NOMINAL), NOMINAL, Options())
+    rel = np.abs(res.theta - truth) / np.abs(truth)
+    assert all(res.identified)
+    # The noise decides: every error within 4 standard deviations (measured at most 1.2)...
+    z = np.abs(res.theta - truth) / res.std
+    assert np.all(z < 4.0), dict(zip(PARAMS, z))
+    # ... which here is: carriages and platform within 0.5 %, legs (the smallest, and near
+    # J = I the least excited) within 3 %, friction within 1 %, offsets within 0.2 N.
+    assert np.all(rel[[0, 1, 2, 6]] < 0.005), dict(zip(PARAMS, rel))
+    assert np.all(rel[3:6] < 0.03), dict(zip(PARAMS, rel))
+    assert np.all(rel[7:13] < 0.01), dict(zip(PARAMS, rel))
+    assert np.all(np.abs(res.theta[13:] - truth[13:]) < 0.2)
+
+
+# ---------------------------------------------------------------------------------------------
+# End to end: excite, og-sim on the perturbed plants, identify
+
+
+@pytest.fixture(scope="module")
+def excitation(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    folder = tmp_path_factory.mktemp("excite")
+    prog = folder / "EXC.ngc"
+    cmd = ["identify", "excite", "-o", str(prog), "--config", str(CONFIG), "--seed", "1"]
+    cmd += ["--og-sim", str(binary("og-sim")), "--og-firmware", str(binary("og-firmware"))]
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main(cmd) == 0
+    return prog, out.getvalue()
+
+
+def test_excite_writes_a_checked_program_inside_the_shrunk_workspace(
+    excitation: tuple[Path, str],
+) -> None:
+    prog, out = excitation
+    m = re.search(r"duration ([0-9.]+) s .*condition number ([0-9.]+)", out)
+    assert m, out
+    assert 15 < float(m.group(1)) < 40
+    assert float(m.group(2)) < 300
+    assert "peak joint speed" in out and "peak joint accel" in out
+    lo, hi = (NOMINAL.workspace_min_m + 0.01) * 1e3, (NOMINAL.workspace_max_m - 0.01) * 1e3
+    coords = [float(v) for v in re.findall(r"[XYZ](-?[0-9.]+)", prog.read_text())]
+    assert len(coords) > 30
+    assert all(lo - 1e-3 <= c <= hi + 1e-3 for c in coords)
+    # Both directions on every axis, and G1 as well as G0 moves.
+    text = prog.read_text()
+    assert "G0 " in text and "G1 " in text
+    r = subprocess.run(
+        [str(binary("og-firmware")), "--check", str(prog), "--config", str(CONFIG)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_excite_names_a_missing_og_sim_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "e.ngc"
+    assert main(["identify", "excite", "-o", str(out), "--og-sim", "/nonexistent/og-sim"]) == 1
+    assert "/nonexistent/og-sim: no such executable (og-sim)" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def plant_logs(
+    excitation: tuple[Path, str], tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("logs")
+    logs = {}
+    for name in ("heavy", "light"):
+        logs[name] = folder / f"{name}.csv"
+        og_sim(excitation[0], REPO / "config" / f"plant_{name}.ini", logs[name])
+    return logs
+
+
+def merged_config(base: Path, fragment: Path, out: Path) -> Path:
+    """The base config with the fragment's [dynamics] keys replaced (og-sim refuses duplicate
+    keys; the repeatable --config overlay is being added on main)."""
+    frag = {}
+    for line in fragment.read_text().splitlines():
+        m = re.match(r"^(\w+)\s*=\s*(.+)$", line)
+        if m:
+            frag[m.group(1)] = m.group(2)
+    lines, section = [], ""
+    for line in base.read_text().splitlines():
+        s = re.match(r"^\[(.+)\]", line)
+        section = s.group(1) if s else section
+        m = re.match(r"^(\w+)\s*=", line)
+        if section == "dynamics" and m and m.group(1) in frag:
+            line = f"{m.group(1)} = {frag.pop(m.group(1))}"
+        lines.append(line)
+    assert not frag, f"keys not in the base: {frag}"
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
+@pytest.mark.parametrize("plant", ["heavy", "light"])
+def test_identify_recovers_masses_within_2_and_friction_within_10_percent_of_the_plant(
+    plant: str, plant_logs: dict[str, Path], tmp_path: Path
+) -> None:
+    frag, report = tmp_path / "FRAG.ini", tmp_path / "REPORT.json"
+    argv = ["identify", "run", str(plant_logs[plant]), "--config", str(CONFIG), "-o", str(frag)]
+    assert main([*argv, "--report", str(report)]) == 0
+    truth = plant_theta(REPO / "config" / f"plant_{plant}.ini")
+    rep = json.loads(report.read_text())
+    got = np.array([rep["parameters"][p]["value"] for p in PARAMS])
+    rel = np.abs(got - truth)[:13] / truth[:13]
+    assert np.all(rel[:7] < 0.02), dict(zip(PARAMS, rel))
+    assert np.all(rel[7:13] < 0.10), dict(zip(PARAMS, rel))
+    # The plant has no force offset; 1 N would be a model error.
+    assert np.all(np.abs(got[13:]) < 1.0)
+    assert rep["condition_number"] < 300 and rep["rank"] == len(PARAMS)
+    assert all(v < 0.5 for v in rep["residual_rms_n"]["wls"])
+    # The fragment loads: its values, and og-sim runs the controller with it (exit 0).
+    cfg = read_config([CONFIG, frag])
+    assert np.allclose(theta_from_config(cfg)[:13], got[:13], rtol=1e-5)
+    assert "offset" in frag.read_text() and "relative std dev" in frag.read_text()
+    merged = merged_config(CONFIG, frag, tmp_path / "merged.ini")
+    og_sim(
+        REPO / "examples" / "thesis_circle.ngc",
+        REPO / "config" / f"plant_{plant}.ini",
+        tmp_path / "check.csv",
+        merged,
+    )
+
+
+def _firmware_log(sim_log: Path, out: Path, inc_per_mm: float = 960.0) -> Path:
+    """og-sim's log as og-firmware writes it: phase after t_s, compute_us and lateness_us
+    at the end, 200 rows of hold (t_s = -1) before the run, joints quantised to increments."""
+    lines = sim_log.read_text().splitlines()
+    header = lines[0].split(",")
+    iq = [header.index(f"q{i}_m") for i in (1, 2, 3)]
+    inc = inc_per_mm * 1e3
+    rows = []
+    for k, line in enumerate(lines[1:]):
+        cells = line.split(",")
+        for j in iq:
+            cells[j] = f"{round(float(cells[j]) * inc) / inc:.10f}"
+        if k == 0:
+            hold = ["-1", "2", *cells[1:], "120", "3"]
+            rows += [",".join(hold)] * 200
+        rows.append(",".join([cells[0], "3", *cells[1:], "120", "3"]))
+    head = ",".join(["t_s", "phase", *header[1:], "compute_us", "lateness_us"])
+    out.write_text("\n".join([head, *rows]) + "\n")
+    return out
+
+
+def test_identify_reads_an_og_firmware_log_with_encoder_quantisation(
+    plant_logs: dict[str, Path],
+    tmp_path: Path,
+) -> None:
+    log = _firmware_log(plant_logs["heavy"], tmp_path / "hil.csv")
+    res = identify(read_ident_log(log, NOMINAL), NOMINAL, Options())
+    assert res.log_kind == "og-firmware"
+    truth = plant_theta(REPO / "config" / "plant_heavy.ini")
+    rel = np.abs(res.theta - truth)[:13] / truth[:13]
+    assert np.all(rel[:7] < 0.02) and np.all(rel[7:13] < 0.10), dict(zip(PARAMS, rel))
+
+
+# ---------------------------------------------------------------------------------------------
+# Refusals: the reason, and nothing written
+
+
+def _refused(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    log: Path,
+    match: str,
+    *extra: str,
+    config: Path = CONFIG,
+) -> None:
+    """ogtool identify run exits 1 with the message on stderr; the previous fragment is kept,
+    no report and no temporary file is left."""
+    frag, report = tmp_path / "FRAG.ini", tmp_path / "REPORT.json"
+    frag.write_text("; the previous fragment\n")
+    argv = ["identify", "run", str(log), "--config", str(config), "-o", str(frag)]
+    capsys.readouterr()
+    assert main([*argv, "--report", str(report), *extra]) == 1
+    err = capsys.readouterr().err
+    assert re.search(match, err), err
+    assert frag.read_text() == "; the previous fragment\n"
+    assert not report.exists()
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+
+
+def _edit(src: Path, dst: Path, row: int, column: str, value: str) -> Path:
+    lines = src.read_text().splitlines()
+    j = lines[0].split(",").index(column)
+    cells = lines[row - 1].split(",")
+    cells[j] = value
+    lines[row - 1] = ",".join(cells)
+    dst.write_text("\n".join(lines) + "\n")
+    return dst
+
+
+def test_identify_refuses_a_log_without_the_commands_naming_the_column(
+    plant_logs: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    lines = plant_logs["light"].read_text().splitlines()
+    j = lines[0].split(",").index("cmd2_permille")
+    cut = [",".join(c for i, c in enumerate(ln.split(",")) if i != j) for ln in lines[:500]]
+    log = tmp_path / "cut.csv"
+    log.write_text("\n".join(cut) + "\n")
+    _refused(capsys, tmp_path, log, r"cut.csv:1: missing column\(s\) cmd2_permille")
+
+
+def test_identify_refuses_a_non_finite_cell_naming_row_and_column(
+    plant_logs: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    log = _edit(plant_logs["light"], tmp_path / "nan.csv", 1234, "q2_m", "nan")
+    _refused(capsys, tmp_path, log, "nan.csv:1234: column q2_m: 'nan' not finite")
+
+
+def test_identify_refuses_a_log_with_a_fault_naming_the_row(
+    plant_logs: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    log = _edit(plant_logs["light"], tmp_path / "fault.csv", 777, "fault", "4")
+    _refused(capsys, tmp_path, log, "fault.csv:777: column fault: 4: the controller faulted")
+
+
+def test_identify_refuses_a_servo_period_other_than_the_configs(
+    plant_logs: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    cfg = tmp_path / "slow.ini"
+    cfg.write_text(CONFIG.read_text().replace("period_us = 1000", "period_us = 2000"))
+    _refused(
+        capsys,
+        tmp_path,
+        plant_logs["light"],
+        r"light.csv:3: column t_s: 0.001: step 0.001 s, but the config's \[servo\] period_us "
+        r"is 2000",
+        config=cfg,
+    )
+
+
+def test_identify_refuses_a_log_too_short_after_removing_rest_saying_the_number(
+    plant_logs: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    log = tmp_path / "short.csv"
+    log.write_text("\n".join(plant_logs["light"].read_text().splitlines()[:1500]) + "\n")
+    _refused(
+        capsys, tmp_path, log, r"too few usable samples on axis [xyz]: [0-9]+ after removing rest"
+    )
+
+
+def test_identify_refuses_a_poor_excitation_by_its_condition_number(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The thesis circle: one rapid and an arc in the xy plane, 2.7 s.
+    log = tmp_path / "circle.csv"
+    og_sim(REPO / "examples" / "thesis_circle.ngc", REPO / "config" / "plant_heavy.ini", log)
+    _refused(
+        capsys,
+        tmp_path,
+        log,
+        r"excitation too poor: condition number [0-9.]+ .* > 300",
+        "--min-samples",
+        "10",
+    )
+
+
+def test_identify_refuses_a_parameter_whose_relative_std_dev_is_above_the_bound(
+    plant_logs: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # The legs are the least well determined (0.03-0.1 %): a bound of 0.02 % names them.
+    _refused(
+        capsys,
+        tmp_path,
+        plant_logs["heavy"],
+        r"relative standard deviation above 0.02 %: .*leg_mass_x",
+        "--max-rel-std",
+        "0.02",
+    )
