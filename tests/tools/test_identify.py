@@ -17,7 +17,7 @@ import pytest
 
 from ogtool.cli import main
 from ogtool.identify.config import IdentConfig, read_config
-from ogtool.identify.estimate import Options, identify, read_ident_log
+from ogtool.identify.estimate import Options, Samples, identify, read_ident_log, solve
 from ogtool.identify.excite import igm
 from ogtool.identify.model import PARAMS, inverse_dynamics, mgd, regressor, theta_from_config
 from ogtool.logcsv import read_log
@@ -486,3 +486,51 @@ def test_identify_refuses_a_parameter_whose_relative_std_dev_is_above_the_bound(
         "--max-rel-std",
         "0.02",
     )
+
+
+def test_base_parameters_name_legs_and_platform_combinations_where_j_is_i_and_keep_them() -> None:
+    # Accelerations at the isotropic pose (J = I), at rest: the platform's column is the sum
+    # of the carriages', each leg's 2/3 of its carriage's plus 1/3 of the platform's (x and y
+    # legs plus g/6 on z: the z offset), the friction columns are zero. Those keep the
+    # config's values; the carriages absorb the rest.
+    rng = np.random.default_rng(2)
+    n = 600
+    q = np.full((n, 3), NOMINAL.leg_length_m)
+    qdd = rng.normal(0, 5, (n, 3))
+    prior = theta_from_config(NOMINAL)
+    truth = prior * np.linspace(1.05, 1.2, len(PARAMS))
+    w = regressor(q, np.zeros((n, 3)), qdd, NOMINAL)
+    y = np.einsum("kip,p->ki", w, truth)
+    s = Samples(
+        w=w.transpose(1, 0, 2).reshape(-1, len(PARAMS)),
+        y=y.T.reshape(-1),
+        axis=np.repeat(np.arange(3), n),
+        n_time_samples=n,
+        n_removed_rest=[0, 0, 0],
+        decimate=1,
+    )
+    res = solve(s, NOMINAL, Options(max_cond=1e9, max_rel_std_pct=1e9), "iso", "synthetic")
+    fixed = [j for j, ok in enumerate(res.identified) if not ok]
+    assert [PARAMS[j] for j in fixed] == [
+        *(f"leg_mass_{a}" for a in "xyz"),
+        "platform_mass",
+        *(f"viscous_{a}" for a in "xyz"),
+        *(f"coulomb_{a}" for a in "xyz"),
+    ]
+    assert res.rank == len(PARAMS) - 10
+    assert res.dependent["platform_mass"] == (
+        "its column is a combination of the others: platform_mass ≈ +1·carriage_mass_x "
+        "+1·carriage_mass_y +1·carriage_mass_z"
+    )
+    assert res.dependent["leg_mass_x"] == (
+        "its column is a combination of the others: leg_mass_x ≈ +1·carriage_mass_x "
+        "+0.333·carriage_mass_y +0.333·carriage_mass_z +1.63·offset_z"
+    )
+    assert "never moves" in res.dependent["viscous_y"]
+    assert np.array_equal(res.theta[fixed], prior[fixed])
+    # carriage_i + Δplatform + 2/3 Δleg_i + 1/3 Σ Δleg; the z offset takes g/6 of the x, y legs.
+    d = truth - prior
+    for i in range(3):
+        want = truth[i] + d[6] + 2 / 3 * d[3 + i] + d[3:6].sum() / 3
+        assert res.theta[i] == pytest.approx(want, rel=1e-9)
+    assert res.theta[15] == pytest.approx(truth[15] + 9.81 / 6 * (d[3] + d[4]), rel=1e-9)

@@ -40,9 +40,11 @@ DEFAULT_MAX_REL_STD_PCT = 5.0
 # A column whose part not explained by the columns accepted before it is below this fraction of
 # its norm (scaled regressor) is structurally unidentifiable: kept at its a-priori value.
 RANK_TOL = 1e-3
-# Order in which columns enter the base set: the rigid-body terms a machine builder sets first,
-# the legs (which the carriages and the platform nearly absorb where J ≈ I), then the offsets.
-PRIORITY = (0, 1, 2, 6, 7, 8, 9, 10, 11, 12, 3, 4, 5, 13, 14, 15)
+# Order in which columns enter the base set: carriages, platform, friction, offsets, and last
+# the legs, the lightest bodies, whose columns near J = I are combinations of the carriages',
+# the platform's and the z offset's: in a degenerate excitation they keep their a-priori
+# (CAD) values rather than absorb an offset.
+PRIORITY = (0, 1, 2, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 3, 4, 5)
 # The [dynamics] keys written, with the PARAMS they come from.
 FRAGMENT_KEYS = (
     ("carriage_mass_kg", (0, 1, 2)),
@@ -305,14 +307,18 @@ def base_parameters(
 
 
 def identify(log: Log, cfg: IdentConfig, opt: Options) -> Result:
+    """The least-squares identification of a log (build_samples, then solve)."""
+    return solve(build_samples(log, cfg, opt), cfg, opt, str(log.path), log.kind)
+
+
+def solve(s: Samples, cfg: IdentConfig, opt: Options, name: str, kind: str) -> Result:
     """OLS, then WLS with each axis's rows weighted by 1/sigma_i; parameters not identifiable
     stay at their a-priori (config) value. Refuses too few rows, a poor excitation."""
-    s = build_samples(log, cfg, opt)
     rows = [int(np.count_nonzero(s.axis == i)) for i in range(3)]
     for i in range(3):
         if rows[i] < opt.min_rows:
             raise IdentificationError(
-                f"{log.path}: too few usable samples on axis {AXES[i]}: {rows[i]} after "
+                f"{name}: too few usable samples on axis {AXES[i]}: {rows[i]} after "
                 f"removing rest (|q̇| < {opt.rest_m_s:g} m/s: {s.n_removed_rest[i]} of "
                 f"{s.n_time_samples}) and decimating by {s.decimate}; at least {opt.min_rows} "
                 "needed: record a longer excitation (ogtool identify excite)"
@@ -351,8 +357,8 @@ def identify(log: Log, cfg: IdentConfig, opt: Options) -> Result:
         rel = 100.0 * std / np.abs(theta)
     rms_wls = [float(np.sqrt(np.mean(((y - wb @ xw)[s.axis == i]) ** 2))) for i in range(3)]
     result = Result(
-        log=str(log.path),
-        log_kind=log.kind,
+        log=name,
+        log_kind=kind,
         config=cfg.source,
         theta=theta,
         std=std,
