@@ -27,6 +27,8 @@ class IdentConfig:
     leg_length_m: float = 0.775
     workspace_min_m: float = -0.31639242510949389
     workspace_max_m: float = 0.1826692518065248
+    transmission_min: float = 0.5
+    transmission_max: float = 2.0
     q_min_m: float = 0.306
     q_max_m: float = 0.968
     qd_max_m_s: float = 1.2
@@ -49,6 +51,8 @@ _KEYS: tuple[tuple[str, str, str, int, float, float, float], ...] = (
     ("geometry", "leg_length_m", "leg_length_m", 1, 0.05, 10.0, 1.0),
     ("geometry", "workspace_min_m", "workspace_min_m", 1, -10.0, 10.0, 1.0),
     ("geometry", "workspace_max_m", "workspace_max_m", 1, -10.0, 10.0, 1.0),
+    ("geometry", "transmission_min", "transmission_min", 1, 1e-3, 1e3, 1.0),
+    ("geometry", "transmission_max", "transmission_max", 1, 1e-3, 1e3, 1.0),
     ("joints", "q_min_m", "q_min_m", 1, -10.0, 10.0, 1.0),
     ("joints", "q_max_m", "q_max_m", 1, -10.0, 10.0, 1.0),
     ("joints", "qd_max_m_s", "qd_max_m_s", 1, 1e-6, 100.0, 1.0),

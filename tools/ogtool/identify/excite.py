@@ -75,7 +75,8 @@ def _point_ok(p: FloatArray, cfg: IdentConfig, margin: float) -> bool:
         return False
     _, jac, _ = kinematics(q, np.zeros((1, 3)), cfg.leg_length_m)
     sv = np.linalg.svd(jac[0], compute_uv=False)
-    return bool(sv.min() > 1.05 * 0.5 and sv.max() < 2.0 / 1.05)
+    # 5 % inside the allowed transmission factors.
+    return bool(sv.min() > 1.05 * cfg.transmission_min and sv.max() < cfg.transmission_max / 1.05)
 
 
 def _move_time(a: FloatArray, b: FloatArray, cfg: IdentConfig, feed_m_s: float | None) -> float:
