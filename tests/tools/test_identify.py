@@ -243,7 +243,7 @@ def test_excite_writes_a_checked_program_inside_the_shrunk_workspace(
     coords = [float(v) for v in re.findall(r"[XYZ](-?[0-9.]+)", prog.read_text())]
     assert len(coords) > 30
     assert all(lo - 1e-3 <= c <= hi + 1e-3 for c in coords)
-    # Both directions on every axis, and G1 as well as G0 moves.
+    # G1 as well as G0 moves.
     text = prog.read_text()
     assert "G0 " in text and "G1 " in text
     r = subprocess.run(
