@@ -24,9 +24,9 @@ from ogtool.logcsv import read_log
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = REPO / "config" / "orthoglide.ini"
-# make test runs tests/tools before it builds build/bin: the sanitizer build of make check.
+# make test passes OG_BIN (build/bin); by hand, build/bin after make all.
 _BINS = [Path(os.environ["OG_BIN"])] if os.environ.get("OG_BIN") else []
-_BINS += [REPO / "build" / "bin", REPO / "build" / "double-san" / "bin"]
+_BINS += [REPO / "build" / "bin"]
 NOMINAL = read_config([CONFIG])
 
 
@@ -37,13 +37,25 @@ def binary(name: str) -> Path:
     pytest.fail(f"{name} not built (looked in {', '.join(map(str, _BINS))}): run make all")
 
 
-def og_sim(program: Path, plant: Path, log: Path, *configs: Path) -> None:
+def og_sim(program: Path, plant: Path, log: Path | None, *configs: Path) -> dict[str, object]:
+    """Run og-sim (--config for each of configs, CONFIG when none); its summary JSON."""
     cmd = [str(binary("og-sim"))]
     for c in configs or (CONFIG,):
         cmd += ["--config", str(c)]
-    cmd += ["--plant", str(plant), "--program", str(program), "--log", str(log)]
+    cmd += ["--plant", str(plant), "--program", str(program)]
+    if log is not None:
+        cmd += ["--log", str(log)]
     r = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stderr
+    summary: dict[str, object] = json.loads(r.stdout)
+    return summary
+
+
+def by_line(summary: dict[str, object]) -> dict[int, float]:
+    """Max joint error (m) per program line of an og-sim summary."""
+    lines = summary["by_line"]
+    assert isinstance(lines, list)
+    return {int(e["line"]): float(e["max_joint_error_m"]) for e in lines}
 
 
 def plant_theta(path: Path) -> np.ndarray:
@@ -276,29 +288,8 @@ def plant_logs(
     return logs
 
 
-def merged_config(base: Path, fragment: Path, out: Path) -> Path:
-    """The base config with the fragment's [dynamics] keys replaced (og-sim refuses duplicate
-    keys; the repeatable --config overlay is being added on main)."""
-    frag = {}
-    for line in fragment.read_text().splitlines():
-        m = re.match(r"^(\w+)\s*=\s*(.+)$", line)
-        if m:
-            frag[m.group(1)] = m.group(2)
-    lines, section = [], ""
-    for line in base.read_text().splitlines():
-        s = re.match(r"^\[(.+)\]", line)
-        section = s.group(1) if s else section
-        m = re.match(r"^(\w+)\s*=", line)
-        if section == "dynamics" and m and m.group(1) in frag:
-            line = f"{m.group(1)} = {frag.pop(m.group(1))}"
-        lines.append(line)
-    assert not frag, f"keys not in the base: {frag}"
-    out.write_text("\n".join(lines) + "\n")
-    return out
-
-
 @pytest.mark.parametrize("plant", ["heavy", "light"])
-def test_identify_recovers_masses_within_2_and_friction_within_10_percent_of_the_plant(
+def test_identify_recovers_the_plant_and_its_config_tracks_within_1_5x_of_plant_equal_model(
     plant: str, plant_logs: dict[str, Path], tmp_path: Path
 ) -> None:
     frag, report = tmp_path / "FRAG.ini", tmp_path / "REPORT.json"
@@ -314,17 +305,22 @@ def test_identify_recovers_masses_within_2_and_friction_within_10_percent_of_the
     assert np.all(np.abs(got[13:]) < 1.0)
     assert rep["condition_number"] < 300 and rep["rank"] == len(PARAMS)
     assert all(v < 0.5 for v in rep["residual_rms_n"]["wls"])
-    # The fragment loads: its values, and og-sim runs the controller with it (exit 0).
+    # The fragment loads: its values, and og-sim runs the controller with it over the base.
     cfg = read_config([CONFIG, frag])
     assert np.allclose(theta_from_config(cfg)[:13], got[:13], rtol=1e-5)
     assert "offset" in frag.read_text() and "relative std dev" in frag.read_text()
-    merged = merged_config(CONFIG, frag, tmp_path / "merged.ini")
-    og_sim(
-        REPO / "examples" / "thesis_circle.ngc",
-        REPO / "config" / f"plant_{plant}.ini",
-        tmp_path / "check.csv",
-        merged,
-    )
+    # The issue's target: with the identified config on the perturbed plant, every line of the
+    # thesis program within 1.5x of the same line with plant = model (measured, heavy: rapid
+    # 8.4 / dwell 3.6 / arc 4.8 um against 7.6 / 3.4 / 4.4; light 7.9 / 3.5 / 4.3; with the
+    # nominal config 247 / 144 / 69 um and 243 / 116 / 67 um).
+    program = REPO / "examples" / "thesis_circle.ngc"
+    ident = by_line(og_sim(program, REPO / "config" / f"plant_{plant}.ini", None, CONFIG, frag))
+    model = by_line(og_sim(program, REPO / "config" / "plant.ini", None, CONFIG))
+    nominal = by_line(og_sim(program, REPO / "config" / f"plant_{plant}.ini", None, CONFIG))
+    print(f"{plant}: per line identified {ident}, plant = model {model}, nominal {nominal}")
+    for line in (8, 9, 10):
+        assert ident[line] <= 1.5 * model[line], (line, ident[line], model[line])
+        assert nominal[line] > 3 * ident[line]  # the perturbation is real
 
 
 def _firmware_log(sim_log: Path, out: Path, inc_per_mm: float = 960.0) -> Path:
