@@ -641,6 +641,7 @@ static og_gcode_block block_base(const og_gcode_state *st, enum og_gcode_kind ki
         b.end_m[i] = st->pos_m[i];
     }
     b.plane = st->plane;
+    b.aux.path_mode = 61;
     return b;
 }
 

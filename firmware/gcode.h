@@ -55,6 +55,22 @@ enum og_gcode_kind {
     OG_GCODE_END = 6,   /* M2 or M30: end of program */
 };
 
+/* Coolant bits of og_gcode_aux.coolant. */
+#define OG_GCODE_MIST 1u  /* M7 */
+#define OG_GCODE_FLOOD 2u /* M8 (M9 clears both) */
+
+/* The modal state a block runs under that moves nothing: spindle, coolant, tool, path control.
+ * The planner copies it into its entries (for the MDI status, the log, the blending to come). */
+typedef struct og_gcode_aux {
+    int spindle;         /* 0 stopped (M5), 3 clockwise (M3), 4 counter-clockwise (M4) */
+    og_real spindle_rpm; /* S, revolutions per minute (0 none given) */
+    unsigned coolant;    /* OG_GCODE_MIST | OG_GCODE_FLOOD */
+    int tool;            /* tool in the spindle (T then M6), 0 none */
+    int path_mode;       /* 61 exact path (G61, the default), 611 exact stop (G61.1), 64 (G64) */
+    og_real blend_tol_m; /* G64 P: path tolerance (m), 0 none given */
+    og_real naive_tol_m; /* G64 Q: naive cam tolerance (m), 0 none given */
+} og_gcode_aux;
+
 /* One canonical command, absolute, SI units. */
 typedef struct og_gcode_block {
     enum og_gcode_kind kind;
@@ -65,17 +81,21 @@ typedef struct og_gcode_block {
     og_real start_m[3]; /* position before the block (m) */
     og_real end_m[3];   /* position after the block (m); = start_m for DWELL, PAUSE, END */
     og_real feed_m_s;   /* LINE, ARC: F converted to m/s; 0 otherwise */
-    /* ARC only: p(a) = centre + radius (cos a u + sin a v), a from 0 to sweep_rad.
-     * u = (start - centre) / radius, v = n x u with n the plane normal (G17: +z, G18: +y,
-     * G19: +x), so sweep_rad > 0 is counter-clockwise about n (G3), < 0 clockwise (G2);
-     * |sweep_rad| = 2 pi for a full circle. end_m is the arc's end on that circle. */
+    /* ARC only: p(a) = centre + radius (cos a u + sin a v) + (a / sweep_rad) helix_m n, a from
+     * 0 to sweep_rad. u = (start - centre) / radius, v = n x u with n the plane normal (G17: +z,
+     * G18: +y, G19: +x), so sweep_rad > 0 is counter-clockwise about n (G3), < 0 clockwise
+     * (G2); |sweep_rad| = 2 pi for a full circle, more with P turns (2 pi (P - 1) added).
+     * helix_m: the displacement along n over the whole arc (a helix), 0 for a planar arc.
+     * end_m is the arc's end. */
     og_real centre_m[3];
     og_real u[3];
     og_real v[3];
     og_real radius_m;
     og_real sweep_rad;
+    og_real helix_m;
     int plane;       /* 17, 18 or 19: the plane in effect (every block) */
     og_real dwell_s; /* DWELL: P in seconds; 0 otherwise */
+    og_gcode_aux aux; /* spindle, coolant, tool, path control in effect */
 } og_gcode_block;
 
 /* Modal state of the interpreter between lines. Fields are read-only for callers. */
