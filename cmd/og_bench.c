@@ -141,7 +141,7 @@ static double mdi_request_us(const og_machine *m)
     for (int r = 0; r < MDI_RUNS; r++) {
         char reply[OG_MDI_REPLY_MAX];
         og_mot_init(&mo, m, q0);
-        og_mdi_init(&md, NULL);
+        og_mdi_init(&md, NULL, NULL);
         double t0 = now_ns();
         og_mdi_request(&md, &mo, m, 0, "G0 X150", 7, reply, sizeof(reply));
         us[r] = (now_ns() - t0) * 1e-3;

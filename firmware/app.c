@@ -44,6 +44,7 @@ void og_app_params_defaults(const og_machine *m, og_real omega_rad_s, og_real sa
     p->in_position_m = (og_real)10e-6;
     p->in_position_m_s = (og_real)1e-3;
     og_check_options_defaults(&p->mdi_check);
+    og_gcode_setup_defaults(&p->gcode);
 }
 
 /* Queue an MDI reply; the oldest is dropped when the port has not read the queue. */
@@ -173,7 +174,7 @@ int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_
     for (int i = 0; i < OG_APP_AXES; i++) {
         og_cia402_init(&a->c4[i], now_us);
     }
-    og_mdi_init(&a->md, &p->mdi_check);
+    og_mdi_init(&a->md, &p->mdi_check, &p->gcode);
     a->run_end_cycle = -1;
     a->reset_client = -1;
     enter(a, OG_APP_BOOT, now_us);
@@ -719,7 +720,7 @@ static void restart(const og_app_params *p, og_app *a, int client, uint32_t now_
     for (int i = 0; i < OG_APP_AXES; i++) {
         og_cia402_init(&a->c4[i], now_us);
     }
-    og_mdi_init(&a->md, &p->mdi_check);
+    og_mdi_init(&a->md, &p->mdi_check, &p->gcode);
     a->have_hold = a->enabled = a->all_ready = a->approach_pending = false;
     a->stop_asked = a->mdi_faulted = false;
     a->run_end_cycle = -1;

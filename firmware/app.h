@@ -85,6 +85,7 @@ typedef struct og_app_params {
     og_real in_position_m;         /* MDI "ok" once every joint is this close (10 um) */
     og_real in_position_m_s;       /* ... and slower than this (1 mm/s) */
     og_check_options mdi_check;    /* the pre-check of MDI lines */
+    og_gcode_setup gcode;          /* the interpreter's work offsets, tools, spindle (MDI) */
 } og_app_params;
 
 /* A queued MDI reply. */

@@ -19,13 +19,13 @@ static enum og_mdi_result reply_text(char *reply, size_t n, const char *a, const
     return OG_MDI_REPLIED;
 }
 
-void og_mdi_init(og_mdi *md, const og_check_options *opt)
+void og_mdi_init(og_mdi *md, const og_check_options *opt, const og_gcode_setup *setup)
 {
     if (md == NULL) {
         return;
     }
     memset(md, 0, sizeof(*md));
-    og_gcode_init(&md->gs, NULL);
+    og_gcode_init(&md->gs, NULL, setup);
     if (opt != NULL) {
         md->opt = *opt;
     } else {
@@ -86,7 +86,8 @@ static enum og_mdi_result gcode_request(og_mdi *md, og_mot *mo, const og_machine
     og_gcode_error ge;
     int nb = 0;
     const int line_no = md->requests + 1;
-    if (og_gcode_line(&md->gs, line, len, line_no, md->blocks, &nb, &ge) != OG_OK) {
+    if (og_gcode_line(&md->gs, line, len, line_no, md->blocks, OG_MDI_BLOCKS, &nb, &ge) !=
+        OG_OK) {
         char msg[OG_MDI_REPLY_MAX];
         og_gcode_error_format(&ge, msg, sizeof(msg));
         md->requests++;
@@ -103,7 +104,7 @@ static enum og_mdi_result gcode_request(og_mdi *md, og_mot *mo, const og_machine
     if (nb == 0) {
         return reply_text(reply, n, "ok", NULL);
     }
-    og_plan_init(&md->plan, md->storage, OG_GCODE_MAX_PER_LINE + 1);
+    og_plan_init(&md->plan, md->storage, OG_MDI_BLOCKS + 1);
     int rc = og_program_check(m, md->blocks, (size_t)nb, &md->opt, &md->plan, &md->rep);
     if (rc != OG_OK) {
         md->gs = before;

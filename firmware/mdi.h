@@ -35,6 +35,8 @@ extern "C" {
 #define OG_MDI_LINE_MAX 255
 /* Size of a reply buffer that always holds a whole reply. */
 #define OG_MDI_REPLY_MAX 256
+/* Most blocks one request may produce (a canned cycle of a few holes). */
+#define OG_MDI_BLOCKS 16
 
 /* What og_mdi_request did with a request. */
 enum og_mdi_result {
@@ -44,8 +46,8 @@ enum og_mdi_result {
 
 typedef struct og_mdi {
     og_gcode_state gs;
-    og_gcode_block blocks[OG_GCODE_MAX_PER_LINE];
-    og_plan_entry storage[OG_GCODE_MAX_PER_LINE + 1];
+    og_gcode_block blocks[OG_MDI_BLOCKS];
+    og_plan_entry storage[OG_MDI_BLOCKS + 1];
     og_plan plan;
     og_check_report rep;
     og_check_options opt;
@@ -55,9 +57,9 @@ typedef struct og_mdi {
     int requests;    /* G-code requests so far: they are numbered as program lines from 1 */
 } og_mdi;
 
-/* A session: no request yet, modal state as og_gcode_init, the pre-check options opt (copied;
- * NULL = defaults). */
-void og_mdi_init(og_mdi *md, const og_check_options *opt);
+/* A session: no request yet, modal state as og_gcode_init with setup (caller's storage, kept;
+ * NULL = defaults), the pre-check options opt (copied; NULL = defaults). */
+void og_mdi_init(og_mdi *md, const og_check_options *opt, const og_gcode_setup *setup);
 
 /* 1 when the request line of len bytes is the status request '?' (blanks around it allowed): the
  * caller answers it. */

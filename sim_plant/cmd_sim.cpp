@@ -166,8 +166,11 @@ int main(int argc, char **argv)
         co.sync_period_us = (uint32_t)std::lround((double)cfg.machine.servo_period_s * 1e6);
         og_co_budget budget;
         og_co_budget_compute(&co, &budget);
-        int prc = og_program_load(&prog, program_path, &cfg.machine, (double)budget.cyclic_load,
-                                  err, sizeof(err));
+        og_gcode_setup gs;
+        og_config_gcode_setup(&cfg, &gs);
+        int prc = og_program_load(&prog, program_path, &cfg.machine, &gs,
+                                  (double)budget.cyclic_load, cfg.max_duration_s, err,
+                                  sizeof(err));
         if (prc != 0) {
             if (prc == 1 && prog.plan.count > 0) {
                 og_program_print_check(stderr, &prog);

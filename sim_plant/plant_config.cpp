@@ -129,9 +129,13 @@ const Key kKeys[] = {
 constexpr std::size_t kNumKeys = sizeof(kKeys) / sizeof(kKeys[0]);
 
 // Sections of the controller's file the plant has no use for at all (any key accepted).
+// The controller's sections that describe nothing of the machine's physics: the thesis path,
+// the G-code interpreter's work offsets, program limits, spindle mode and tool table.
 bool ignored_section(const char *section)
 {
-    return std::strncmp(section, "path.", 5) == 0;
+    return std::strncmp(section, "path.", 5) == 0 || std::strcmp(section, "work_offsets") == 0 ||
+           std::strcmp(section, "program") == 0 || std::strcmp(section, "spindle") == 0 ||
+           std::strcmp(section, "tools") == 0;
 }
 
 // Line-counting reader: inih calls the handler right after reading the line it belongs to.

@@ -417,13 +417,18 @@ int main(int argc, char **argv)
             return 1;
         }
         char err[512];
-        int rc = og_program_load(&prog, check_path, &f.cfg.machine, f.fig.bus_load, err,
-                                 sizeof(err));
+        og_gcode_setup gs;
+        og_config_gcode_setup(&f.cfg, &gs);
+        int rc = og_program_load(&prog, check_path, &f.cfg.machine, &gs, f.fig.bus_load,
+                                 f.cfg.max_duration_s, err, sizeof(err));
         if (rc < 0 || (rc == 1 && prog.plan.count == 0)) {
             og_program_free(&prog);
             return die("%s", err);
         }
         og_program_print_check(stdout, &prog);
+        if (rc == 1 && prog.rep.n_violations == 0) {
+            printf("%s\n", err);
+        }
         og_program_free(&prog);
         return rc == 0 ? 0 : 1;
     }
@@ -461,7 +466,10 @@ int main(int argc, char **argv)
         run_plan = &path_plan;
     } else if (program_path != NULL) {
         char err[512];
-        int rc = og_program_load(&prog, program_path, mach, f.fig.bus_load, err, sizeof(err));
+        og_gcode_setup gs;
+        og_config_gcode_setup(&f.cfg, &gs);
+        int rc = og_program_load(&prog, program_path, mach, &gs, f.fig.bus_load,
+                                 f.cfg.max_duration_s, err, sizeof(err));
         if (rc != 0) {
             if (rc == 1 && prog.plan.count > 0) {
                 og_program_print_check(stderr, &prog);
@@ -499,6 +507,7 @@ int main(int argc, char **argv)
     P->boot_timeout_us = (uint32_t)llround(boot_timeout_s * 1e6);
     P->enable_timeout_cycles = (uint32_t)llround(boot_timeout_s / period);
     P->mdi_check.bus_load = (og_real)f.fig.bus_load;
+    og_config_gcode_setup(&f.cfg, &P->gcode);
 
     FILE *log = NULL, *sj = NULL;
     if (log_path != NULL && (log = fopen(log_path, "w")) == NULL) {

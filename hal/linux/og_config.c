@@ -66,6 +66,16 @@ static const struct key keys[] = {
     K("path.thesis_circle", "angle0_deg", circle.angle0_rad, 1, -360.0, 360.0, OG_PI_D / 180),
     K("path.thesis_circle", "sweep_deg", circle.sweep_rad, 1, -3600.0, 3600.0, OG_PI_D / 180),
     K("path.thesis_circle", "duration_s", circle.t_f_s, 1, 0.0, 3600.0, 1.0),
+    K("work_offsets", "g54_m", work_offset_m[0], 3, -10.0, 10.0, 1.0),
+    K("work_offsets", "g55_m", work_offset_m[1], 3, -10.0, 10.0, 1.0),
+    K("work_offsets", "g56_m", work_offset_m[2], 3, -10.0, 10.0, 1.0),
+    K("work_offsets", "g57_m", work_offset_m[3], 3, -10.0, 10.0, 1.0),
+    K("work_offsets", "g58_m", work_offset_m[4], 3, -10.0, 10.0, 1.0),
+    K("work_offsets", "g59_m", work_offset_m[5], 3, -10.0, 10.0, 1.0),
+    K("work_offsets", "g59_1_m", work_offset_m[6], 3, -10.0, 10.0, 1.0),
+    K("work_offsets", "g59_2_m", work_offset_m[7], 3, -10.0, 10.0, 1.0),
+    K("work_offsets", "g59_3_m", work_offset_m[8], 3, -10.0, 10.0, 1.0),
+    K("program", "min_feed_mm_min", min_feed_m_s, 1, 0.0, 1e6, 1.0 / 60000.0),
 };
 
 #define NKEYS (sizeof(keys) / sizeof(keys[0]))
@@ -99,6 +109,9 @@ void og_config_defaults(og_config *c)
     c->feedforward_lead_periods = 1.5;
     c->restore_integral = 1;
     c->following_error_max_m = 1e-3;
+    c->spindle_external = 1;
+    c->min_feed_m_s = (og_real)(1.0 / 60000.0);
+    c->max_duration_s = 86400;
     c->tpdo_missing_max = 3;
     c->overrun_fault_periods = 3;
     c->heartbeat_timeout_ms = 300;
@@ -108,12 +121,14 @@ void og_config_defaults(og_config *c)
     }
 }
 
-/* Parser state: the copy being filled, the first error, the keys already seen. */
+/* Parser state: the copy being filled, the first error, the keys already seen, the INI's
+ * path (tool tables are relative to its folder). */
 struct parse {
     og_config cfg;
-    char msg[256];
+    char msg[512];
     int failed;
-    unsigned char seen[NKEYS];
+    unsigned char seen[NKEYS + 3];
+    const char *path;
 };
 
 static int fail(struct parse *ps, const char *fmt, const char *section, const char *name,
@@ -139,10 +154,79 @@ static int parse_number(const char *s, double *out)
     return (int)(end - s);
 }
 
+/* The keys with a word or a file as value: 1 handled (or failed), 0 not one of them. */
+static int special_key(struct parse *ps, const char *section, const char *name, const char *value,
+                       int *rc)
+{
+    const char *fmt = "[%s] %s = '%s': %s";
+    int k;
+    if (strcmp(section, "spindle") == 0 && strcmp(name, "mode") == 0) {
+        k = 0;
+    } else if (strcmp(section, "tools") == 0 && strcmp(name, "table") == 0) {
+        k = 1;
+    } else if (strcmp(section, "program") == 0 && strcmp(name, "max_duration_s") == 0) {
+        k = 2;
+    } else {
+        return 0;
+    }
+    if (ps->seen[NKEYS + k]) {
+        *rc = fail(ps, fmt, section, name, value, "duplicate key");
+        return 1;
+    }
+    ps->seen[NKEYS + k] = 1;
+    *rc = 1;
+    if (k == 0) {
+        if (strcmp(value, "none") == 0) {
+            ps->cfg.spindle_external = 0;
+        } else if (strcmp(value, "external") == 0) {
+            ps->cfg.spindle_external = 1;
+        } else {
+            *rc = fail(ps, fmt, section, name, value, "expects none or external");
+        }
+    } else if (k == 2) {
+        double v;
+        int used = parse_number(value, &v);
+        if (used < 0 || value[used] != '\0') {
+            *rc = fail(ps, fmt, section, name, value, "not a number");
+        } else if (v < 0 || v > 1e7) {
+            *rc = fail(ps, fmt, section, name, value, "out of range [0, 1e+07]");
+        } else {
+            ps->cfg.max_duration_s = v;
+        }
+    } else {
+        char path[sizeof ps->cfg.tool_table];
+        const char *slash = strrchr(ps->path, '/');
+        if (value[0] == '\0') {
+            *rc = fail(ps, fmt, section, name, value, "no file named");
+            return 1;
+        }
+        int len = value[0] == '/' || slash == NULL
+                      ? snprintf(path, sizeof path, "%s", value)
+                      : snprintf(path, sizeof path, "%.*s/%s", (int)(slash - ps->path), ps->path,
+                                 value);
+        if (len < 0 || (size_t)len >= sizeof path) {
+            *rc = fail(ps, fmt, section, name, value, "path too long");
+            return 1;
+        }
+        char err[256];
+        if (og_config_load_tools(path, ps->cfg.tools, OG_CONFIG_MAX_TOOLS, &ps->cfg.n_tools, err,
+                                 sizeof err) != 0) {
+            *rc = fail(ps, fmt, section, name, value, err);
+            return 1;
+        }
+        memcpy(ps->cfg.tool_table, path, (size_t)len + 1);
+    }
+    return 1;
+}
+
 static int handler(void *user, const char *section, const char *name, const char *value)
 {
     struct parse *ps = user;
     const char *fmt = "[%s] %s = '%s': %s";
+    int src;
+    if (special_key(ps, section, name, value, &src)) {
+        return src;
+    }
 
     for (size_t k = 0; k < NKEYS; k++) {
         const struct key *key = &keys[k];
@@ -215,6 +299,9 @@ static int handler(void *user, const char *section, const char *name, const char
             return fail(ps, fmt, section, name, value, "unknown key");
         }
     }
+    if (strcmp(section, "spindle") == 0 || strcmp(section, "tools") == 0) {
+        return fail(ps, fmt, section, name, value, "unknown key");
+    }
     return fail(ps, fmt, section, name, value, "unknown section");
 }
 
@@ -224,6 +311,7 @@ int og_config_load(const char *path, og_config *c, char *err, size_t err_len)
     struct parse *ps = &parse;
     memset(ps, 0, sizeof(*ps));
     ps->cfg = *c;
+    ps->path = path;
 
     FILE *f = fopen(path, "r");
     if (f == NULL) {
@@ -259,6 +347,136 @@ int og_config_load(const char *path, og_config *c, char *err, size_t err_len)
     }
     if (rc == 0) {
         *c = ps->cfg;
+    }
+    return rc;
+}
+
+void og_config_gcode_setup(const og_config *c, og_gcode_setup *s)
+{
+    og_gcode_setup_defaults(s);
+    memcpy(s->work_offset_m, c->work_offset_m, sizeof s->work_offset_m);
+    s->tools = c->n_tools > 0 ? c->tools : NULL;
+    s->n_tools = c->n_tools;
+    s->spindle_external = c->spindle_external;
+    s->min_feed_m_s = c->min_feed_m_s;
+}
+
+/* One word of a tool table line: letter and number; 0 ok, -1 malformed. */
+static int tool_word(const char **s, char *letter, double *v)
+{
+    while (**s == ' ' || **s == '\t') {
+        (*s)++;
+    }
+    char c = **s;
+    if (c >= 'a' && c <= 'z') {
+        c = (char)(c - 'a' + 'A');
+    }
+    if (c < 'A' || c > 'Z') {
+        return -1;
+    }
+    *letter = c;
+    (*s)++;
+    int used = parse_number(*s, v);
+    if (used <= 0) {
+        return -1;
+    }
+    *s += used;
+    return 0;
+}
+
+int og_config_load_tools(const char *path, og_gcode_tool *tools, size_t cap, size_t *n, char *err,
+                         size_t err_len)
+{
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        int e = errno;
+        snprintf(err, err_len, "%s: cannot open: %s", path, strerror(e));
+        return -e;
+    }
+    char line[512];
+    size_t count = 0;
+    int lineno = 0, rc = 0;
+    while (rc == 0 && fgets(line, sizeof line, f) != NULL) {
+        lineno++;
+        char *semi = strchr(line, ';');
+        if (semi != NULL) {
+            *semi = '\0';
+        }
+        line[strcspn(line, "\r\n")] = '\0';
+        const char *s = line;
+        og_gcode_tool t = {-1, 0, 0};
+        int have_z = 0;
+        while (rc == 0) {
+            while (*s == ' ' || *s == '\t') {
+                s++;
+            }
+            if (*s == '\0') {
+                break;
+            }
+            const char *at = s;
+            char letter;
+            double v;
+            if (tool_word(&s, &letter, &v) != 0) {
+                snprintf(err, err_len, "%s:%d: '%.20s': not a word (letter and number)", path,
+                         lineno, at);
+                rc = -EINVAL;
+            } else if (letter == 'T') {
+                if (v != floor(v) || v < 1 || v > 99999) {
+                    snprintf(err, err_len, "%s:%d: T '%g': a tool number is 1..99999", path, lineno,
+                             v);
+                    rc = -EINVAL;
+                }
+                t.number = (int)v;
+            } else if (letter == 'Z' || letter == 'D') {
+                if (fabs(v) > 10000) {
+                    snprintf(err, err_len, "%s:%d: %c '%g': beyond 10000 mm", path, lineno, letter,
+                             v);
+                    rc = -EINVAL;
+                } else if (letter == 'Z') {
+                    t.length_m = (og_real)(v / 1000.0);
+                    have_z = 1;
+                } else {
+                    t.diameter_m = (og_real)(v / 1000.0);
+                }
+            } else if (letter != 'P') {
+                snprintf(err, err_len,
+                         "%s:%d: %c '%g': only T, P, Z (length, mm) and D (diameter, mm) are read",
+                         path, lineno, letter, v);
+                rc = -EINVAL;
+            }
+        }
+        if (rc != 0 || s == line) {
+            continue;
+        }
+        if (t.number < 0) {
+            if (line[0] != '\0' && strspn(line, " \t") != strlen(line)) {
+                snprintf(err, err_len, "%s:%d: a tool line needs its T number", path, lineno);
+                rc = -EINVAL;
+            }
+            continue;
+        }
+        if (!have_z) {
+            snprintf(err, err_len, "%s:%d: T%d: no length Z", path, lineno, t.number);
+            rc = -EINVAL;
+            continue;
+        }
+        for (size_t k = 0; k < count; k++) {
+            if (tools[k].number == t.number) {
+                snprintf(err, err_len, "%s:%d: T%d: tool listed twice", path, lineno, t.number);
+                rc = -EINVAL;
+            }
+        }
+        if (rc == 0 && count >= cap) {
+            snprintf(err, err_len, "%s:%d: more than %zu tools", path, lineno, cap);
+            rc = -EINVAL;
+        }
+        if (rc == 0) {
+            tools[count++] = t;
+        }
+    }
+    fclose(f);
+    if (rc == 0) {
+        *n = count;
     }
     return rc;
 }

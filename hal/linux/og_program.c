@@ -41,7 +41,8 @@ static int read_file(const char *path, char **text, size_t *len, char *err, size
     return 0;
 }
 
-int og_program_load(og_program *p, const char *path, const og_machine *m, double bus_load,
+int og_program_load(og_program *p, const char *path, const og_machine *m,
+                    const og_gcode_setup *setup, double bus_load, double max_duration_s,
                     char *err, size_t n)
 {
     memset(p, 0, sizeof(*p));
@@ -53,21 +54,21 @@ int og_program_load(og_program *p, const char *path, const og_machine *m, double
     if (rc != 0) {
         return rc;
     }
-    /* At most three blocks a line, and the END the planner appends. */
-    size_t lines = 1;
-    for (size_t i = 0; i < len; i++) {
-        lines += text[i] == '\n';
-    }
-    const size_t max_blocks = OG_GCODE_MAX_PER_LINE * lines;
-    p->blocks = calloc(max_blocks, sizeof(*p->blocks));
-    p->entries = calloc(max_blocks + 1, sizeof(*p->entries));
-    if (p->blocks == NULL || p->entries == NULL) {
-        free(text);
-        snprintf(err, n, "%s: out of memory", path);
-        return -ENOMEM;
-    }
+    /* Interpreted twice: counted (a canned cycle or a loop can give many blocks a line), then
+     * into an array of that size; and the END the planner appends. */
     og_gcode_error ge;
-    rc = og_gcode_parse(text, len, NULL, p->blocks, max_blocks, &p->n_blocks, &ge);
+    size_t max_blocks = 0;
+    rc = og_gcode_parse(text, len, NULL, setup, NULL, 0, &max_blocks, &ge);
+    if (rc == OG_OK) {
+        p->blocks = calloc(max_blocks > 0 ? max_blocks : 1, sizeof(*p->blocks));
+        p->entries = calloc(max_blocks + 1, sizeof(*p->entries));
+        if (p->blocks == NULL || p->entries == NULL) {
+            free(text);
+            snprintf(err, n, "%s: out of memory", path);
+            return -ENOMEM;
+        }
+        rc = og_gcode_parse(text, len, NULL, setup, p->blocks, max_blocks, &p->n_blocks, &ge);
+    }
     free(text);
     if (rc != OG_OK) {
         if (ge.line > 0 && ge.column > 0) {
@@ -86,6 +87,14 @@ int og_program_load(og_program *p, const char *path, const og_machine *m, double
     rc = og_program_check(m, p->blocks, p->n_blocks, &opt, &p->plan, &p->rep);
     for (size_t k = 0; k < p->plan.count; k++) {
         p->n_pauses += p->plan.entries[k].kind == OG_PLAN_PAUSE;
+    }
+    if (rc == OG_OK && max_duration_s > 0 && (double)p->plan.duration_s > max_duration_s) {
+        snprintf(err, n,
+                 "%s: refused: the program takes %.1f s (%.2f h), more than the maximum %.0f s "
+                 "([program] max_duration_s)",
+                 path, (double)p->plan.duration_s, (double)p->plan.duration_s / 3600.0,
+                 max_duration_s);
+        return 1;
     }
     if (rc != OG_OK) {
         if (p->rep.n_violations > 0) {

@@ -29,13 +29,16 @@ typedef struct og_program {
     int n_pauses;             /* M0 entries in the plan */
 } og_program;
 
-/* Read path, interpret it from p = 0, plan it and pre-check it with bus_load (the configured
- * cyclic load, a fraction; 0 = not on a bus). Returns 0 when the program may run; 1 when it may
- * not: a program error (err says "PATH:LINE:COLUMN: reason") or pre-check violations (err says
- * how many; og_program_print_check lists them); a negative errno when the file cannot be read
+/* Read path, interpret it from p = 0 with setup (work offsets, tool table, spindle; NULL =
+ * defaults), plan it and pre-check it with bus_load (the configured cyclic load, a fraction;
+ * 0 = not on a bus) and max_duration_s (a longer program is refused; 0 = no limit). Returns 0
+ * when the program may run; 1 when it may not: a program error (err says "PATH:LINE:COLUMN:
+ * reason"), pre-check violations (err says how many; og_program_print_check lists them) or too
+ * long a duration (err gives it and the limit); a negative errno when the file cannot be read
  * (err says why, naming the file). err: n bytes, NUL-terminated. Free with og_program_free
  * whatever the result. */
-int og_program_load(og_program *p, const char *path, const og_machine *m, double bus_load,
+int og_program_load(og_program *p, const char *path, const og_machine *m,
+                    const og_gcode_setup *setup, double bus_load, double max_duration_s,
                     char *err, size_t n);
 
 /* The pre-check report for people: duration, peak joint speed, acceleration and force per axis

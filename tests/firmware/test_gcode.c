@@ -28,7 +28,7 @@ static parsed *parse_at(const char *text, const og_real start[3])
 {
     static parsed p;
     memset(&p, 0, sizeof p);
-    p.rc = og_gcode_parse(text, strlen(text), start, p.b, CAP, &p.n, &p.e);
+    p.rc = og_gcode_parse(text, strlen(text), start, NULL, p.b, CAP, &p.n, &p.e);
     return &p;
 }
 
@@ -63,7 +63,7 @@ static void expect_error(const char *text, int line, int column, const char *rea
     og_gcode_block b[CAP];
     og_gcode_error e;
     size_t n = 99;
-    int rc = og_gcode_parse(text, strlen(text), NULL, b, CAP, &n, &e);
+    int rc = og_gcode_parse(text, strlen(text), NULL, NULL, b, CAP, &n, &e);
     if (rc != OG_EINVAL || e.line != line || e.column != column || e.reason == NULL ||
         strcmp(e.reason, reason) != 0 || (detail != NULL && strcmp(e.detail, detail) != 0)) {
         print_error("program \"%s\": rc %d, line %d, column %d, reason \"%s\", detail \"%s\"\n"
@@ -451,27 +451,33 @@ static void test_line_api_keeps_modal_state_and_a_refused_line_changes_nothing(v
     og_gcode_block out[OG_GCODE_MAX_PER_LINE];
     og_gcode_error e;
     int n = -1;
-    og_gcode_init(&s, NULL);
+    og_gcode_init(&s, NULL, NULL);
     assert_int_equal(s.motion, -1);
     assert_int_equal(s.plane, 17);
-    assert_int_equal(og_gcode_line(&s, "G91 G1 X1 F100", 14, 1, out, &n, &e), OG_OK);
+    assert_int_equal(og_gcode_line(&s, "G91 G1 X1 F100", 14, 1, out, OG_GCODE_MAX_PER_LINE, &n, &e),
+                     OG_OK);
     assert_int_equal(n, 1);
     og_gcode_state before = s;
     /* Refused after the state-changing words were read: nothing of it is kept. */
-    assert_int_equal(og_gcode_line(&s, "G90 G20 F5 G0 X1 I3", 19, 2, out, &n, &e), OG_EINVAL);
+    assert_int_equal(
+        og_gcode_line(&s, "G90 G20 F5 G0 X1 I3", 19, 2, out, OG_GCODE_MAX_PER_LINE, &n, &e),
+        OG_EINVAL);
     assert_int_equal(n, 0);
     assert_int_equal(e.line, 2);
     assert_int_equal(e.column, 18);
     assert_memory_equal(&s, &before, sizeof s);
-    assert_int_equal(og_gcode_line(&s, "X1", 2, 3, out, &n, &e), OG_OK);
+    assert_int_equal(og_gcode_line(&s, "X1", 2, 3, out, OG_GCODE_MAX_PER_LINE, &n, &e), OG_OK);
     assert_near(out[0].end_m[0], 0.002, POS_TOL); /* still G91 G1 in mm */
     /* Not NUL-terminated: only len bytes are read. */
-    assert_int_equal(og_gcode_line(&s, "X1 garbage", 2, 4, out, &n, &e), OG_OK);
+    assert_int_equal(og_gcode_line(&s, "X1 garbage", 2, 4, out, OG_GCODE_MAX_PER_LINE, &n, &e),
+                     OG_OK);
     assert_near(out[0].end_m[0], 0.003, POS_TOL);
     /* NULL error pointer is fine; NULL state is not. */
-    assert_int_equal(og_gcode_line(&s, "G5", 2, 5, out, &n, NULL), OG_EINVAL);
-    assert_int_equal(og_gcode_line(NULL, "G0", 2, 5, out, &n, &e), OG_EINVAL);
-    assert_int_equal(og_gcode_line(&s, "%", 1, 6, out, &n, &e), OG_EINVAL);
+    assert_int_equal(og_gcode_line(&s, "G5", 2, 5, out, OG_GCODE_MAX_PER_LINE, &n, NULL),
+                     OG_EINVAL);
+    assert_int_equal(og_gcode_line(NULL, "G0", 2, 5, out, OG_GCODE_MAX_PER_LINE, &n, &e),
+                     OG_EINVAL);
+    assert_int_equal(og_gcode_line(&s, "%", 1, 6, out, OG_GCODE_MAX_PER_LINE, &n, &e), OG_EINVAL);
     assert_string_equal(e.reason, "% must be alone on the first and last lines");
 }
 
@@ -479,11 +485,11 @@ static void test_error_format_gives_line_column_and_the_specific_message(void **
 {
     (void)state;
     char buf[96];
-    parsed *p = parse("G0 X1\n\n\n\n\n\nG1 F100 X2 G5 Y3\n");
+    parsed *p = parse("G0 X1\n\n\n\n\n\nG1 F100 X2 G6 Y3\n");
     assert_int_equal(p->rc, OG_EINVAL);
     assert_int_equal(og_gcode_error_format(&p->e, buf, sizeof buf),
-                     strlen("line 7, column 12: unknown G code G5"));
-    assert_string_equal(buf, "line 7, column 12: unknown G code G5");
+                     strlen("line 7, column 12: unknown G code G6"));
+    assert_string_equal(buf, "line 7, column 12: unknown G code G6");
     /* Truncated but terminated. */
     assert_int_equal(og_gcode_error_format(&p->e, buf, 8), 36);
     assert_string_equal(buf, "line 7,");
@@ -499,15 +505,17 @@ static void test_more_blocks_than_the_array_holds_is_refused(void **state)
     og_gcode_error e;
     size_t n = 7;
     const char *text = "G0 X1\nG0 X2\nG4 P1 G0 X3\n";
-    assert_int_equal(og_gcode_parse(text, strlen(text), NULL, b, 2, &n, &e), OG_EINVAL);
+    assert_int_equal(og_gcode_parse(text, strlen(text), NULL, NULL, b, 2, &n, &e), OG_EINVAL);
     assert_int_equal(n, 0);
     assert_int_equal(e.line, 3);
     assert_int_equal(e.column, 1);
     assert_string_equal(e.reason, "program too long");
     assert_string_equal(e.detail, "program too long: more than 2 blocks");
-    assert_int_equal(og_gcode_parse(text, strlen(text), NULL, NULL, 0, &n, &e), OG_EINVAL);
-    assert_int_equal(og_gcode_parse(NULL, 3, NULL, b, 2, &n, &e), OG_EINVAL);
-    assert_int_equal(og_gcode_parse("", 0, NULL, NULL, 0, &n, &e), OG_OK);
+    /* No array: the blocks are only counted (the size to allocate). */
+    assert_int_equal(og_gcode_parse(text, strlen(text), NULL, NULL, NULL, 0, &n, &e), OG_OK);
+    assert_int_equal(n, 4);
+    assert_int_equal(og_gcode_parse(NULL, 3, NULL, NULL, b, 2, &n, &e), OG_EINVAL);
+    assert_int_equal(og_gcode_parse("", 0, NULL, NULL, NULL, 0, &n, &e), OG_OK);
 }
 
 /* ----- d. errors ----- */
@@ -529,13 +537,23 @@ static void test_lexical_errors_report_line_column_and_reason(void **state)
     expect_error("10 G0\n", 1, 1, "number without a word letter", NULL);
     expect_error("G0 X1 -2\n", 1, 7, "number without a word letter", NULL);
     expect_error("G0 X1 (c) 0\n", 1, 11, "number without a word letter", NULL);
-    expect_error("G0 X1234567890\n", 1, 4, "value out of range", "value out of range: X1234567890");
+    expect_error("G0 X1234567890\n", 1, 4, "value out of range", "value out of range: X1234567890 (at most 9 digits before the point)");
     expect_error("G0 Y-100001\n", 1, 4, "value out of range", NULL);
-    expect_error("G0 E1\n", 1, 4, "unsupported word", "unsupported word E");
-    expect_error("g0 s1000\n", 1, 4, "unsupported word", "unsupported word S");
+    expect_error("G0 E1\n", 1, 4, "unsupported word",
+                 "unsupported word E: E is an extruder axis: 3D-printer G-code is not "
+                 "machine-tool G-code");
+    expect_error("G0 X1E5\n", 1, 6, "malformed number",
+                 "exponents (1e309) are not G-code numbers: write the digits");
+    expect_error("g0 a1000\n", 1, 4, "unsupported word",
+                 "unsupported word A: A is an axis this machine does not have (X Y Z only)");
+    expect_error("O100 sub\n", 1, 1, "unsupported word",
+                 "unsupported word O: O starts an O-word: subroutines, loops and conditions "
+                 "are not supported");
     expect_error("G1 X1 Y2 #1\n", 1, 10, "unexpected character",
                  "parameters (#) are not supported");
-    expect_error("G0 X[1+2]\n", 1, 4, "malformed number", "X needs a number");
+    expect_error("G0 X[1+2]\n", 1, 4, "malformed number",
+                 "X[...]: expressions ([ ]) are not supported");
+    expect_error("G0 X#1\n", 1, 4, "malformed number", "X#...: parameters (#) are not supported");
     expect_error("G0 [1]\n", 1, 4, "unexpected character", "expressions ([ ]) are not supported");
     expect_error("/G0 X1\n", 1, 1, "unexpected character", "block delete (/) is not supported");
     expect_error("G0 X1 @\n", 1, 7, "unexpected character", "unexpected character '@'");
@@ -545,7 +563,7 @@ static void test_lexical_errors_report_line_column_and_reason(void **state)
         og_gcode_block b[4];
         og_gcode_error e;
         size_t n;
-        assert_int_equal(og_gcode_parse(nul, sizeof nul - 1, NULL, b, 4, &n, &e), OG_EINVAL);
+        assert_int_equal(og_gcode_parse(nul, sizeof nul - 1, NULL, NULL, b, 4, &n, &e), OG_EINVAL);
         assert_int_equal(e.line, 2);
         assert_int_equal(e.column, 3);
         assert_string_equal(e.detail, "unexpected byte 0x00");
@@ -567,13 +585,20 @@ static void test_lexical_errors_report_line_column_and_reason(void **state)
 static void test_code_and_word_errors_report_line_column_and_reason(void **state)
 {
     (void)state;
-    expect_error("G0 X0\nG5 X1\n", 2, 1, "unknown G code", "unknown G code G5");
-    expect_error("G17.1\n", 1, 1, "unknown G code", "unknown G code G17.1");
+    expect_error("G0 X0\nG6 X1\n", 2, 1, "unknown G code", "unknown G code G6");
+    expect_error("G0 X0\nG5 X1\n", 2, 1, "unsupported feature",
+                 "G5: splines (G5, G5.1, G5.2) are not supported");
+    expect_error("G17.2\n", 1, 1, "unknown G code", "unknown G code G17.2");
+    expect_error("G17.1\n", 1, 1, "unsupported feature",
+                 "G17.1: the planes G17.1, G18.1, G19.1 are not supported");
     expect_error("G1.5 X1\n", 1, 1, "unknown G code", "unknown G code G1.5");
     expect_error("G-1\n", 1, 1, "unknown G code", "unknown G code G-1");
-    expect_error("G 80\n", 1, 1, "unknown G code", "unknown G code G 80");
-    expect_error("M3\n", 1, 1, "unknown M code", "unknown M code M3");
-    expect_error("G0 X1 M1\n", 1, 7, "unknown M code", "unknown M code M1");
+    expect_error("G 66\n", 1, 1, "unknown G code", "unknown G code G 66");
+    expect_error("M98\n", 1, 1, "unknown M code", "unknown M code M98");
+    expect_error("M104 S200\n", 1, 1, "unsupported feature",
+                 "M104: 3D-printer M codes (extruder, temperatures, fans, motors off) are not "
+                 "machine-tool G-code");
+    expect_error("G0 X1 M97\n", 1, 7, "unknown M code", "unknown M code M97");
     expect_error("G0 G1 X1\n", 1, 4, "two codes of the same modal group",
                  "G1 conflicts with G0 (same modal group)");
     expect_error("G1 g01 X1\n", 1, 4, "two codes of the same modal group",
@@ -591,24 +616,25 @@ static void test_code_and_word_errors_report_line_column_and_reason(void **state
     expect_error("G4 P-1\n", 1, 4, "P must be >= 0", NULL);
     expect_error("G4 P100001\n", 1, 4, "value out of range", NULL);
     expect_error("G0 X1\nG4\n", 2, 1, "G4 needs P", NULL);
-    expect_error("G0 X1 P2\n", 1, 7, "P word without G4", NULL);
+    expect_error("G0 X1 P2\n", 1, 7, "word not used by any command of the line",
+                 "P word unused: P goes with G4, G10, G64, G82, G2/G3");
     expect_error("G1 X1\n", 1, 1, "feed rate F not set", "G1 needs a feed rate F");
     expect_error("G3 I1\n", 1, 1, "feed rate F not set", "G3 needs a feed rate F");
     expect_error("X1\n", 1, 1, "axis words without a motion mode",
                  "axis words without a motion mode (G0 G1 G2 G3)");
     expect_error("G4 P1 Z1\n", 1, 7, "axis words without a motion mode", NULL);
     expect_error("G0 X1 I2\n", 1, 7, "I, J, K and R need a G2 or G3 move",
-                 "I word without a G2/G3 move");
+                 "I word without a G2/G3 move or canned cycle");
     expect_error("G2 F100 X2 I1\nR3\n", 2, 1, "I, J, K and R need a G2 or G3 move",
-                 "R word without a G2/G3 move");
+                 "R word without a G2/G3 move or canned cycle");
     expect_error("G17 K1 J2\n", 1, 5, "I, J, K and R need a G2 or G3 move",
-                 "K word without a G2/G3 move");
-    expect_error("G28 X0\n", 1, 5, "G28 with axis words is not supported", NULL);
-    expect_error("G2 F100 G28 I1\n", 1, 13, "I, J, K and R need a G2 or G3 move", NULL);
-    expect_error("G20 G0 X99999\n", 1, 8, "value out of range", "position out of range on X");
+                 "K word without a G2/G3 move or canned cycle");
+    expect_error("G2 F100 G28 I1\n", 1, 1, "a motion and G10, G28, G43.1 or G92 on one line",
+                 "G2 and G28 on one line: a line takes one of them");
+    expect_error("G20 G0 X99999\n", 1, 8, "value out of range", "position out of range on X: more than 1000 m from the machine origin");
     expect_error("G91 G0 X90000\nX90000\nX90000\nX90000\nX90000\nX90000\nX90000\nX90000\nX90000"
                  "\nX90000\nX90000\nX90000\n",
-                 12, 1, "value out of range", "position out of range on X");
+                 12, 1, "value out of range", "position out of range on X: more than 1000 m from the machine origin");
 }
 
 static void test_arc_errors_report_line_column_and_reason(void **state)
@@ -627,9 +653,9 @@ static void test_arc_errors_report_line_column_and_reason(void **state)
     expect_error("F100 G19 G2 Y1 I1 J1\n", 1, 16, "offset along the plane normal",
                  "I word not allowed with G19");
     expect_error("F100 G2 X2 I1 R1\n", 1, 15, "R and I, J, K in one arc", NULL);
-    expect_error("F100 G2 X2 Z1 I1\n", 1, 12, "helical arcs are not supported", NULL);
-    expect_error("F100 G18 G2 X2 Y1 I1\n", 1, 16, "helical arcs are not supported", NULL);
-    expect_error("F100 G91 G2 X2 Z0.001 R1\n", 1, 16, "helical arcs are not supported", NULL);
+    expect_error("F100 G2 X2 Z1 I1 P0\n", 1, 18, "P (turns) must be a whole number >= 1", NULL);
+    expect_error("F100 G2 X2 Z1 I1 P1.5\n", 1, 18, "P (turns) must be a whole number >= 1",
+                 NULL);
     expect_error("F100 G2 X10 R2\n", 1, 13, "R arc: endpoint too far for the radius", NULL);
     expect_error("F100 G2 R2\n", 1, 9, "R arc: endpoint equal to the start", NULL);
     expect_error("F100 G2 X1 Y1 R0.0001\n", 1, 15, "arc radius too small", NULL);

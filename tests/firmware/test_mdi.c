@@ -30,7 +30,7 @@ static session *new_session(void)
     og_real q0[3];
     assert_int_equal(og_kin_mgi(&s.m, p0, q0), OG_OK);
     assert_int_equal(og_mot_init(&s.mo, &s.m, q0), OG_OK);
-    og_mdi_init(&s.md, NULL);
+    og_mdi_init(&s.md, NULL, NULL);
     return &s;
 }
 
@@ -100,8 +100,8 @@ static void test_errors_answer_at_once_with_the_place_and_move_nothing(void **st
 {
     (void)st;
     session *s = new_session();
-    assert_int_equal(req(s, 1, "G5 X1"), OG_MDI_REPLIED);
-    assert_string_equal(s->reply, "error: line 1, column 1: unknown G code G5");
+    assert_int_equal(req(s, 1, "G6 X1"), OG_MDI_REPLIED);
+    assert_string_equal(s->reply, "error: line 1, column 1: unknown G code G6");
     assert_int_equal(s->mo.state, OG_MOT_IDLE);
     assert_int_equal(req(s, 1, "G0 X500"), OG_MDI_REPLIED);
     assert_true(strncmp(s->reply, "error: line 2: workspace", 24) == 0);

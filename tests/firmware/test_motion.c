@@ -44,7 +44,8 @@ static void plan_text(const og_machine *m, program *p, const char *text)
 {
     og_gcode_error e;
     memset(p, 0, sizeof(*p));
-    assert_int_equal(og_gcode_parse(text, strlen(text), NULL, p->b, MAX_BLOCKS, &p->n, &e), OG_OK);
+    assert_int_equal(og_gcode_parse(text, strlen(text), NULL, NULL, p->b, MAX_BLOCKS, &p->n, &e),
+                     OG_OK);
     og_plan_init(&p->plan, p->storage, MAX_BLOCKS + 1);
     assert_int_equal(og_plan_build(m, p->b, p->n, &p->plan, NULL), OG_OK);
 }

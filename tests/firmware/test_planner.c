@@ -50,7 +50,7 @@ static program *parse_into(const char *text)
     static program p;
     og_gcode_error e;
     memset(&p, 0, sizeof p);
-    int rc = og_gcode_parse(text, strlen(text), NULL, p.b, MAX_BLOCKS, &p.n, &e);
+    int rc = og_gcode_parse(text, strlen(text), NULL, NULL, p.b, MAX_BLOCKS, &p.n, &e);
     if (rc != OG_OK) {
         char msg[128];
         og_gcode_error_format(&e, msg, sizeof msg);
@@ -590,7 +590,7 @@ static void test_precheck_refuses_an_illegal_start_position_without_motion(void 
     og_plan_entry storage[5];
     og_plan plan;
     og_check_report rep;
-    assert_int_equal(og_gcode_parse("G4 P1\n", 6, start, b, 4, &n, &e), OG_OK);
+    assert_int_equal(og_gcode_parse("G4 P1\n", 6, start, NULL, b, 4, &n, &e), OG_OK);
     og_plan_init(&plan, storage, 5);
     assert_int_equal(og_program_check(&m, b, n, NULL, &plan, &rep), OG_EWORKSPACE);
     assert_int_equal(rep.n_violations, 1);

@@ -72,7 +72,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     char msg[160];
 
     og_machine_defaults(&m);
-    int rc = og_gcode_parse((const char *)data, size, NULL, blocks, FUZZ_MAX_BLOCKS, &n, &e);
+    int rc = og_gcode_parse((const char *)data, size, NULL, NULL, blocks, FUZZ_MAX_BLOCKS, &n, &e);
     size_t len = og_gcode_error_format(&e, msg, sizeof msg);
     require(strlen(msg) == (len < sizeof msg ? len : sizeof msg - 1));
     if (rc != OG_OK) {

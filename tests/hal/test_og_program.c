@@ -58,14 +58,15 @@ static void test_the_thesis_program_loads_clean_with_its_four_entries(void **st)
     og_machine m = machine();
     og_program p;
     char err[512];
-    assert_int_equal(og_program_load(&p, "examples/thesis_circle.ngc", &m, 0.685, err, sizeof(err)),
-                     0);
+    assert_int_equal(
+        og_program_load(&p, "examples/thesis_circle.ngc", &m, NULL, 0.685, 0, err, sizeof(err)), 0);
     assert_int_equal(p.plan.count, 4);
     assert_int_equal(p.n_pauses, 0);
     assert_int_equal(p.rep.n_violations, 0);
     assert_rel(p.rep.duration_s, 0.16593 + 0.5 + 1.5, 1e-4, 0);
     og_program_free(&p);
-    assert_int_equal(og_program_load(&p, "examples/inch_pause.ngc", &m, 0, err, sizeof(err)), 0);
+    assert_int_equal(
+        og_program_load(&p, "examples/inch_pause.ngc", &m, NULL, 0, 0, err, sizeof(err)), 0);
     assert_int_equal(p.n_pauses, 1);
     og_program_free(&p);
 }
@@ -78,17 +79,18 @@ static void test_a_program_error_names_file_line_and_column(void **st)
     snprintf(path, sizeof(path), "/tmp/og-program-bad-%d.ngc", (int)getpid());
     FILE *f = fopen(path, "w");
     assert_non_null(f);
-    fputs("G0 X1\n  G5 X2\n", f);
+    fputs("G0 X1\n  G6 X2\n", f);
     fclose(f);
     og_program p;
-    assert_int_equal(og_program_load(&p, path, &m, 0, err, sizeof(err)), 1);
+    assert_int_equal(og_program_load(&p, path, &m, NULL, 0, 0, err, sizeof(err)), 1);
     char want[128];
-    snprintf(want, sizeof(want), "%s:2:3: unknown G code G5", path);
+    snprintf(want, sizeof(want), "%s:2:3: unknown G code G6", path);
     assert_string_equal(err, want);
     assert_int_equal(p.n_blocks, 0);
     og_program_free(&p);
     remove(path);
-    assert_true(og_program_load(&p, "/nonexistent/prog.ngc", &m, 0, err, sizeof(err)) == -ENOENT);
+    assert_true(og_program_load(&p, "/nonexistent/prog.ngc", &m, NULL, 0, 0, err, sizeof(err)) ==
+                -ENOENT);
     expect_in(err, "/nonexistent/prog.ngc: cannot read the program");
     og_program_free(&p);
 }
@@ -99,16 +101,16 @@ static void test_violations_are_kept_with_their_lines(void **st)
     og_machine m = machine();
     og_program p;
     char err[512];
-    assert_int_equal(og_program_load(&p, "examples/out_of_workspace.ngc", &m, 0, err, sizeof(err)),
-                     1);
+    assert_int_equal(
+        og_program_load(&p, "examples/out_of_workspace.ngc", &m, NULL, 0, 0, err, sizeof(err)), 1);
     expect_in(err, "refused by the pre-check: 2 violations");
     assert_int_equal(p.rep.n_violations, 2);
     assert_int_equal(p.rep.violations[0].line, 5);
     assert_int_equal(p.rep.violations[1].line, 7);
     og_program_free(&p);
     /* A bus load above 1 is a violation of its own (line 0). */
-    assert_int_equal(og_program_load(&p, "examples/thesis_circle.ngc", &m, 1.2, err, sizeof(err)),
-                     1);
+    assert_int_equal(
+        og_program_load(&p, "examples/thesis_circle.ngc", &m, NULL, 1.2, 0, err, sizeof(err)), 1);
     assert_int_equal(p.rep.violations[0].kind, OG_CHECK_BUS_LOAD);
     og_program_free(&p);
 }

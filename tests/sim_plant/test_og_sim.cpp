@@ -107,8 +107,8 @@ void plan_program(const og_machine &m, const std::string &text, Program &p)
 {
     size_t n = 0;
     og_gcode_error e;
-    assert_int_equal(og_gcode_parse(text.data(), text.size(), nullptr, p.blocks, 32, &n, &e),
-                     OG_OK);
+    assert_int_equal(
+        og_gcode_parse(text.data(), text.size(), nullptr, nullptr, p.blocks, 32, &n, &e), OG_OK);
     og_plan_init(&p.plan, p.entries, 33);
     assert_int_equal(og_plan_build(&m, p.blocks, n, &p.plan, nullptr), OG_OK);
 }
