@@ -1080,12 +1080,23 @@ static int feed_of(const og_gcode_state *st, const parsed_line *pl, int line, in
     *feed_m_s = st->feed * unit_m(st) / OG_R(60.0);
     const og_real min = st->setup->min_feed_m_s;
     if (min > 0 && *feed_m_s < min) {
-        int fcol = has_letter(pl, 'F') ? get_letter(pl, 'F')->col : col;
+        const int here = has_letter(pl, 'F');
+        int fcol = here ? get_letter(pl, 'F')->col : col;
         sb = err_detail(e, line, fcol, reason_feed_min);
         og_sb_puts(&sb, name);
         og_sb_puts(&sb, " feed ");
-        og_sb_putr(&sb, *feed_m_s * OG_R(60000.0));
-        og_sb_puts(&sb, " mm/min is below the minimum ");
+        if (here) {
+            sb_word(&sb, get_letter(pl, 'F'));
+        } else {
+            og_sb_putc(&sb, 'F');
+            og_sb_putr(&sb, st->feed);
+        }
+        if (st->inches) {
+            og_sb_puts(&sb, " (");
+            og_sb_putr(&sb, *feed_m_s * OG_R(60000.0));
+            og_sb_puts(&sb, " mm/min)");
+        }
+        og_sb_puts(&sb, " is below the minimum ");
         og_sb_putr(&sb, min * OG_R(60000.0));
         og_sb_puts(&sb, " mm/min");
         return OG_EINVAL;
