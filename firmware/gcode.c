@@ -194,6 +194,8 @@ typedef struct parsed_line {
     word m[N_M_GROUPS];
     int n_m;
     unsigned coolant_on; /* M7 / M8 bits of the line (both may appear together) */
+    int g80;             /* G80 on the line (kept out of group[1]: it may go with G0..G3) */
+    word g80_word;
 } parsed_line;
 
 static const og_real pow10_table[MAX_FRAC_DIGITS + 1] = {
@@ -614,6 +616,26 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
             og_sb_puts(&b, "unknown G code ");
             sb_word(&b, w);
             return OG_EINVAL;
+        }
+        /* G80 beside G0..G3 (Fanuc posts' safety line "G0 G17 G40 G49 G80 G90"): the cycle
+         * is cancelled and the other code sets the motion mode; G80 is kept apart. */
+        if (w->code10 == 800 || (w->group == 1 && pl->g80)) {
+            const word *other = w->code10 == 800 ? (pl->group[1] >= 0 ? &pl->g[pl->group[1]] : NULL)
+                                                 : &pl->g80_word;
+            const int oc = other != NULL ? other->code10 : -1;
+            if ((w->code10 == 800 && pl->g80) || oc >= 730 || (w->code10 >= 730 && oc == 800)) {
+                b = err_detail(e, line, w->col, reason_modal);
+                sb_word(&b, w);
+                og_sb_puts(&b, " conflicts with ");
+                sb_word(&b, other != NULL ? other : &pl->g80_word);
+                og_sb_puts(&b, " (same modal group)");
+                return OG_EINVAL;
+            }
+            if (w->code10 == 800) {
+                pl->g80 = 1;
+                pl->g80_word = *w;
+                break;
+            }
         }
         if (pl->group[w->group] >= 0 || pl->n_g >= MAX_G) {
             b = err_detail(e, line, w->col, reason_modal);
@@ -1144,7 +1166,9 @@ static int arc_block(const og_gcode_state *st, const parsed_line *pl, int ccw, c
 
     offset_of(st, off);
     plane_axes(st->plane, &a, &bb, &n);
-    if (has_letter(pl, offset_letter[n])) {
+    /* An offset along the normal is refused, but a zero one (FreeCAD's posts write K0 in G17)
+     * says nothing. */
+    if (has_letter(pl, offset_letter[n]) && get_letter(pl, offset_letter[n])->num.value != 0) {
         const word *w = get_letter(pl, offset_letter[n]);
         sb = err_detail(e, line, w->col, reason_offset_normal);
         og_sb_putc(&sb, offset_letter[n]);
@@ -1740,7 +1764,7 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
     } else if (g0 == 923) {
         st.g92_on = 1;
     }
-    if (axes_used && pl->group[1] >= 0 && gcode_of(pl, 1) != 800) {
+    if (axes_used && pl->group[1] >= 0) {
         sb = err_detail(e, line, gcol_of(pl, 1), reason_axes_twice);
         og_sb_puts(&sb, "G");
         og_sb_putr(&sb, (og_real)gcode_of(pl, 1) / 10);
@@ -1752,14 +1776,16 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
     /* 16. motion */
     const int explicit_motion = pl->group[1] >= 0;
     int mcol = explicit_motion ? gcol_of(pl, 1) : axis_col;
+    if (pl->g80) {
+        st.motion = -1;
+        st.cycle_series = 0;
+        st.cycle_has = 0;
+    }
     if (explicit_motion) {
         st.motion = gcode_of(pl, 1);
     }
     const int g53 = g0 == 530;
-    if (st.motion == 800) {
-        st.motion = -1;
-        st.cycle_series = 0;
-        st.cycle_has = 0;
+    if (pl->g80 && !explicit_motion) {
         if (has_axis && !axes_used) {
             return fail_msg(e, line, axis_col, reason_no_motion,
                             "axis words with G80: G80 cancels the canned cycle and moves nothing");

@@ -274,9 +274,11 @@ static void test_helical_arcs_and_p_turns_give_the_axial_move_and_sweep(void **s
     assert_near(p->b[3].helix_m, 0.002, POS_TOL);
     /* From +z to +x about the centre, clockwise about +y: three quarters of a turn. */
     assert_near(p->b[3].sweep_rad, -1.5 * PI, OG_TOL(1e-12, 2e-6));
-    /* A planar arc has none. */
-    p = ok_with("G0 X10\nG3 X-10 I-10 F600\n", NULL);
+    /* A planar arc has none; a zero offset along the normal (FreeCAD's K0) says nothing. */
+    p = ok_with("G0 X10\nG3 X-10 I-10 K0 F600\n", NULL);
     assert_near(p->b[1].helix_m, 0, 0);
+    refused_with("G0 X10\nG3 X-10 I-10 K1 F600\n", NULL, 2, 14, "offset along the plane normal",
+                 "K word not allowed with G17");
 }
 
 /* Canned cycles as LinuxCNC runs them, drilling along -z in G17: from above R, rapid over the
@@ -353,6 +355,12 @@ static void test_canned_cycles_expand_into_rapids_feeds_and_dwells(void **state)
     refused_with("G81 X1 R1 Z-2 F100 L0\n", NULL, 1, 20, "canned cycle parameters", "L (repeats)");
     refused_with("G80 X1\n", NULL, 1, 5, "axis words without a motion mode", "G80 cancels");
     refused_with("G84 X1 R1 Z-2 F100\n", NULL, 1, 1, "unsupported feature", "tapping");
+    /* Fanuc posts' safety line: G80 beside G0 cancels the cycle, G0 is the mode. */
+    p = ok_with("G81 X1 R1 Z-2 F100\nG0 G17 G40 G49 G80 G90 X5\nY5\n", NULL);
+    assert_point(p->b[p->n - 1].end_m, 5, 5, 1);
+    assert_int_equal(p->b[p->n - 1].kind, OG_GCODE_RAPID);
+    refused_with("G80 G81 X1 R1 Z-2 F100\n", NULL, 1, 5, "two codes of the same modal group",
+                 "G81 conflicts with G80");
 }
 
 /* G28 with axis words: a rapid to that point (program coordinates), then those axes home to
