@@ -81,7 +81,7 @@ static const char *const reason_offset_unused = "I, J, K and R need a G2 or G3 m
 static const char *const reason_arc_needs = "arc needs its offsets or R";
 static const char *const reason_offset_normal = "offset along the plane normal";
 static const char *const reason_r_and_ijk = "R and I, J, K in one arc";
-static const char *const reason_turns = "P (turns) must be a whole number >= 1";
+static const char *const reason_turns = "P (turns) must be a whole number from 1 to 1000";
 static const char *const reason_r_far = "R arc: endpoint too far for the radius";
 static const char *const reason_r_same = "R arc: endpoint equal to the start";
 static const char *const reason_radius_small = "arc radius too small";
@@ -1198,7 +1198,7 @@ static int arc_block(const og_gcode_state *st, const parsed_line *pl, int ccw, c
         int ok;
         const word *wp = get_letter(pl, 'P');
         turns = whole(&wp->num, &ok);
-        if (!ok || turns < 1) {
+        if (!ok || turns < 1 || turns > 1000) {
             return fail(e, line, wp->col, reason_turns);
         }
     }

@@ -484,9 +484,17 @@ int main(int argc, char **argv)
                     line = prog.plan.entries[k].line;
                 }
             }
+            const char *word = "M0";
+            for (size_t k = 0; k < prog.n_blocks; k++) {
+                if (prog.blocks[k].kind == OG_GCODE_PAUSE && prog.blocks[k].line == line) {
+                    word = prog.blocks[k].word;
+                    break;
+                }
+            }
             char msg[600];
-            snprintf(msg, sizeof(msg), "%s: line %d: M0 waits for an operator to resume: run "
-                     "with --mdi SOCKET (request '~'); nothing moved", program_path, line);
+            snprintf(msg, sizeof(msg), "%s: line %d: %s waits for an operator to resume%s: run "
+                     "with --mdi SOCKET (request '~'); nothing moved", program_path, line, word,
+                     strcmp(word, "M6") == 0 ? " (a tool change)" : "");
             og_program_free(&prog);
             return die("%s", msg);
         }

@@ -47,7 +47,8 @@ static void check_blocks(const og_gcode_block *b, size_t n)
         if (b[k].kind == OG_GCODE_ARC) {
             og_real nu = b[k].u[0] * b[k].u[0] + b[k].u[1] * b[k].u[1] + b[k].u[2] * b[k].u[2];
             require(b[k].radius_m > 0 && isfinite(b[k].sweep_rad) && b[k].sweep_rad != 0);
-            require(og_fabs(b[k].sweep_rad) <= 2 * OG_PI + OG_R(1e-3));
+            require(og_fabs(b[k].sweep_rad) <= 2000 * OG_PI + OG_R(1e-2)); /* P: 1000 turns */
+            require(isfinite(b[k].helix_m));
             require(og_fabs(nu - 1) < OG_R(1e-3));
         }
         if (b[k].kind == OG_GCODE_LINE || b[k].kind == OG_GCODE_ARC) {
@@ -72,7 +73,24 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     char msg[160];
 
     og_machine_defaults(&m);
-    int rc = og_gcode_parse((const char *)data, size, NULL, NULL, blocks, FUZZ_MAX_BLOCKS, &n, &e);
+    /* Work offsets, a tool table and the external spindle, so that their words run too. */
+    static const og_gcode_tool tools[2] = {{1, OG_R(0.05), OG_R(0.006)}, {2, OG_R(0.02), 0}};
+    og_gcode_setup setup;
+    og_gcode_setup_defaults(&setup);
+    setup.tools = tools;
+    setup.n_tools = 2;
+    setup.min_feed_m_s = OG_R(1.0) / OG_R(60000.0);
+    for (int c = 0; c < OG_GCODE_N_COORD; c++) {
+        setup.work_offset_m[c][0] = OG_R(-0.01) * (og_real)c;
+        setup.work_offset_m[c][2] = OG_R(-0.1);
+    }
+    size_t counted = 0;
+    int rc_count = og_gcode_parse((const char *)data, size, NULL, &setup, NULL, 0, &counted, &e);
+    int rc =
+        og_gcode_parse((const char *)data, size, NULL, &setup, blocks, FUZZ_MAX_BLOCKS, &n, &e);
+    /* Counting agrees with filling, whenever the array was large enough. */
+    require(rc_count == OG_OK || rc != OG_OK);
+    require(rc != OG_OK || counted == n);
     size_t len = og_gcode_error_format(&e, msg, sizeof msg);
     require(strlen(msg) == (len < sizeof msg ? len : sizeof msg - 1));
     if (rc != OG_OK) {
