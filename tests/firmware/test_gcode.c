@@ -537,7 +537,8 @@ static void test_lexical_errors_report_line_column_and_reason(void **state)
     expect_error("10 G0\n", 1, 1, "number without a word letter", NULL);
     expect_error("G0 X1 -2\n", 1, 7, "number without a word letter", NULL);
     expect_error("G0 X1 (c) 0\n", 1, 11, "number without a word letter", NULL);
-    expect_error("G0 X1234567890\n", 1, 4, "value out of range", "value out of range: X1234567890 (at most 9 digits before the point)");
+    expect_error("G0 X1234567890\n", 1, 4, "value out of range",
+                 "value out of range: X1234567890 (at most 9 digits before the point)");
     expect_error("G0 Y-100001\n", 1, 4, "value out of range", NULL);
     expect_error("G0 E1\n", 1, 4, "unsupported word",
                  "unsupported word E: E is an extruder axis: 3D-printer G-code is not "
@@ -631,10 +632,12 @@ static void test_code_and_word_errors_report_line_column_and_reason(void **state
                  "K word without a G2/G3 move or canned cycle");
     expect_error("G2 F100 G28 I1\n", 1, 1, "a motion and G10, G28, G43.1 or G92 on one line",
                  "G2 and G28 on one line: a line takes one of them");
-    expect_error("G20 G0 X99999\n", 1, 8, "value out of range", "position out of range on X: more than 1000 m from the machine origin");
+    expect_error("G20 G0 X99999\n", 1, 8, "value out of range",
+                 "position out of range on X: more than 1000 m from the machine origin");
     expect_error("G91 G0 X90000\nX90000\nX90000\nX90000\nX90000\nX90000\nX90000\nX90000\nX90000"
                  "\nX90000\nX90000\nX90000\n",
-                 12, 1, "value out of range", "position out of range on X: more than 1000 m from the machine origin");
+                 12, 1, "value out of range",
+                 "position out of range on X: more than 1000 m from the machine origin");
 }
 
 static void test_arc_errors_report_line_column_and_reason(void **state)
@@ -653,9 +656,10 @@ static void test_arc_errors_report_line_column_and_reason(void **state)
     expect_error("F100 G19 G2 Y1 I1 J1\n", 1, 16, "offset along the plane normal",
                  "I word not allowed with G19");
     expect_error("F100 G2 X2 I1 R1\n", 1, 15, "R and I, J, K in one arc", NULL);
-    expect_error("F100 G2 X2 Z1 I1 P0\n", 1, 18, "P (turns) must be a whole number >= 1", NULL);
-    expect_error("F100 G2 X2 Z1 I1 P1.5\n", 1, 18, "P (turns) must be a whole number >= 1",
+    expect_error("F100 G2 X2 Z1 I1 P0\n", 1, 18, "P (turns) must be a whole number from 1 to 1000",
                  NULL);
+    expect_error("F100 G2 X2 Z1 I1 P1.5\n", 1, 18,
+                 "P (turns) must be a whole number from 1 to 1000", NULL);
     expect_error("F100 G2 X10 R2\n", 1, 13, "R arc: endpoint too far for the radius", NULL);
     expect_error("F100 G2 R2\n", 1, 9, "R arc: endpoint equal to the start", NULL);
     expect_error("F100 G2 X1 Y1 R0.0001\n", 1, 15, "arc radius too small", NULL);
