@@ -47,6 +47,7 @@ int og_program_load(og_program *p, const char *path, const og_machine *m,
 {
     memset(p, 0, sizeof(*p));
     p->path = path;
+    p->machine = m;
     og_check_report_init(&p->rep);
     char *text = NULL;
     size_t len = 0;
@@ -122,6 +123,51 @@ static void print_peaks(FILE *f, const char *what, const og_check_peak pk[3], co
     fputc('\n', f);
 }
 
+/* Where a violation is, in the machine frame and the program's (the offsets of its line's
+ * block): the desired pose at its time when the plan samples, the coordinate itself for a
+ * workspace bound, else the block's programmed end; "" when the line has no block. */
+static void violation_place(const og_program *p, const og_check_violation *cv, char *buf,
+                            size_t n)
+{
+    buf[0] = '\0';
+    const og_gcode_block *b = NULL;
+    for (size_t k = 0; k < p->n_blocks && b == NULL && cv->line > 0; k++) {
+        if (p->blocks[k].line == cv->line) {
+            b = &p->blocks[k];
+        }
+    }
+    if (b == NULL) {
+        return;
+    }
+    const double *o = NULL;
+    double off[3] = {(double)b->offset_m[0], (double)b->offset_m[1], (double)b->offset_m[2]};
+    og_traj_sample s;
+    const int i = cv->v.axis;
+    if (p->plan.err == OG_OK &&
+        og_plan_sample_at(p->machine, &p->plan, cv->v.t_s, &s, NULL) == OG_OK) {
+        double m[3] = {(double)s.p_m[0], (double)s.p_m[1], (double)s.p_m[2]};
+        o = off;
+        snprintf(buf, n, ", at machine (%.3f, %.3f, %.3f) mm = program (%.3f, %.3f, %.3f) mm",
+                 1e3 * m[0], 1e3 * m[1], 1e3 * m[2], 1e3 * (m[0] - o[0]), 1e3 * (m[1] - o[1]),
+                 1e3 * (m[2] - o[2]));
+    } else if ((cv->v.constraint == OG_CONSTRAINT_WORKSPACE_MIN ||
+                cv->v.constraint == OG_CONSTRAINT_WORKSPACE_MAX) &&
+               i >= 0 && i < 3) {
+        const double v = (double)cv->v.value;
+        snprintf(buf, n, ", machine %c = %.3f mm = program %c = %.3f mm", "xyz"[i], 1e3 * v,
+                 "XYZ"[i], 1e3 * (v - off[i]));
+    } else {
+        const double *e = NULL;
+        double end[3] = {(double)b->end_m[0], (double)b->end_m[1], (double)b->end_m[2]};
+        e = end;
+        snprintf(buf, n,
+                 "; the block ends at machine (%.3f, %.3f, %.3f) mm = program (%.3f, %.3f, "
+                 "%.3f) mm",
+                 1e3 * e[0], 1e3 * e[1], 1e3 * e[2], 1e3 * (e[0] - off[0]),
+                 1e3 * (e[1] - off[1]), 1e3 * (e[2] - off[2]));
+    }
+}
+
 void og_program_print_check(FILE *f, const og_program *p)
 {
     const og_check_report *r = &p->rep;
@@ -139,9 +185,10 @@ void og_program_print_check(FILE *f, const og_program *p)
     fprintf(f, "  %-18s  %.4g N\n", "drive force limit", (double)r->force_limit_n);
     fprintf(f, "  %-18s  %.1f %%\n", "bus load", 100 * (double)r->bus_load);
     for (int k = 0; k < r->n_violations; k++) {
-        char msg[256];
+        char msg[256], where[160];
         og_check_violation_format(&r->violations[k], msg, sizeof(msg));
-        fprintf(f, "%s: %s\n", p->path, msg);
+        violation_place(p, &r->violations[k], where, sizeof(where));
+        fprintf(f, "%s: %s%s\n", p->path, msg, where);
     }
     if (r->n_dropped > 0) {
         fprintf(f, "%s: ... and %d more violations\n", p->path, r->n_dropped);

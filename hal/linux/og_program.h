@@ -21,6 +21,7 @@ extern "C" {
 
 typedef struct og_program {
     const char *path;         /* as given (not copied) */
+    const og_machine *machine; /* the machine it was planned for (caller's, not copied) */
     og_gcode_block *blocks;   /* n_blocks, heap */
     size_t n_blocks;
     og_plan_entry *entries;   /* the plan's storage, heap */

@@ -167,6 +167,68 @@ static void test_og_sim_runs_a_program_and_reports_per_line_errors(void **st)
     expect_in(out, "\"pauses_resumed\": 1");
 }
 
+/* A violation of a program in a work coordinate system names the point in both frames. */
+static void test_a_violation_names_machine_and_program_coordinates(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    og_gcode_setup gs;
+    og_gcode_setup_defaults(&gs);
+    gs.work_offset_m[0][0] = (og_real)-0.1;
+    const char *path = "/tmp/og-program-g54.ngc";
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs("G21 G90 G54\nG0 X300 Y0 Z0\nM2\n", f);
+    fclose(f);
+    og_program p;
+    char err[512];
+    assert_int_equal(og_program_load(&p, path, &m, &gs, 0, 0, err, sizeof(err)), 1);
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *mem = open_memstream(&buf, &len);
+    assert_non_null(mem);
+    og_program_print_check(mem, &p);
+    fclose(mem);
+    /* machine x = 300 - 100 = 200 mm at the failing point is past 182.67 mm: the first failing
+     * sample, on its way there. */
+    expect_in(buf, "line 2: workspace max, axis x:");
+    expect_in(buf, "mm = program X = ");
+    char *mx = strstr(buf, "machine x = ");
+    char *px = strstr(buf, "program X = ");
+    assert_non_null(mx);
+    assert_non_null(px);
+    assert_float_equal(atof(px + 12) - atof(mx + 12), 100.0, 1e-3);
+    free(buf);
+    og_program_free(&p);
+    remove(path);
+}
+
+/* A program longer than the maximum duration is refused with its duration and the limit. */
+static void test_a_program_longer_than_the_maximum_is_refused_with_its_duration(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    const char *path = "/tmp/og-program-long.ngc";
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs("G4 P99999\nG4 P99999\nG4 P99999\nM2\n", f);
+    fclose(f);
+    og_program p;
+    char err[512];
+    assert_int_equal(og_program_load(&p, path, &m, NULL, 0, 86400, err, sizeof(err)), 1);
+    expect_in(err, "refused: the program takes 299997.0 s (83.33 h), more than the maximum "
+                   "86400 s ([program] max_duration_s)");
+    og_program_free(&p);
+    assert_int_equal(og_program_load(&p, path, &m, NULL, 0, 0, err, sizeof(err)), 0);
+    og_program_free(&p);
+    /* og-firmware --check says it too, and exits 1. */
+    char args[256];
+    snprintf(args, sizeof(args), "--check %s --config config/orthoglide.ini", path);
+    assert_int_equal(run("og-firmware", args), 1);
+    expect_in(out, "more than the maximum 86400 s");
+    remove(path);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -177,6 +239,8 @@ int main(void)
         cmocka_unit_test(test_check_lists_every_violation_with_its_line_and_exits_1),
         cmocka_unit_test(test_program_refused_before_the_bus_is_opened),
         cmocka_unit_test(test_og_sim_runs_a_program_and_reports_per_line_errors),
+        cmocka_unit_test(test_a_violation_names_machine_and_program_coordinates),
+        cmocka_unit_test(test_a_program_longer_than_the_maximum_is_refused_with_its_duration),
     };
     return cmocka_run_group_tests_name("og_program", tests, NULL, NULL);
 }
