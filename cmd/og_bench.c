@@ -10,7 +10,9 @@
  * (og_mot_lead, a second quintic sample); mdi_request_us one MDI line interpreted, planned and
  * pre-checked as a program (a 150 mm rapid from the isotropic pose, the calibration's longest
  * move), median of MDI_RUNS: og-firmware does it at the end of a cycle, so it delays the next
- * wake-up. */
+ * wake-up. check_blocks_per_s is the whole pre-check (parse + og_program_check, as og-firmware
+ * --check) on a generated CAM-like pocket of CAM_MOVES motion blocks, in motion blocks per second
+ * of wall time, median of CAM_RUNS (--cam-program N PATH writes that program of N moves). */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -20,9 +22,11 @@
 
 #include "firmware/control.h"
 #include "firmware/dynamics.h"
+#include "firmware/gcode.h"
 #include "firmware/kinematics.h"
 #include "firmware/mdi.h"
 #include "firmware/motion.h"
+#include "firmware/planner.h"
 #include "firmware/trajectory.h"
 #include "hal/linux/og_config.h"
 #include "sim_plant/og_sim_c.h"
@@ -151,6 +155,150 @@ static double mdi_request_us(const og_machine *m)
     return us[MDI_RUNS / 2];
 }
 
+/* ----- the pre-check's speed on a CAM-like program ----- */
+
+/* Motion blocks of the generated program for check_blocks_per_s. */
+#define CAM_MOVES 60000
+/* Runs of the whole pre-check on it (the median is reported). */
+#define CAM_RUNS 3
+
+/* Next value of a fixed linear congruential sequence, uniform in [0, 1). */
+static double cam_rand(unsigned long *s)
+{
+    *s = *s * 6364136223846793005UL + 1442695040888963407UL;
+    return (double)((*s >> 11) & ((1UL << 53) - 1)) / (double)(1UL << 53);
+}
+
+/* A CAM-like pocket of n_moves motion blocks in mm into buf (cap bytes): layers of zig-zag rows
+ * along x in [-200, 100] mm, y in [-200, 100] mm, z from -21 mm down by 1 mm a layer, rows made of
+ * G1 segments of 0.1 to 5 mm at F 500 to 5000 mm/min, every 8th a G2/G3 arc of 60 degrees over
+ * the same chord, rows joined by 1 mm semicircles; inside the cube [-316, 182]^3 mm. Returns the
+ * text's length (0 when cap is too small). */
+static size_t cam_program(char *buf, size_t cap, int n_moves)
+{
+    unsigned long seed = 12345;
+    size_t len = 0;
+    int moves = 0, dir = 1, k = 0;
+    double x = -200, y = -200, z = -21;
+#define CAM_PUT(...)                                                                               \
+    do {                                                                                           \
+        int w_ = snprintf(buf + len, cap - len, __VA_ARGS__);                                      \
+        if (w_ < 0 || (size_t)w_ >= cap - len) {                                                   \
+            return 0;                                                                              \
+        }                                                                                          \
+        len += (size_t)w_;                                                                         \
+    } while (0)
+    CAM_PUT("(og-bench CAM-like pocket, %d moves)\nG21 G90 G17\n", n_moves);
+    CAM_PUT("G0 X%.3f Y%.3f Z%.3f\n", x, y, z + 5);
+    CAM_PUT("G1 Z%.3f F1000\n", z);
+    moves = 2;
+    while (moves < n_moves - 1) {
+        double d = 0.1 + 4.9 * cam_rand(&seed);
+        double f = 500 + 4500 * cam_rand(&seed);
+        if ((dir > 0 && x + d > 100) || (dir < 0 && x - d < -200)) {
+            if (y + 2 > 100) {
+                /* Next layer: lift, rapid back to the corner, plunge 1 mm deeper. */
+                y = -200;
+                x = -200;
+                z -= 1;
+                dir = 1;
+                CAM_PUT("G0 Z%.3f\nG0 X%.3f Y%.3f\nG1 Z%.3f F1000\n", z + 5, x, y, z);
+                moves += 3;
+                continue;
+            }
+            /* Row end: a semicircle of 1 mm radius to the next row, 2 mm further in y. */
+            y += 2;
+            CAM_PUT("%s X%.3f Y%.3f R1 F%.0f\n", dir > 0 ? "G3" : "G2", x, y, f);
+            dir = -dir;
+            moves++;
+            continue;
+        }
+        x += dir * d;
+        if (++k % 8 == 0) {
+            CAM_PUT("%s X%.3f R%.3f F%.0f\n", (k / 8) % 2 ? "G2" : "G3", x, d, f);
+        } else {
+            CAM_PUT("G1 X%.3f F%.0f\n", x, f);
+        }
+        moves++;
+    }
+    CAM_PUT("G0 Z%.3f\nM30\n", z + 5);
+#undef CAM_PUT
+    return len;
+}
+
+/* Motion blocks per second of the whole pre-check (parse + og_program_check, as og-firmware
+ * --check does) on the generated program; median of CAM_RUNS. 0 when it fails. */
+static double check_blocks_per_s(const og_machine *m)
+{
+    const size_t cap = (size_t)CAM_MOVES * 48 + 256;
+    char *text = malloc(cap);
+    size_t len = text != NULL ? cam_program(text, cap, CAM_MOVES) : 0;
+    size_t max_blocks = (size_t)CAM_MOVES + 64;
+    og_gcode_block *blocks = calloc(max_blocks, sizeof(*blocks));
+    og_plan_entry *entries = calloc(max_blocks + 1, sizeof(*entries));
+    static og_check_report rep;
+    double rate[CAM_RUNS], result = 0;
+    if (len == 0 || blocks == NULL || entries == NULL) {
+        goto out;
+    }
+    for (int r = 0; r < CAM_RUNS; r++) {
+        size_t n = 0, motions = 0;
+        og_gcode_error ge;
+        og_plan plan;
+        og_check_options o;
+        double t0 = now_ns();
+        if (og_gcode_parse(text, len, NULL, blocks, max_blocks, &n, &ge) != OG_OK) {
+            fprintf(stderr, "og-bench: the CAM program: line %d: %s\n", ge.line, ge.detail);
+            goto out;
+        }
+        og_plan_init(&plan, entries, max_blocks + 1);
+        og_check_options_defaults(&o);
+        int rc = og_program_check(m, blocks, n, &o, &plan, &rep);
+        double t1 = now_ns();
+        if (rc != OG_OK) {
+            fprintf(stderr, "og-bench: the CAM program is refused (%d violations)\n",
+                    rep.n_violations);
+            goto out;
+        }
+        for (size_t k = 0; k < plan.count; k++) {
+            motions += plan.entries[k].kind == OG_PLAN_MOTION;
+        }
+        rate[r] = (double)motions / ((t1 - t0) * 1e-9);
+    }
+    qsort(rate, CAM_RUNS, sizeof(rate[0]), cmp_double);
+    result = rate[CAM_RUNS / 2];
+out:
+    free(text);
+    free(blocks);
+    free(entries);
+    return result;
+}
+
+/* Write the generated program of n_moves moves to path (og-bench --cam-program N PATH). */
+static int write_cam_program(const char *n_text, const char *path)
+{
+    char *end;
+    long n = strtol(n_text, &end, 10);
+    if (end == n_text || *end != '\0' || n < 8 || n > 1000000) {
+        fprintf(stderr, "og-bench: --cam-program N: 8 to 1000000 moves\n");
+        return 2;
+    }
+    size_t cap = (size_t)n * 48 + 256;
+    char *text = malloc(cap);
+    size_t len = text != NULL ? cam_program(text, cap, (int)n) : 0;
+    FILE *f = len > 0 ? fopen(path, "w") : NULL;
+    int ok = f != NULL && fwrite(text, 1, len, f) == len;
+    if (f != NULL && fclose(f) != 0) {
+        ok = 0;
+    }
+    free(text);
+    if (!ok) {
+        fprintf(stderr, "og-bench: cannot write %s: %s\n", path, strerror(errno));
+        return 1;
+    }
+    return 0;
+}
+
 static double median_ns(struct bench_data *d, bench_fn fn)
 {
     double per_call[BATCHES];
@@ -178,8 +326,10 @@ int main(int argc, char **argv)
             fprintf(stderr, "og-bench: %s\n", err);
             return 1;
         }
+    } else if (argc == 4 && strcmp(argv[1], "--cam-program") == 0) {
+        return write_cam_program(argv[2], argv[3]);
     } else if (argc != 1) {
-        fprintf(stderr, "usage: og-bench [--config FILE]\n");
+        fprintf(stderr, "usage: og-bench [--config FILE] | og-bench --cam-program N PATH\n");
         return 2;
     }
 
@@ -216,6 +366,7 @@ int main(int argc, char **argv)
     double mot_lead = median_ns(&d, run_motion_step_lead);
     double mdi = mdi_request_us(&cfg.machine);
     double period_ns = (double)cfg.machine.servo_period_s * 1e9;
+    double check_bps = check_blocks_per_s(&cfg.machine);
 
     double sim_wall[SIM_RUNS], sim_err = 0;
     for (int r = 0; r < SIM_RUNS; r++) {
@@ -235,8 +386,9 @@ int main(int argc, char **argv)
            "\"control_step_ns\": %.1f, \"servo_period_ns\": %.0f, "
            "\"control_step_fraction_of_period\": %.6f, \"sim_realtime_factor\": %.1f, "
            "\"sim_duration_s\": %.1f, \"sim_max_joint_error_m\": %.3e, "
-           "\"motion_step_ns\": %.1f, \"motion_step_lead_ns\": %.1f, \"mdi_request_us\": %.1f}\n",
+           "\"motion_step_ns\": %.1f, \"motion_step_lead_ns\": %.1f, \"mdi_request_us\": %.1f, "
+           "\"check_blocks_per_s\": %.0f, \"check_moves\": %d}\n",
            OG_REAL_NAME, BATCHES, CALLS, mgi, mgd, dyn, ctl, period_ns, ctl / period_ns, sim_rt,
-           SIM_DURATION_S, sim_err, mot, mot_lead, mdi);
+           SIM_DURATION_S, sim_err, mot, mot_lead, mdi, check_bps, CAM_MOVES);
     return 0;
 }
