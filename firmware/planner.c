@@ -18,6 +18,12 @@
 #define RATE_SLACK OG_R(1e-6)
 #endif
 
+/* Pre-check without dense sampling: samples of an entry whose bounds prove it within every limit,
+ * at least (lines) and per radian swept at the fastest (arcs), besides the quintic's rate peaks
+ * tau = 1/2 -+ sqrt(3)/6. */
+#define COARSE_MIN_SAMPLES 4
+#define COARSE_SAMPLES_PER_RAD OG_R(2.5)
+
 /* ----- report ----- */
 
 void og_check_options_defaults(og_check_options *o)
@@ -28,6 +34,9 @@ void og_check_options_defaults(og_check_options *o)
     o->bus_load = 0;
     o->sample_period_s = 0;
     o->max_samples_per_entry = OG_CHECK_DEFAULT_MAX_SAMPLES;
+    o->dense = 0;
+    o->progress = NULL;
+    o->progress_ctx = NULL;
 }
 
 void og_check_report_init(og_check_report *r)
@@ -103,20 +112,33 @@ static int block_finite(const og_gcode_block *b)
 {
     return og_all_finite(b->start_m, 3) && og_all_finite(b->end_m, 3) &&
            og_all_finite(b->centre_m, 3) && og_all_finite(b->u, 3) && og_all_finite(b->v, 3) &&
-           isfinite(b->radius_m) && isfinite(b->sweep_rad) && isfinite(b->feed_m_s) &&
+           isfinite(b->radius_m) && isfinite(b->sweep_rad) && isfinite(b->helix_m) &&
+           isfinite(b->feed_m_s) &&
            isfinite(b->dwell_s) && b->feed_m_s >= 0 && b->dwell_s >= 0;
 }
 
-/* The segment of a motion block from cur (lines) or its own geometry (arcs), minimum time
- * = og_traj with t_f = 0. */
+/* The segment of a motion block from cur (lines) or its own geometry (arcs, helices) lasting
+ * t_f_s (0: the minimum time). */
 static int traj_init(const og_machine *m, const og_gcode_block *b, const og_real cur[3],
                      og_real t_f_s, og_traj *t, og_violation *v)
 {
     if (b->kind == OG_GCODE_ARC) {
-        return og_traj_arc_init(m, b->centre_m, b->u, b->v, b->radius_m, 0, b->sweep_rad, t_f_s, t,
-                                v);
+        return og_traj_helix_init(m, b->centre_m, b->u, b->v, b->radius_m, 0, b->sweep_rad,
+                                  b->helix_m, t_f_s, t, v);
     }
     return og_traj_line_init(m, cur, b->end_m, t_f_s, t, v);
+}
+
+/* The same segment lasting at least t_floor_s: *t_joint_s its minimum time, or a bound of it
+ * below t_floor_s (og_traj_line_plan). */
+static int traj_plan(const og_machine *m, const og_gcode_block *b, const og_real cur[3],
+                     og_real t_floor_s, og_traj *t, og_real *t_joint_s, og_violation *v)
+{
+    if (b->kind == OG_GCODE_ARC) {
+        return og_traj_helix_plan(m, b->centre_m, b->u, b->v, b->radius_m, 0, b->sweep_rad,
+                                  b->helix_m, t_floor_s, t, t_joint_s, v);
+    }
+    return og_traj_line_plan(m, cur, b->end_m, t_floor_s, t, t_joint_s, v);
 }
 
 og_real og_plan_min_segment_s(const og_machine *m)
@@ -134,26 +156,35 @@ static void plan_motion(const og_machine *m, const og_gcode_block *b, og_real cu
     int err;
 
     e->kind = OG_PLAN_MOTION;
-    e->length_m =
-        b->kind == OG_GCODE_ARC ? og_fabs(b->radius_m * b->sweep_rad) : dist3(cur, b->end_m);
+    if (b->kind == OG_GCODE_ARC) {
+        og_real arc = b->radius_m * b->sweep_rad;
+        e->length_m = og_sqrt(arc * arc + b->helix_m * b->helix_m);
+    } else {
+        e->length_m = dist3(cur, b->end_m);
+    }
     e->t_feed_s = 0;
     if (b->kind != OG_GCODE_RAPID && b->feed_m_s > 0) {
         e->t_feed_s = OG_R(15.0) * e->length_m / (OG_R(8.0) * b->feed_m_s);
     }
     memset(&v, 0, sizeof v);
-    err = traj_init(m, b, cur, 0, &t, &v);
+    /* The duration is at least the feed's and the servo floor's: below them the joint time need
+     * not be searched (a segment of zero length has no floor: it lasts 0). */
+    const og_real t_servo = og_plan_min_segment_s(m);
+    const og_real t_floor = e->length_m > 0 ? og_fmax(e->t_feed_s, t_servo) : 0;
+    og_real t_joint = 0;
+    err = traj_plan(m, b, cur, t_floor, &t, &t_joint, &v);
     if (err == OG_OK) {
         og_traj_sample s;
-        e->t_joint_s = t.t_f_s;
-        const og_real t_servo = og_plan_min_segment_s(m);
-        if (e->t_feed_s > t.t_f_s && e->t_feed_s >= t_servo) {
+        e->t_joint_s = t_joint;
+        if (e->t_feed_s > t_joint && e->t_feed_s >= t_servo) {
             t.t_f_s = e->t_feed_s;
             e->limit = OG_PLAN_LIMIT_FEED;
-        } else if (t.t_f_s > 0 && t_servo > t.t_f_s && t_servo > e->t_feed_s) {
+        } else if (t_joint > 0 && t_servo > t_joint && t_servo > e->t_feed_s) {
             t.t_f_s = t_servo;
             e->limit = OG_PLAN_LIMIT_SERVO;
         } else {
-            e->limit = t.t_f_s > 0 ? OG_PLAN_LIMIT_JOINT : OG_PLAN_LIMIT_NONE;
+            t.t_f_s = t_joint;
+            e->limit = t_joint > 0 ? OG_PLAN_LIMIT_JOINT : OG_PLAN_LIMIT_NONE;
         }
         e->traj = t;
         e->duration_s = t.t_f_s;
@@ -200,12 +231,16 @@ static void plan_motion(const og_machine *m, const og_gcode_block *b, og_real cu
     }
 }
 
-int og_plan_build(const og_machine *m, const og_gcode_block *blocks, size_t n_blocks, og_plan *plan,
-                  og_check_report *rep)
+/* og_plan_build, calling opt->progress (opt may be NULL) every OG_CHECK_PROGRESS_EVERY blocks. */
+static int plan_build(const og_machine *m, const og_gcode_block *blocks, size_t n_blocks,
+                      og_plan *plan, og_check_report *rep, const og_check_options *opt)
 {
     og_real cur[3] = {0, 0, 0};
     og_real t = 0;
     int last_line = 0, from_failed = 0;
+    og_gcode_aux last_aux;
+
+    memset(&last_aux, 0, sizeof last_aux);
 
     if (plan == NULL) {
         return OG_EINVAL;
@@ -231,13 +266,18 @@ int og_plan_build(const og_machine *m, const og_gcode_block *blocks, size_t n_bl
     for (size_t k = 0; k < n_blocks; k++) {
         const og_gcode_block *b = &blocks[k];
         og_plan_entry *e = &plan->entries[plan->count++];
+        if (opt != NULL && opt->progress != NULL && k % OG_CHECK_PROGRESS_EVERY == 0) {
+            opt->progress(opt->progress_ctx, 0, b->line, blocks[n_blocks - 1].line);
+        }
         memset(e, 0, sizeof *e);
         e->source = b->kind;
         e->start_s = t;
         e->line = b->line;
         e->column = b->column;
+        e->aux = b->aux;
         e->err = OG_OK;
         last_line = b->line;
+        last_aux = b->aux;
         switch (b->kind) {
         case OG_GCODE_RAPID:
         case OG_GCODE_LINE:
@@ -272,6 +312,7 @@ int og_plan_build(const og_machine *m, const og_gcode_block *blocks, size_t n_bl
         e->source = OG_GCODE_END;
         e->start_s = t;
         e->line = last_line;
+        e->aux = last_aux;
         e->err = OG_OK;
         for (int i = 0; i < 3; i++) {
             e->hold_m[i] = cur[i];
@@ -279,6 +320,12 @@ int og_plan_build(const og_machine *m, const og_gcode_block *blocks, size_t n_bl
     }
     plan->duration_s = t;
     return plan->err;
+}
+
+int og_plan_build(const og_machine *m, const og_gcode_block *blocks, size_t n_blocks, og_plan *plan,
+                  og_check_report *rep)
+{
+    return plan_build(m, blocks, n_blocks, plan, rep, NULL);
 }
 
 int og_plan_entry_at(const og_plan *plan, og_real t_s, size_t *index)
@@ -400,6 +447,70 @@ static int check_state(const og_machine *m, const og_traj_sample *s, og_real t_s
     return err;
 }
 
+/* Upper bound of |F_i| (N) over a motion of duration tf_s with bounds b: |A| |qdd| + |H_c| +
+ * |G_i| + friction, with |A|_2 <= m_j |J|^2 + 2 max(m_leg/6) |J| + max(m_c + m_leg/3) (m_j = m_p +
+ * sum m_leg/3, dynamics.h), |H_c| <= (m_j |J| + max(m_leg/6)) |J| |c|, |G_i| <= (m_c,i +
+ * m_leg,i/2) |g_i| + (m_p + sum m_leg/2) |J| |g|, |viscous| <= Fv |qd_i|, |Coulomb| <= Fs. */
+static void force_bound(const og_machine *m, const og_traj_bounds *b, og_real tf_s, og_real fb[3])
+{
+    const og_real legs = m->leg_mass_kg[0] + m->leg_mass_kg[1] + m->leg_mass_kg[2];
+    const og_real mj = m->platform_mass_kg + legs / OG_R(3.0);
+    const og_real mg = m->platform_mass_kg + legs / OG_R(2.0);
+    const og_real jn = b->jac_norm;
+    const og_real *g = m->gravity_m_s2;
+    og_real leg6 = 0, diag = 0, qdd2 = 0;
+
+    for (int i = 0; i < 3; i++) {
+        leg6 = og_fmax(leg6, og_fabs(m->leg_mass_kg[i]) / OG_R(6.0));
+        diag = og_fmax(diag, og_fabs(m->carriage_mass_kg[i] + m->leg_mass_kg[i] / OG_R(3.0)));
+        og_real a = b->qdd_m[i] / (tf_s * tf_s);
+        qdd2 += a * a;
+    }
+    og_real a_norm = mj * jn * jn + 2 * leg6 * jn + diag;
+    og_real hc = (mj * jn + leg6) * jn * b->bias_m / (tf_s * tf_s);
+    og_real gn = og_sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+    for (int i = 0; i < 3; i++) {
+        fb[i] = a_norm * og_sqrt(qdd2) + hc +
+                og_fabs((m->carriage_mass_kg[i] + m->leg_mass_kg[i] / OG_R(2.0)) * g[i]) +
+                og_fabs(mg) * jn * gn + og_fabs(m->viscous_n_s_m[i]) * b->qd_m[i] / tf_s +
+                og_fabs(m->coulomb_n[i]);
+    }
+}
+
+/* Whether a motion entry's bounds prove every sampled check of it passes: joint speed and
+ * acceleration within the limits (with half the slack) and the force bound within f_lim. */
+static int entry_proven(const og_machine *m, const og_plan_entry *e, og_real f_lim)
+{
+    const og_traj_bounds *b = &e->traj.bounds;
+    og_real tf = e->duration_s, fb[3];
+
+    if (!b->valid || !(tf > 0)) {
+        return 0;
+    }
+    force_bound(m, b, tf, fb);
+    for (int i = 0; i < 3; i++) {
+        if (!(b->qd_m[i] / tf <= m->qd_max_m_s[i] * (1 + RATE_SLACK / 2) &&
+              b->qdd_m[i] / (tf * tf) <= m->qdd_max_m_s2[i] * (1 + RATE_SLACK / 2) &&
+              fb[i] <= f_lim * (1 - RATE_SLACK))) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Number of uniform coarse samples of a proven entry (k / n, k = 0..n, n <= n_dense). */
+static long coarse_count(const og_plan_entry *e, long n_dense)
+{
+    long n = COARSE_MIN_SAMPLES;
+    if (e->traj.kind == OG_TRAJ_ARC) {
+        og_real r = og_fabs(e->traj.sweep_rad) * OG_R(15.0) / OG_R(8.0) * COARSE_SAMPLES_PER_RAD;
+        if (r > (og_real)n) {
+            n = r < (og_real)n_dense ? (long)r + 1 : n_dense;
+        }
+    }
+    return n < n_dense ? n : n_dense;
+}
+
 int og_plan_check(const og_machine *m, const og_plan *plan, const og_check_options *opt,
                   og_check_report *rep)
 {
@@ -439,6 +550,9 @@ int og_plan_check(const og_machine *m, const og_plan *plan, const og_check_optio
     for (size_t k = 0; k < plan->count; k++) {
         const og_plan_entry *e = &plan->entries[k];
         worst wv, wa, wf;
+        if (o.progress != NULL && k % OG_CHECK_PROGRESS_EVERY == 0) {
+            o.progress(o.progress_ctx, 1, e->line, plan->entries[plan->count - 1].line);
+        }
         og_traj_sample s;
         memset(&wv, 0, sizeof wv);
         memset(&wa, 0, sizeof wa);
@@ -457,9 +571,20 @@ int og_plan_check(const og_machine *m, const og_plan *plan, const og_check_optio
             if (n < OG_CHECK_MIN_SAMPLES) {
                 n = OG_CHECK_MIN_SAMPLES;
             }
+            /* Where the bounds prove every check passes, a few samples for the peaks: n
+                 * uniform and the quintic's two acceleration peaks. */
+            long extra = 0;
+            if (!o.dense && entry_proven(m, e, f_lim)) {
+                n = coarse_count(e, n);
+                extra = 2;
+            }
+            const og_real tau_a = OG_R(0.5) - og_sqrt(OG_R(3.0)) / OG_R(6.0);
             int bad = OG_OK;
-            for (long j = 0; j <= n; j++) {
+            for (long j = 0; j <= n + extra; j++) {
                 og_real ts = j == n ? tf : tf * (og_real)j / (og_real)n;
+                if (j > n) {
+                    ts = tf * (j == n + 1 ? tau_a : 1 - tau_a);
+                }
                 int err = og_traj_sample_at(m, &e->traj, ts, &s);
                 if (err == OG_OK) {
                     err = check_state(m, &s, e->start_s + ts, e->line, f_lim, rep, &wv, &wa, &wf);
@@ -515,7 +640,7 @@ int og_program_check(const og_machine *m, const og_gcode_block *blocks, size_t n
         return OG_EINVAL;
     }
     og_check_report_init(rep);
-    err = og_plan_build(m, blocks, n_blocks, plan, rep);
+    err = plan_build(m, blocks, n_blocks, plan, rep, opt);
     if (err == OG_EINVAL && rep->n_violations == 0) {
         return OG_EINVAL;
     }

@@ -66,9 +66,13 @@ typedef struct og_plan_entry {
     int column;                /* column of the block's motion or stop word */
     og_real hold_m[3];         /* MOTION: its end point; others: the position held */
     og_real length_m;          /* MOTION: path length L */
-    og_real t_joint_s;         /* MOTION: minimum time under the joint limits */
+    og_real t_joint_s;         /* MOTION: minimum time under the joint limits; when below the
+                                * feed's and the servo floor's, only an upper bound of it
+                                * (still below them), the peak search skipped */
     og_real t_feed_s;          /* MOTION: 15 L / (8 F), 0 for rapids */
     enum og_plan_limit limit;
+    og_gcode_aux aux;          /* the block's spindle, coolant, tool, path mode (the END the
+                                * planner appends: the last block's) */
     /* OG_OK, or the og_traj_*_init code: this segment could not be planned (then duration 0,
      * traj unusable). */
     int err;
@@ -82,12 +86,24 @@ typedef struct og_plan {
     int err;            /* OG_OK when every entry was planned, else the first failure's code */
 } og_plan;
 
+/* Progress of og_program_check (the core has no clock: the caller times and prints): phase 0
+ * while planning, 1 while checking; line is the source line reached, last_line the program's
+ * last. */
+typedef void (*og_check_progress_fn)(void *ctx, int phase, int line, int last_line);
+/* og_check_options.progress is called every this many blocks planned and entries checked. */
+#define OG_CHECK_PROGRESS_EVERY 256
+
 /* Pre-check options. */
 typedef struct og_check_options {
     og_real bus_load;           /* fraction of the bus capacity the configured cyclic traffic
                                  * needs (computed by the caller); > 1 is refused, 0 = no bus */
     og_real sample_period_s;    /* sampling step along motions; 0 = the machine's servo period */
     long max_samples_per_entry; /* cap on the samples of one motion; 0 = the default */
+    int dense;                  /* 1: every motion sampled at sample_period_s, even where its
+                                 * bounds prove no check can fail (the reference); 0 = the
+                                 * default: such motions get a few samples, for the peaks */
+    og_check_progress_fn progress; /* NULL = none (the default) */
+    void *progress_ctx;            /* its first argument */
 } og_check_options;
 
 /* What a pre-check violation is about. */
@@ -173,7 +189,8 @@ int og_plan_sample_at(const og_machine *m, const og_plan *plan, og_real t_s, og_
  * the og_kin_cart_to_joint code. */
 int og_plan_rest_sample(const og_machine *m, const og_real p_m[3], og_traj_sample *s);
 
-/* Defaults: bus_load 0, the servo period, OG_CHECK_DEFAULT_MAX_SAMPLES. */
+/* Defaults: bus_load 0, the servo period, OG_CHECK_DEFAULT_MAX_SAMPLES, not dense, no
+ * progress. */
 void og_check_options_defaults(og_check_options *o);
 
 /* An empty report (no peaks, no violations). */
@@ -181,7 +198,11 @@ void og_check_report_init(og_check_report *r);
 
 /* Pre-check of a built plan: the bus budget, then every motion entry sampled at
  * t_f k / n, k = 0..n, n = clamp(ceil(t_f / period), OG_CHECK_MIN_SAMPLES, max), and every
- * other entry once at rest: q, qd, qdd from the trajectory, F = og_dyn_inverse, checked against
+ * other entry once at rest. A motion whose og_traj bounds prove |qd|, |qdd| and an upper bound of
+ * |F| (inertia, Coriolis, gravity, friction by norms) within the limits cannot fail: unless
+ * opt->dense it gets n = 4 (lines) or 2.5 per radian swept at the peak rate (arcs) uniform samples
+ * and the quintic's acceleration peaks tau = 1/2 -+ sqrt(3)/6, for the peaks (within 0.1 % of
+ * the dense ones, docs/gcode.md). Each sample: q, qd, qdd from the trajectory, F = og_dyn_inverse, checked against
  * the joint limits and og_machine_force_limit_n. Fills the duration and peaks of rep and appends
  * the violations (keeping those og_plan_build put there), then sorts them by line. opt may be
  * NULL (defaults). Returns OG_OK when rep holds no violation at all, OG_EINVAL for bad

@@ -6,6 +6,10 @@
  * Cartesian motions (line, arc) run the time law on their path parameter; their minimum time is
  * the smallest t_f for which every joint's speed and acceleration stays within the machine limits
  * along the whole path (joint speed scales as 1/t_f and acceleration as 1/t_f^2 exactly).
+ * Path checks first bound the path by boxes (interval bounds of q, J^-1 and the joint rates over
+ * each box, Weyl's bound on J's singular values): a path inside every limit with a margin is
+ * proven legal with a few evaluations; only a path that comes near a limit is sampled densely,
+ * as before, so the verdict and the violation reported are those of the dense sampling.
  */
 #ifndef OG_TRAJECTORY_H
 #define OG_TRAJECTORY_H
@@ -33,8 +37,21 @@ typedef struct og_traj_sample {
 enum og_traj_kind {
     OG_TRAJ_JOINT = 1, /* straight line in joint space */
     OG_TRAJ_LINE = 2,  /* straight line in Cartesian space */
-    OG_TRAJ_ARC = 3,   /* circular arc in Cartesian space */
+    OG_TRAJ_ARC = 3,   /* circular arc or helix in Cartesian space */
 };
+
+/* Upper bounds over a whole Cartesian motion at t_f = 1 (scale by 1/t_f, 1/t_f^2 for a duration
+ * t_f), proven by the box bounds; the pre-check uses them to skip the dense sampling where no
+ * limit can bind. valid = 0: not known (a JOINT motion, or a path sampled densely). */
+typedef struct og_traj_bounds {
+    int valid;
+    og_real qd_m[3];   /* |qd_i| t_f */
+    og_real qdd_m[3];  /* |qdd_i| t_f^2 */
+    og_real pd_m;      /* |pd| t_f, Cartesian */
+    og_real bias_m;    /* |c| t_f^2, the velocity term of og_kin_accel_bias (2-norm) */
+    og_real jac_norm;  /* largest singular value of J = dp/dq anywhere along the path */
+    og_real w_min_m;   /* smallest q_i - p_i along the path */
+} og_traj_bounds;
 
 /* One motion with the quintic time law. Fill it with an og_traj_*_init function. */
 typedef struct og_traj {
@@ -49,7 +66,10 @@ typedef struct og_traj {
     og_real v[3];        /* ARC: unit vector orthogonal to u, angle pi/2 */
     og_real radius_m;    /* ARC: radius */
     og_real angle0_rad;  /* ARC: start angle */
-    og_real sweep_rad;   /* ARC: signed swept angle */
+    og_real sweep_rad;   /* ARC: signed swept angle (any magnitude: turns beyond 2 pi) */
+    og_real n[3];        /* ARC: unit normal u x v, the helix axis */
+    og_real helix_m;     /* ARC: displacement along n over the whole sweep, 0 for a planar arc */
+    og_traj_bounds bounds; /* LINE, ARC: what the path checks proved */
 } og_traj;
 
 /* The thesis path: three quarters of a circle, quintic law on the angle (DESIGN.md §4). */
@@ -101,6 +121,27 @@ int og_traj_line_init(const og_machine *m, const og_real p0_m[3], const og_real 
 int og_traj_arc_init(const og_machine *m, const og_real centre_m[3], const og_real u[3],
                      const og_real v[3], og_real radius_m, og_real angle0_rad, og_real sweep_rad,
                      og_real t_f_s, og_traj *t, og_violation *viol);
+
+/* Helix: p(a) = centre + radius (cos a u + sin a v) + ((a - angle0) / sweep) helix_m n, n = u x v,
+ * a from angle0_rad to angle0_rad + sweep_rad, the quintic law on a. u, v as og_traj_arc_init
+ * (helix_m = 0 is that arc exactly); helix_m must be finite. Same contract. */
+int og_traj_helix_init(const og_machine *m, const og_real centre_m[3], const og_real u[3],
+                       const og_real v[3], og_real radius_m, og_real angle0_rad,
+                       og_real sweep_rad, og_real helix_m, og_real t_f_s, og_traj *t,
+                       og_violation *viol);
+
+/* The planner's forms: the motion of og_traj_line_init / og_traj_helix_init with t_f_s = 0, but
+ * lasting max(its minimum time, t_floor_s) (t_floor_s >= 0, finite), the same checks and
+ * violations. *t_joint_s (may be NULL) receives the minimum time when it is at least t_floor_s,
+ * found as og_traj_line_init finds it; below, it does not set the duration and only an upper
+ * bound of it (< t_floor_s, from the box bounds) is given, the peak search skipped.
+ * Returns OG_OK, OG_EINVAL (as the inits, or a bad t_floor_s) or a kinematic check's code. */
+int og_traj_line_plan(const og_machine *m, const og_real p0_m[3], const og_real p1_m[3],
+                      og_real t_floor_s, og_traj *t, og_real *t_joint_s, og_violation *v);
+int og_traj_helix_plan(const og_machine *m, const og_real centre_m[3], const og_real u[3],
+                       const og_real v[3], og_real radius_m, og_real angle0_rad,
+                       og_real sweep_rad, og_real helix_m, og_real t_floor_s, og_traj *t,
+                       og_real *t_joint_s, og_violation *viol);
 
 /* The thesis path as an arc in the xy-plane. Same contract. */
 int og_traj_thesis_circle(const og_machine *m, const og_thesis_circle *c, og_traj *t,

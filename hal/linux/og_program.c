@@ -4,6 +4,8 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "hal/linux/og_report.h"
 
@@ -41,9 +43,50 @@ static int read_file(const char *path, char **text, size_t *len, char *err, size
     return 0;
 }
 
+/* Least interval between two progress lines (s). */
+#define PROGRESS_INTERVAL_S 0.25
+
+/* The progress printer's state (og_check_progress_fn's ctx). */
+typedef struct progress {
+    FILE *f;
+    const char *path;
+    double t0_s, after_s, last_s;
+    int tty, printed;
+} progress;
+
+static double mono_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* og_check_progress_fn: a line once after_s have passed, then at most every PROGRESS_INTERVAL_S. */
+static void progress_line(void *ctx, int phase, int line, int last_line)
+{
+    progress *pr = ctx;
+    double now = mono_s();
+    if (now - pr->t0_s < pr->after_s || (pr->printed && now - pr->last_s < PROGRESS_INTERVAL_S)) {
+        return;
+    }
+    fprintf(pr->f, "%s%s: %s %d of %d lines...%s", pr->tty ? "\r" : "", pr->path,
+            phase == 0 ? "planned" : "checked", line, last_line, pr->tty ? "" : "\n");
+    fflush(pr->f);
+    pr->last_s = now;
+    pr->printed = 1;
+}
+
 int og_program_load(og_program *p, const char *path, const og_machine *m, double bus_load,
                     char *err, size_t n)
 {
+    return og_program_load_progress(p, path, m, bus_load, stderr, 1.0, err, n);
+}
+
+int og_program_load_progress(og_program *p, const char *path, const og_machine *m,
+                             double bus_load, FILE *progress_f, double after_s, char *err,
+                             size_t n)
+{
+    const double t_start = mono_s();
     memset(p, 0, sizeof(*p));
     p->path = path;
     og_check_report_init(&p->rep);
@@ -83,7 +126,16 @@ int og_program_load(og_program *p, const char *path, const og_machine *m, double
     og_check_options opt;
     og_check_options_defaults(&opt);
     opt.bus_load = (og_real)bus_load;
+    progress pr = {.f = progress_f, .path = path, .t0_s = t_start, .after_s = after_s};
+    if (progress_f != NULL) {
+        pr.tty = isatty(fileno(progress_f));
+        opt.progress = progress_line;
+        opt.progress_ctx = &pr;
+    }
     rc = og_program_check(m, p->blocks, p->n_blocks, &opt, &p->plan, &p->rep);
+    if (pr.printed && pr.tty) {
+        fputc('\n', progress_f);
+    }
     for (size_t k = 0; k < p->plan.count; k++) {
         p->n_pauses += p->plan.entries[k].kind == OG_PLAN_PAUSE;
     }

@@ -38,6 +38,14 @@ typedef struct og_program {
 int og_program_load(og_program *p, const char *path, const og_machine *m, double bus_load,
                     char *err, size_t n);
 
+/* og_program_load with a progress line on progress (NULL: none) once the pre-check has run
+ * after_s seconds: "PATH: planned 24000 of 60000 lines..." then "checked ...", at most four a
+ * second ('\r'-updated on a terminal, one line each otherwise), a final newline on a terminal.
+ * og_program_load is this with stderr and 1 s. Same returns. */
+int og_program_load_progress(og_program *p, const char *path, const og_machine *m,
+                             double bus_load, FILE *progress, double after_s, char *err,
+                             size_t n);
+
 /* The pre-check report for people: duration, peak joint speed, acceleration and force per axis
  * (with their lines), peak path speed, bus load, then every violation as "PATH: line L: ...". */
 void og_program_print_check(FILE *f, const og_program *p);
