@@ -18,11 +18,13 @@
 #define RATE_SLACK OG_R(1e-6)
 #endif
 
-/* Pre-check without dense sampling: samples of an entry whose bounds prove it within every limit,
- * at least (lines) and per radian swept at the fastest (arcs), besides the quintic's rate peaks
- * tau = 1/2 -+ sqrt(3)/6. */
+/* Pre-check without dense sampling: uniform samples of an entry whose bounds prove it within
+ * every limit, at least, per metre of path and per radian swept at the fastest (arcs), besides
+ * the quintic's rate peaks tau = 1/2 -+ sqrt(3)/6. 12 per radian: a sampled peak of a rate
+ * turning with the tangent is low by (1/24)^2 / 2 < 1e-3 at most. */
 #define COARSE_MIN_SAMPLES 4
-#define COARSE_SAMPLES_PER_RAD OG_R(2.5)
+#define COARSE_SAMPLES_PER_M OG_R(1000.0)
+#define COARSE_SAMPLES_PER_RAD OG_R(12.0)
 
 /* ----- report ----- */
 
@@ -502,11 +504,13 @@ static int entry_proven(const og_machine *m, const og_plan_entry *e, og_real f_l
 static long coarse_count(const og_plan_entry *e, long n_dense)
 {
     long n = COARSE_MIN_SAMPLES;
+    og_real r = e->length_m * COARSE_SAMPLES_PER_M;
     if (e->traj.kind == OG_TRAJ_ARC) {
-        og_real r = og_fabs(e->traj.sweep_rad) * OG_R(15.0) / OG_R(8.0) * COARSE_SAMPLES_PER_RAD;
-        if (r > (og_real)n) {
-            n = r < (og_real)n_dense ? (long)r + 1 : n_dense;
-        }
+        r = og_fmax(r, og_fabs(e->traj.sweep_rad) * OG_R(15.0) / OG_R(8.0) *
+                           COARSE_SAMPLES_PER_RAD);
+    }
+    if (r > (og_real)n) {
+        n = r < (og_real)n_dense ? (long)r + 1 : n_dense;
     }
     return n < n_dense ? n : n_dense;
 }

@@ -81,6 +81,8 @@ static program *check_text(const og_machine *m, const char *text, og_real bus_lo
     return p;
 }
 
+static int check_both_ways(const og_machine *m, const char *text);
+
 typedef struct peaks {
     double qd[3], qdd[3], pd;
     double tau_pd;
@@ -441,8 +443,22 @@ static void test_precheck_of_a_clean_program_passes_with_its_duration_and_peaks(
     assert_int_equal(r->n_violations, 0);
     assert_int_equal(r->n_dropped, 0);
     assert_near(r->duration_s, p->plan.duration_s, 0);
-    /* One sample per servo period along the motions, one for each entry at rest. */
-    assert_true(r->n_samples >= (long)((r->duration_s - 0.2) / m.servo_period_s));
+    /* The dense reference: one sample per servo period along the motions, one for each entry
+     * at rest; the default samples the motions its bounds prove coarsely, the same verdict. */
+    assert_int_equal(check_both_ways(&m, "G0 X100 Y-50\nG1 X-100 F12000\nG2 X100 R100\nG4 P0.2\n"
+                                         "G28\n"),
+                     OG_OK);
+    {
+        og_check_options o;
+        static og_check_report dense;
+        og_check_options_defaults(&o);
+        o.dense = 1;
+        og_plan_init(&p->plan, p->storage, MAX_BLOCKS + 1);
+        assert_int_equal(og_program_check(&m, p->b, p->n, &o, &p->plan, &dense), OG_OK);
+        assert_true(dense.n_samples >= (long)((dense.duration_s - 0.2) / m.servo_period_s));
+        p = check_text(&m, "G0 X100 Y-50\nG1 X-100 F12000\nG2 X100 R100\nG4 P0.2\nG28\n", 0);
+        assert_true(r->n_samples < dense.n_samples);
+    }
     assert_near(r->force_limit_n, 4500, 0);
     for (int i = 0; i < 3; i++) {
         assert_true(r->qd_m_s[i].value <= m.qd_max_m_s[i] * (1 + PEAK_SLACK));
@@ -806,6 +822,219 @@ static void test_examples_parse_and_pass_the_precheck_but_out_of_workspace(void 
     assert_violation(&p->rep, 1, OG_CHECK_PATH, 7, OG_EWORKSPACE);
 }
 
+/* ----- the pre-check's speed: the bounds against the dense reference ----- */
+
+/* Peaks of the default pre-check against the dense one (every motion sampled each period):
+ * the coarse samples of proven entries give them within this, relative. */
+#define COARSE_PEAK_REL 2e-3
+
+/* Check text on m both ways; the verdict and violations must be the same, the peaks within
+ * COARSE_PEAK_REL. Returns the default run's code. */
+static int check_both_ways(const og_machine *m, const char *text)
+{
+    static og_check_report dense;
+    static program q;
+    og_check_options o;
+    program *p = parse_into(text);
+    og_check_options_defaults(&o);
+    o.dense = 1;
+    q = *p;
+    og_plan_init(&q.plan, q.storage, MAX_BLOCKS + 1);
+    int rc_dense = og_program_check(m, q.b, q.n, &o, &q.plan, &dense);
+    o.dense = 0;
+    p->rc = og_program_check(m, p->b, p->n, &o, &p->plan, &p->rep);
+    const og_check_report *r = &p->rep;
+    assert_int_equal(p->rc, rc_dense);
+    assert_int_equal(r->n_violations, dense.n_violations);
+    assert_int_equal(r->n_dropped, dense.n_dropped);
+    for (int k = 0; k < r->n_violations; k++) {
+        const og_check_violation *a = &r->violations[k], *b = &dense.violations[k];
+        assert_int_equal(a->kind, b->kind);
+        assert_int_equal(a->line, b->line);
+        assert_int_equal(a->err, b->err);
+        assert_int_equal(a->v.axis, b->v.axis);
+        assert_int_equal(a->v.constraint, b->v.constraint);
+        assert_true(a->v.value == b->v.value && a->v.t_s == b->v.t_s);
+    }
+    assert_true(r->n_samples <= dense.n_samples);
+    for (int i = 0; i < 3; i++) {
+        assert_rel(r->qd_m_s[i].value, dense.qd_m_s[i].value, COARSE_PEAK_REL, 1e-9);
+        assert_rel(r->qdd_m_s2[i].value, dense.qdd_m_s2[i].value, COARSE_PEAK_REL, 1e-9);
+        assert_rel(r->force_n[i].value, dense.force_n[i].value, COARSE_PEAK_REL, 1e-9);
+    }
+    assert_rel(r->path_speed_m_s.value, dense.path_speed_m_s.value, COARSE_PEAK_REL, 1e-9);
+    return p->rc;
+}
+
+/* Largest and smallest singular value of J at p. */
+static void transmission_at(const og_machine *m, const og_real p[3], og_real *hi, og_real *lo)
+{
+    og_real q[3], j[3][3], sg[3];
+    assert_int_equal(og_kin_mgi(m, p, q), OG_OK);
+    assert_int_equal(og_kin_jac(m, p, q, j), OG_OK);
+    assert_int_equal(og_kin_singular_values(j, sg), OG_OK);
+    *hi = sg[0];
+    *lo = sg[2];
+}
+
+static void test_fast_precheck_gives_the_dense_verdicts_near_every_limit(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    char text[512];
+    /* The face x = max, less half a micrometre (the text's rounding, float's too). */
+    const double face_mm = 1000 * (double)m.workspace_max_m[0] - 0.0005;
+    /* The examples. */
+    const char *ex[] = {"thesis_circle.ngc", "square_dwell.ngc", "planes_arcs.ngc",
+                        "inch_pause.ngc", "out_of_workspace.ngc"};
+    for (size_t k = 0; k < sizeof ex / sizeof ex[0]; k++) {
+        read_example(ex[k]);
+        check_both_ways(&m, file_text);
+    }
+    /* A line along the face x = max: accepted; 1.5 um beyond: refused at that line. */
+    snprintf(text, sizeof text, "G0 X%.6f Y-100\nG1 Y50 F3000\nG1 X%.6f Y60\nG1 X0\n", face_mm,
+             face_mm + 0.001);
+    assert_int_equal(check_both_ways(&m, text), OG_EWORKSPACE);
+    assert_int_equal(parse_into(text)->n, 4);
+    program *p = check_text(&m, text, 0);
+    assert_int_equal(p->rep.n_violations, 1);
+    assert_violation(&p->rep, 0, OG_CHECK_PATH, 3, OG_EWORKSPACE);
+    snprintf(text, sizeof text, "G0 X%.6f Y-100\nG1 Y50 F3000\nG1 X0\n", face_mm);
+    assert_int_equal(check_both_ways(&m, text), OG_OK);
+    /* An arc towards the lower corner whose transmission factors pass a bound in its middle
+     * only: the bound set between the ends' and the middle's value refuses it, at its line. */
+    const og_real ends[2][3] = {{OG_R(-0.2), OG_R(-0.3), OG_R(-0.3)},
+                                {OG_R(-0.3), OG_R(-0.2), OG_R(-0.3)}};
+    const og_real mid[3] = {OG_R(-0.2 - 0.1 / sqrt(2.0)), OG_R(-0.2 - 0.1 / sqrt(2.0)),
+                            OG_R(-0.3)};
+    og_real e_hi[2], e_lo[2], m_hi, m_lo;
+    transmission_at(&m, ends[0], &e_hi[0], &e_lo[0]);
+    transmission_at(&m, ends[1], &e_hi[1], &e_lo[1]);
+    transmission_at(&m, mid, &m_hi, &m_lo);
+    og_machine mt = m;
+    if (m_hi > og_fmax(e_hi[0], e_hi[1])) {
+        mt.transmission_max = (m_hi + og_fmax(e_hi[0], e_hi[1])) / 2;
+    } else {
+        assert_true(m_lo < og_fmin(e_lo[0], e_lo[1]));
+        mt.transmission_min = (m_lo + og_fmin(e_lo[0], e_lo[1])) / 2;
+    }
+    const char *arc = "G0 X-200 Y-300 Z-300\nG2 X-300 Y-200 I0 J100 F2000\nG0 X0 Y0 Z0\n";
+    assert_int_equal(check_both_ways(&mt, arc), OG_ETRANSMISSION);
+    p = check_text(&mt, arc, 0);
+    assert_violation(&p->rep, 0, OG_CHECK_PATH, 2, OG_ETRANSMISSION);
+    assert_int_equal(check_both_ways(&m, arc), OG_OK);
+    /* Long fast moves: the joint limits bind (searched and sampled densely), and a drive limit
+     * they pass is found at its line. */
+    const char *fast = "G0 X-300 Y-300 Z-300\nG0 X180 Y180 Z180\nG1 X0 Y0 Z0 F100000\n";
+    assert_int_equal(check_both_ways(&m, fast), OG_OK);
+    og_machine mf = m;
+    mf.force_max_permille = OG_R(400.0);
+    assert_int_equal(check_both_ways(&mf, fast), OG_EFORCE);
+    /* A short CAM-like run of G1 and small arcs at the feed, far from every limit. */
+    assert_int_equal(check_both_ways(&m, "G0 X-100 Y-100 Z-50\nG1 X-99.5 F800\nG1 X-97 F2500\n"
+                                         "G2 X-95 R2 F1500\nG1 X-94.9 F5000\nG3 X-94 Y-99 R1\n"
+                                         "G1 X-90 F600\nG0 Z0\n"),
+                     OG_OK);
+}
+
+/* A helix block as the interpreter will give it: p(a) = centre + r (cos a u + sin a v) +
+ * (a / sweep) helix n, from start. */
+static og_gcode_block helix_block(int line, const og_real c[3], og_real r, og_real sweep,
+                                  og_real helix, og_real feed_m_s)
+{
+    og_gcode_block b;
+    memset(&b, 0, sizeof b);
+    b.kind = OG_GCODE_ARC;
+    b.line = line;
+    b.plane = 17;
+    b.n_word = -1;
+    b.u[0] = 1;
+    b.v[1] = 1;
+    b.radius_m = r;
+    b.sweep_rad = sweep;
+    b.helix_m = helix;
+    b.feed_m_s = feed_m_s;
+    for (int i = 0; i < 3; i++) {
+        b.centre_m[i] = c[i];
+        b.start_m[i] = c[i] + r * b.u[i];
+    }
+    b.end_m[0] = c[0] + r * og_cos(sweep);
+    b.end_m[1] = c[1] + r * og_sin(sweep);
+    b.end_m[2] = c[2] + helix;
+    b.aux.spindle = 3;
+    b.aux.spindle_rpm = 12000;
+    b.aux.tool = 2;
+    b.aux.coolant = OG_GCODE_FLOOD;
+    b.aux.path_mode = 64;
+    return b;
+}
+
+static void test_multi_turn_helix_is_planned_and_checked_with_its_block_aux(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    static og_gcode_block b[3];
+    static og_plan_entry st[4];
+    static og_check_report rep;
+    og_plan plan;
+    const og_real c[3] = {OG_R(-0.05), OG_R(-0.05), OG_R(-0.2)};
+    /* Three turns of 20 mm radius, 30 mm up, at F 3000 mm/min; then a fast one at F 60 m/min
+     * the joint limits bind; then M30. */
+    b[0] = helix_block(1, c, OG_R(0.02), OG_R(6.0) * (og_real)PI, OG_R(0.03), OG_R(0.05));
+    b[1] = helix_block(2, c, OG_R(0.02), OG_R(-6.0) * (og_real)PI, OG_R(0.03), OG_R(1.0));
+    b[1].start_m[2] = b[0].end_m[2];
+    b[1].centre_m[2] = b[0].end_m[2];
+    b[1].end_m[2] = b[0].end_m[2] + OG_R(0.03);
+    b[1].aux.tool = 5;
+    memset(&b[2], 0, sizeof b[2]);
+    b[2].kind = OG_GCODE_END;
+    b[2].line = 3;
+    for (int i = 0; i < 3; i++) {
+        b[2].start_m[i] = b[2].end_m[i] = b[1].end_m[i];
+    }
+    b[2].aux = b[1].aux;
+    og_plan_init(&plan, st, 4);
+    og_check_options o;
+    og_check_options_defaults(&o);
+    assert_int_equal(og_program_check(&m, b, 3, &o, &plan, &rep), OG_OK);
+    assert_int_equal(plan.count, 3);
+    const og_plan_entry *e = &plan.entries[0];
+    double len = sqrt(pow(0.02 * 6 * PI, 2) + 0.03 * 0.03);
+    assert_rel(e->length_m, len, OG_TOL(1e-14, 1e-6), 0);
+    assert_int_equal(e->limit, OG_PLAN_LIMIT_FEED);
+    assert_rel(e->duration_s, 15 * len / (8 * 0.05), OG_TOL(1e-14, 1e-6), 0);
+    /* The feed applies along the helix: peak path speed = F. */
+    peaks pk = dense_peaks(&m, e);
+    assert_rel(pk.pd, 0.05, FEED_REL, 0);
+    assert_within_limits(&m, &pk);
+    /* The fast one is joint-bound: the binding peak reaches its limit. */
+    e = &plan.entries[1];
+    assert_int_equal(e->limit, OG_PLAN_LIMIT_JOINT);
+    pk = dense_peaks(&m, e);
+    assert_near(assert_within_limits(&m, &pk), 1.0, PEAK_REACH);
+    /* Each entry ends where its block does (the axial travel included). */
+    for (int k = 0; k < 2; k++) {
+        for (int i = 0; i < 3; i++) {
+            assert_near(plan.entries[k].hold_m[i], b[k].end_m[i], POS_TOL);
+        }
+    }
+    /* Every entry carries its block's aux. */
+    assert_int_equal(plan.entries[0].aux.tool, 2);
+    assert_int_equal(plan.entries[1].aux.tool, 5);
+    assert_int_equal(plan.entries[2].aux.tool, 5);
+    assert_int_equal(plan.entries[0].aux.spindle, 3);
+    assert_near(plan.entries[0].aux.spindle_rpm, 12000, 0);
+    assert_int_equal(plan.entries[0].aux.coolant, OG_GCODE_FLOOD);
+    assert_int_equal(plan.entries[0].aux.path_mode, 64);
+    /* A helix climbing out of the cube is refused at its line. */
+    b[0].helix_m = OG_R(0.45);
+    b[0].end_m[2] = c[2] + b[0].helix_m;
+    b[1] = b[2];
+    og_plan_init(&plan, st, 4);
+    assert_int_equal(og_program_check(&m, b, 2, &o, &plan, &rep), OG_EWORKSPACE);
+    assert_int_equal(rep.violations[0].line, 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -833,6 +1062,8 @@ int main(void)
         cmocka_unit_test(test_violation_format_names_line_constraint_axis_value_and_time),
         cmocka_unit_test(test_thesis_circle_example_is_the_thesis_path_in_1_5_s),
         cmocka_unit_test(test_examples_parse_and_pass_the_precheck_but_out_of_workspace),
+        cmocka_unit_test(test_fast_precheck_gives_the_dense_verdicts_near_every_limit),
+        cmocka_unit_test(test_multi_turn_helix_is_planned_and_checked_with_its_block_aux),
     };
     return cmocka_run_group_tests_name("planner", tests, NULL, NULL);
 }

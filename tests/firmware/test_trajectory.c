@@ -1,5 +1,7 @@
 /* test_trajectory.c - the quintic law, the eq. 5.4 minimum time, Cartesian minimum time against
- * dense sampling, derivative consistency by finite differences, the thesis circle, rejections. */
+ * dense sampling, derivative consistency by finite differences, the thesis circle, rejections;
+ * helices (finite differences, zero pitch = the arc, three turns); the box bounds against the
+ * dense pose checks near every limit and against the dense-sampled rates. */
 #include "og_test.h"
 
 #include "firmware/kinematics.h"
@@ -776,6 +778,234 @@ static void test_zero_length_moves_take_no_time_and_hold_their_point(void **stat
     }
 }
 
+/* ----- helices ----- */
+
+/* A helix of radius 40 mm about (-0.05, -0.05, -0.1) m in a tilted plane, pitch helix_m over
+ * sweep (angle0 0.3 rad), at its minimum time; must be legal. */
+static og_traj tilted_helix(const og_machine *m, og_real sweep, og_real helix_m)
+{
+    const og_real c[3] = {OG_R(-0.05), OG_R(-0.05), OG_R(-0.1)};
+    const og_real u[3] = {OG_R(0.6), OG_R(0.8), 0};
+    const og_real v[3] = {OG_R(-0.48), OG_R(0.36), OG_R(0.8)};
+    og_traj t;
+    og_violation viol;
+    int rc = og_traj_helix_init(m, c, u, v, OG_R(0.04), OG_R(0.3), sweep, helix_m, 0, &t, &viol);
+    assert_int_equal(rc, OG_OK);
+    return t;
+}
+
+static void test_helix_rates_match_finite_differences_of_p_and_q(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    og_traj t = tilted_helix(&m, OG_R(2.5) * (og_real)PI, OG_R(0.03));
+    /* Central differences at h = 1e-5 t_f (double; 1e-3 t_f in float): O(h^2) truncation. */
+    const double h = (double)t.t_f_s * OG_TOL(1e-5, 1e-3);
+    const double tol = OG_TOL(1e-6, 3e-2);
+    for (int k = 1; k < 20; k++) {
+        og_traj_sample a, b, c;
+        double ts = (double)t.t_f_s * k / 20;
+        assert_int_equal(og_traj_sample_at(&m, &t, (og_real)(ts - h), &a), OG_OK);
+        assert_int_equal(og_traj_sample_at(&m, &t, (og_real)ts, &b), OG_OK);
+        assert_int_equal(og_traj_sample_at(&m, &t, (og_real)(ts + h), &c), OG_OK);
+        for (int i = 0; i < 3; i++) {
+            double pd = ((double)c.p_m[i] - (double)a.p_m[i]) / (2 * h);
+            double pdd = ((double)c.pd_m_s[i] - (double)a.pd_m_s[i]) / (2 * h);
+            double qd = ((double)c.q_m[i] - (double)a.q_m[i]) / (2 * h);
+            double qdd = ((double)c.qd_m_s[i] - (double)a.qd_m_s[i]) / (2 * h);
+            assert_rel(b.pd_m_s[i], pd, tol, tol);
+            assert_rel(b.pdd_m_s2[i], pdd, tol, tol);
+            assert_rel(b.qd_m_s[i], qd, tol, tol);
+            assert_rel(b.qdd_m_s2[i], qdd, tol, tol);
+        }
+    }
+    /* The axial displacement: the end is the start turned by the sweep plus helix_m n. */
+    og_traj_sample s0, s1;
+    assert_int_equal(og_traj_sample_at(&m, &t, 0, &s0), OG_OK);
+    assert_int_equal(og_traj_sample_at(&m, &t, t.t_f_s, &s1), OG_OK);
+    double ax0 = 0, ax1 = 0;
+    for (int i = 0; i < 3; i++) {
+        ax0 += ((double)s0.p_m[i] - (double)t.centre_m[i]) * (double)t.n[i];
+        ax1 += ((double)s1.p_m[i] - (double)t.centre_m[i]) * (double)t.n[i];
+    }
+    assert_near(ax0, 0, OG_TOL(1e-15, 1e-7));
+    assert_near(ax1, 0.03, OG_TOL(1e-15, 1e-7));
+}
+
+static void test_helix_of_zero_pitch_is_the_planar_arc(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    const og_real c[3] = {OG_R(-0.05), OG_R(-0.05), OG_R(-0.1)};
+    const og_real u[3] = {OG_R(0.6), OG_R(0.8), 0};
+    const og_real v[3] = {OG_R(-0.48), OG_R(0.36), OG_R(0.8)};
+    og_traj arc, hel;
+    assert_int_equal(og_traj_arc_init(&m, c, u, v, OG_R(0.04), OG_R(0.3), OG_R(2.0), 0, &arc, NULL),
+                     OG_OK);
+    hel = tilted_helix(&m, OG_R(2.0), 0);
+    assert_true(arc.t_f_s == hel.t_f_s);
+    for (int k = 0; k <= 50; k++) {
+        og_traj_sample a, b;
+        og_real ts = arc.t_f_s * (og_real)k / 50;
+        assert_int_equal(og_traj_sample_at(&m, &arc, ts, &a), OG_OK);
+        assert_int_equal(og_traj_sample_at(&m, &hel, ts, &b), OG_OK);
+        assert_memory_equal(&a, &b, sizeof a);
+    }
+}
+
+static void test_multi_turn_helix_keeps_its_peaks_within_the_limits(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    /* Three turns (6 pi), 60 mm up the axis, at the minimum time: the binding peak reaches its
+     * limit, none passes it (dense sampling, as for the arcs). */
+    og_traj t = tilted_helix(&m, OG_R(6.0) * (og_real)PI, OG_R(0.06));
+    peaks pk = dense_peaks(&m, &t, N_DENSE);
+    int axis, accel;
+    double r = binding_ratio(&m, &pk, &axis, &accel);
+    assert_true(r <= 1 + PEAK_SLACK);
+    assert_true(r >= 1 - PEAK_REACH);
+    /* And a helix whose axial travel leaves the cube is refused on the workspace. */
+    og_violation v;
+    const og_real c[3] = {0, 0, OG_R(0.1)};
+    const og_real ux[3] = {1, 0, 0}, uy[3] = {0, 1, 0};
+    assert_int_equal(og_traj_helix_init(&m, c, ux, uy, OG_R(0.02), 0, OG_R(6.0) * (og_real)PI,
+                                        OG_R(0.1), 0, &t, &v),
+                     OG_EWORKSPACE);
+    assert_int_equal(v.constraint, OG_CONSTRAINT_WORKSPACE_MAX);
+    assert_int_equal(v.axis, 2);
+}
+
+/* ----- box bounds against the dense pose checks ----- */
+
+static double rnd(unsigned long *s)
+{
+    *s = *s * 6364136223846793005UL + 1442695040888963407UL;
+    return (double)((*s >> 11) & ((1UL << 53) - 1)) / (double)(1UL << 53);
+}
+
+/* The dense reference (the check before the box bounds): og_kin_check_pose at
+ * OG_TRAJ_CHECK_SAMPLES evenly spaced tau. */
+static int dense_pose_check(const og_machine *m, const og_traj *t)
+{
+    og_traj w = *t;
+    w.t_f_s = 1;
+    for (int k = 0; k < OG_TRAJ_CHECK_SAMPLES; k++) {
+        og_traj_sample s;
+        og_real ts = (og_real)k / (og_real)(OG_TRAJ_CHECK_SAMPLES - 1);
+        (void)og_traj_sample_at(m, &w, ts, &s); /* p is set even where q fails */
+        int err = og_kin_check_pose(m, s.p_m, NULL);
+        if (err != OG_OK) {
+            return err;
+        }
+    }
+    return OG_OK;
+}
+
+static void test_box_bounds_give_the_dense_verdict_on_segments_near_every_limit(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    /* Narrower joint range and transmission range than the cube's, so every limit binds
+     * somewhere inside it. */
+    for (int i = 0; i < 3; i++) {
+        m.q_min_m[i] = OG_R(0.36);
+        m.q_max_m[i] = OG_R(0.93);
+    }
+    m.transmission_min = OG_R(0.6);
+    m.transmission_max = OG_R(1.7);
+    unsigned long seed = 7;
+    int n_ok = 0, n_bad = 0, n_proven = 0;
+    for (int k = 0; k < 600; k++) {
+        og_real a[3], b[3];
+        for (int i = 0; i < 3; i++) {
+            double lo = (double)m.workspace_min_m[i], hi = (double)m.workspace_max_m[i];
+            a[i] = (og_real)(lo - 0.01 + (hi - lo + 0.02) * rnd(&seed));
+            b[i] = (og_real)((double)a[i] + 0.02 * (rnd(&seed) - 0.5));
+        }
+        og_traj t;
+        og_violation v;
+        int rc;
+        if (k % 2 == 0) {
+            rc = og_traj_line_init(&m, a, b, 10, &t, &v);
+            memset(&t, 0, sizeof t);
+            t.kind = OG_TRAJ_LINE;
+            for (int i = 0; i < 3; i++) {
+                t.p0_m[i] = a[i];
+                t.p1_m[i] = b[i];
+            }
+        } else {
+            const og_real u[3] = {1, 0, 0}, w[3] = {0, OG_R(0.6), OG_R(0.8)};
+            og_real sw = (og_real)(4 * (rnd(&seed) - 0.5));
+            og_real r = (og_real)(0.002 + 0.02 * rnd(&seed));
+            og_real h = (og_real)(0.01 * (rnd(&seed) - 0.5));
+            rc = og_traj_helix_init(&m, a, u, w, r, 0, sw, h, 10, &t, &v);
+            memset(&t, 0, sizeof t);
+            t.kind = OG_TRAJ_ARC;
+            t.radius_m = r;
+            t.sweep_rad = sw;
+            t.helix_m = h;
+            for (int i = 0; i < 3; i++) {
+                t.centre_m[i] = a[i];
+                t.u[i] = u[i];
+                t.v[i] = w[i];
+            }
+            t.n[0] = 0;
+            t.n[1] = -w[2];
+            t.n[2] = w[1];
+        }
+        int ref = dense_pose_check(&m, &t);
+        if (ref != OG_OK) {
+            assert_int_equal(rc, ref);
+            n_bad++;
+        } else {
+            assert_int_equal(rc, OG_OK);
+            n_ok++;
+        }
+        /* The rate bounds a proven path carries bound its dense-sampled rates. */
+        og_traj tp;
+        if (rc == OG_OK &&
+            (k % 2 == 0 ? og_traj_line_init(&m, a, b, 10, &tp, NULL)
+                        : og_traj_helix_init(&m, t.centre_m, t.u, t.v, t.radius_m, 0,
+                                             t.sweep_rad, t.helix_m, 10, &tp, NULL)) == OG_OK &&
+            tp.bounds.valid) {
+            peaks pk = dense_peaks(&m, &tp, 2000);
+            double tf = (double)tp.t_f_s;
+            for (int i = 0; i < 3; i++) {
+                assert_true(pk.qd[i] * tf <= (double)tp.bounds.qd_m[i] * (1 + PEAK_SLACK));
+                assert_true(pk.qdd[i] * tf * tf <= (double)tp.bounds.qdd_m[i] * (1 + PEAK_SLACK));
+            }
+            assert_true(pk.pd * tf <= (double)tp.bounds.pd_m * (1 + PEAK_SLACK));
+            n_proven++;
+        }
+    }
+    print_message("box bounds vs dense: %d legal (%d proven by boxes), %d refused\n", n_ok,
+                  n_proven, n_bad);
+    assert_true(n_ok > 100 && n_bad > 100 && n_proven > 100);
+}
+
+static void test_given_durations_are_refused_exactly_below_the_searched_minimum_time(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    /* A long fast move across the cube: its minimum time is the joint limit's. */
+    const og_real a[3] = {OG_R(-0.3), OG_R(-0.25), OG_R(-0.2)};
+    const og_real b[3] = {OG_R(0.17), OG_R(0.1), OG_R(0.15)};
+    og_traj t;
+    og_violation v;
+    og_real t_joint;
+    assert_int_equal(og_traj_line_init(&m, a, b, 0, &t, NULL), OG_OK);
+    og_real t_min = t.t_f_s;
+    assert_int_equal(og_traj_line_init(&m, a, b, t_min, &t, NULL), OG_OK);
+    int rc = og_traj_line_init(&m, a, b, t_min * (1 - OG_TOL(1e-7, 1e-4)), &t, &v);
+    assert_true(rc == OG_EJOINTSPEED || rc == OG_EJOINTACCEL);
+    /* The planner's form finds the same minimum time above its floor, the floor above it. */
+    assert_int_equal(og_traj_line_plan(&m, a, b, t_min / 2, &t, &t_joint, NULL), OG_OK);
+    assert_true(t_joint == t_min && t.t_f_s == t_min);
+    assert_int_equal(og_traj_line_plan(&m, a, b, 2 * t_min, &t, &t_joint, NULL), OG_OK);
+    assert_true(t.t_f_s == 2 * t_min && t_joint >= t_min && t_joint < 2 * t_min);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -812,6 +1042,11 @@ int main(void)
             test_arc_with_non_orthogonal_or_zero_vectors_or_no_radius_or_sweep_is_invalid),
         cmocka_unit_test(test_joint_move_outside_the_joint_range_is_refused_at_start_or_end),
         cmocka_unit_test(test_zero_length_moves_take_no_time_and_hold_their_point),
+        cmocka_unit_test(test_helix_rates_match_finite_differences_of_p_and_q),
+        cmocka_unit_test(test_helix_of_zero_pitch_is_the_planar_arc),
+        cmocka_unit_test(test_multi_turn_helix_keeps_its_peaks_within_the_limits),
+        cmocka_unit_test(test_box_bounds_give_the_dense_verdict_on_segments_near_every_limit),
+        cmocka_unit_test(test_given_durations_are_refused_exactly_below_the_searched_minimum_time),
     };
     return cmocka_run_group_tests_name("trajectory", tests, NULL, NULL);
 }

@@ -165,9 +165,48 @@ static void test_og_sim_runs_a_program_and_reports_per_line_errors(void **st)
     expect_in(out, "\"pauses_resumed\": 1");
 }
 
+static void test_a_long_check_prints_its_progress_and_a_short_one_does_not(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    char path[64], err[512], text[4096];
+    snprintf(path, sizeof(path), "/tmp/og-program-progress-%d.ngc", (int)getpid());
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs("G21 G90\n", f);
+    for (int k = 0; k < 600; k++) {
+        fprintf(f, "G1 X%d Y%d F3000\n", k % 50, (k / 50) % 7);
+    }
+    fputs("M30\n", f);
+    fclose(f);
+    /* Progress after 0 s: the first planning step prints the line reached of the last. */
+    FILE *pf = tmpfile();
+    assert_non_null(pf);
+    og_program p;
+    assert_int_equal(og_program_load_progress(&p, path, &m, 0, pf, 0.0, err, sizeof(err)), 0);
+    og_program_free(&p);
+    rewind(pf);
+    size_t n = fread(text, 1, sizeof(text) - 1, pf);
+    text[n] = '\0';
+    fclose(pf);
+    char want[128];
+    snprintf(want, sizeof(want), "%s: planned 2 of 602 lines...\n", path);
+    expect_in(text, want);
+    /* Not after a day: nothing. */
+    pf = tmpfile();
+    assert_non_null(pf);
+    assert_int_equal(og_program_load_progress(&p, path, &m, 0, pf, 86400.0, err, sizeof(err)),
+                     0);
+    og_program_free(&p);
+    assert_int_equal(ftell(pf), 0);
+    fclose(pf);
+    remove(path);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_a_long_check_prints_its_progress_and_a_short_one_does_not),
         cmocka_unit_test(test_the_thesis_program_loads_clean_with_its_four_entries),
         cmocka_unit_test(test_a_program_error_names_file_line_and_column),
         cmocka_unit_test(test_violations_are_kept_with_their_lines),
