@@ -201,7 +201,7 @@ void og_check_report_init(og_check_report *r);
  * other entry once at rest. A motion whose og_traj bounds prove |qd|, |qdd| and an upper bound of
  * |F| (inertia, Coriolis, gravity, friction by norms) within the limits cannot fail: unless
  * opt->dense it gets n = 4 (lines) or 2.5 per radian swept at the peak rate (arcs) uniform samples
- * and the quintic's acceleration peaks tau = 1/2 -+ sqrt(3)/6, for the peaks (within 0.1 % of
+ * and the quintic's acceleration peaks tau = 1/2 -+ sqrt(3)/6, for the peaks (within 0.2 % of
  * the dense ones, docs/gcode.md). Each sample: q, qd, qdd from the trajectory, F = og_dyn_inverse, checked against
  * the joint limits and og_machine_force_limit_n. Fills the duration and peaks of rep and appends
  * the violations (keeping those og_plan_build put there), then sorts them by line. opt may be
