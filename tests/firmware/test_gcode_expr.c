@@ -61,8 +61,8 @@ static void expect_error(const char *s, int col, const char *reason, const char 
         strcmp(e.reason, reason) != 0 || (detail != NULL && strcmp(e.detail, detail) != 0)) {
         print_error("\"%s\": rc %d, line %d, column %d, reason \"%s\", detail \"%s\"\n"
                     "expected column %d, reason \"%s\", detail \"%s\"\n",
-                    s, rc, e.line, e.column, e.reason != NULL ? e.reason : "(null)", e.detail,
-                    col, reason, detail != NULL ? detail : "(any)");
+                    s, rc, e.line, e.column, e.reason != NULL ? e.reason : "(null)", e.detail, col,
+                    reason, detail != NULL ? detail : "(any)");
         fail();
     }
     assert_int_equal(k, 0);
@@ -92,9 +92,11 @@ static void test_plain_numbers_equal_the_lexers_value_bit_for_bit(void **state)
         int nb;
         og_gcode_error e;
         if (v > 0) {
-            og_gcode_init(&gs, NULL);
+            og_gcode_init(&gs, NULL, NULL);
             snprintf(line, sizeof line, "G1 X0 F%s", text);
-            assert_int_equal(og_gcode_line(&gs, line, strlen(line), 1, out, &nb, &e), OG_OK);
+            assert_int_equal(
+                og_gcode_line(&gs, line, strlen(line), 1, out, OG_GCODE_MAX_PER_LINE, &nb, &e),
+                OG_OK);
             if (gs.feed != v) {
                 print_error("%s: %.17g against the lexer's %.17g\n", text, (double)v,
                             (double)gs.feed);
@@ -134,7 +136,7 @@ static void test_number_forms_signs_and_no_negative_zero(void **state)
     assert_near(value_of("- [1 + 1]"), -2, 0);
     assert_near(value_of("[3 - -2]"), 5, 0);
     assert_near(value_of("[3--2]"), 5, 0);
-    assert_near(value_of("[-2 ** 2]"), 4, 0); /* the sign belongs to the number */
+    assert_near(value_of("[-2 ** 2]"), 4, 0);   /* the sign belongs to the number */
     assert_near(value_of("[-[2] ** 2]"), 4, 0); /* and binds tighter than ** */
     /* og_gexpr_number reads the digits of a sign */
     og_gexpr_num num;
@@ -160,10 +162,10 @@ static void test_binary_operators_follow_linuxcnc_precedence_left_to_right(void 
     assert_near(value_of("[12 / 3 / 2]"), 2, 0);
     assert_near(value_of("[7 MOD 3 * 2]"), 2, 0); /* same level: (7 MOD 3) * 2 */
     assert_near(value_of("[2 * 7 MOD 4]"), 2, 0); /* (2 * 7) MOD 4 */
-    assert_near(value_of("[-7 MOD 3]"), 2, 0);   /* LinuxCNC: never negative */
+    assert_near(value_of("[-7 MOD 3]"), 2, 0);    /* LinuxCNC: never negative */
     assert_near(value_of("[7.5 MOD 2]"), 1.5, 0);
-    assert_near(value_of("[2 + 3 EQ 5]"), 1, 0); /* + before EQ */
-    assert_near(value_of("[1 LT 2 EQ 1]"), 1, 0); /* (1 LT 2) EQ 1 */
+    assert_near(value_of("[2 + 3 EQ 5]"), 1, 0);   /* + before EQ */
+    assert_near(value_of("[1 LT 2 EQ 1]"), 1, 0);  /* (1 LT 2) EQ 1 */
     assert_near(value_of("[1 OR 0 AND 0]"), 0, 0); /* one level: (1 OR 0) AND 0 */
     assert_near(value_of("[0 AND 0 OR 1]"), 1, 0);
     assert_near(value_of("[1 XOR 1]"), 0, 0);
@@ -433,8 +435,7 @@ static void test_assignment_errors_name_their_place(void **state)
                         "'=' expected after the parameter");
     expect_assign_error("#1=", 4, "value expected", "value expected at the end of the line");
     expect_assign_error("#0=1", 1, "parameter number out of range", "#0: only #1..#100 exist");
-    expect_assign_error("#101=1", 1, "parameter number out of range",
-                        "#101: only #1..#100 exist");
+    expect_assign_error("#101=1", 1, "parameter number out of range", "#101: only #1..#100 exist");
     expect_assign_error("#1.5=1", 1, "parameter number not an integer", NULL);
     expect_assign_error("#<x =1", 1, "bad parameter name", NULL);
     expect_assign_error("#1=[1/0]", 6, "division by zero", "division by zero");
@@ -513,8 +514,7 @@ static void test_value_errors_report_column_reason_and_detail(void **state)
     expect_error("ATAN[1]", 8, "'[' expected", "ATAN needs two arguments: ATAN[y]/[x]");
     expect_error("ATAN[1]/2", 9, "'[' expected", "'[' expected after ATAN[y]/");
     expect_error("EXP[1000000]", 1, "value not finite", "value not finite: EXP");
-    expect_error("[100000000 ** 1000]", 12, "value not finite",
-                 "value not finite: result of '**'");
+    expect_error("[100000000 ** 1000]", 12, "value not finite", "value not finite: result of '**'");
     expect_error("[1e309]", 3, "exponent in a number", "exponents (1e309) are not G-code");
     expect_error("1E-5", 2, "exponent in a number", "exponents (1E-5) are not G-code");
     expect_error("#7000", 1, "parameter number out of range", "#7000: only #1..#100 exist");
@@ -567,8 +567,7 @@ int main(void)
         cmocka_unit_test_setup(test_random_arithmetic_matches_c_evaluation, reset),
         cmocka_unit_test_setup(test_functions_match_the_c_library_in_degrees, reset),
         cmocka_unit_test_setup(test_numbered_parameters_read_through_values, reset),
-        cmocka_unit_test_setup(test_named_parameters_ignore_case_and_spaces_and_have_scopes,
-                               reset),
+        cmocka_unit_test_setup(test_named_parameters_ignore_case_and_spaces_and_have_scopes, reset),
         cmocka_unit_test_setup(test_assignments_take_effect_after_the_whole_line, reset),
         cmocka_unit_test_setup(test_assignment_errors_name_their_place, reset),
         cmocka_unit_test_setup(test_value_errors_report_column_reason_and_detail, reset),
