@@ -10,6 +10,8 @@
  */
 #include "gcode.h"
 
+#include "gcode_expr.h"
+#include "gcode_flow.h"
 #include "og_text.h"
 
 #include <stdint.h>
@@ -196,6 +198,8 @@ typedef struct parsed_line {
     unsigned coolant_on; /* M7 / M8 bits of the line (both may appear together) */
     int g80;             /* G80 on the line (kept out of group[1]: it may go with G0..G3) */
     word g80_word;
+    const og_gcode_params *params; /* the values of '#' and '[' (NULL: refused) */
+    og_gexpr_pending *pending;     /* the line's assignments, applied once it ran */
 } parsed_line;
 
 static const og_real pow10_table[MAX_FRAC_DIGITS + 1] = {
@@ -738,6 +742,56 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
     return OG_OK;
 }
 
+/* True when t[k..] is a computed value: '#', '[', a function (two letters or more, then '['),
+ * or a sign before one of them. */
+static int starts_expression(const char *t, size_t len, size_t k)
+{
+    if (k < len && (t[k] == '+' || t[k] == '-')) {
+        k++;
+        while (k < len && (t[k] == ' ' || t[k] == '\t')) {
+            k++;
+        }
+    }
+    if (k >= len) {
+        return 0;
+    }
+    if (t[k] == '#' || t[k] == '[') {
+        return 1;
+    }
+    size_t j = k;
+    while (j < len && is_letter(t[j])) {
+        j++;
+    }
+    while (j < len && (t[j] == ' ' || t[j] == '\t')) {
+        j++;
+    }
+    return j - k >= 2 && j < len && t[j] == '[';
+}
+
+/* A computed value as a number: mantissa and fraction (6 decimals at most, trailing zeros
+ * dropped) for the codes read from it (G[1+2] is G3). Beyond 1e9 the mantissa is 0: the value
+ * ranges refuse it. No 64-bit conversion of an og_real (soft helpers on a Cortex-M4F). */
+static void number_of_value(og_real v, number *num)
+{
+    og_real a = og_fabs(v);
+    num->neg = v < 0;
+    num->value = v == 0 ? OG_R(0.0) : v;
+    num->mant = 0;
+    num->frac = 0;
+    if (a < OG_R(1e9)) {
+        const uint32_t ip = (uint32_t)a;
+        uint32_t fp = (uint32_t)((a - (og_real)ip) * OG_R(1e6) + OG_R(0.5));
+        uint64_t mant = (uint64_t)ip * 1000000u + fp;
+        int frac = 6;
+        while (frac > 0 && mant % 10 == 0) {
+            mant /= 10;
+            frac--;
+        }
+        num->mant = mant;
+        num->frac = frac;
+    }
+}
+
 /* Split a line into words. */
 static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gcode_error *e)
 {
@@ -746,7 +800,14 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
     int spaced = 0;       /* whitespace since that number */
     og_sbuf b;
 
+    const og_gcode_params *params = pl->params;
+    og_gexpr_pending *pending = pl->pending;
     memset(pl, 0, sizeof *pl);
+    pl->params = params;
+    pl->pending = pending;
+    if (pending != NULL) {
+        pending->n = 0;
+    }
     for (int g = 0; g < N_GROUPS; g++) {
         pl->group[g] = -1;
     }
@@ -779,6 +840,15 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
             after_number = spaced = 0;
             continue;
         }
+        if (c == '#' && pl->params != NULL && pl->pending != NULL) {
+            /* #k = value, #<name> = value: staged, applied once the line ran. */
+            if (og_gexpr_assignment(t, len, &i, pl->params, pl->pending, e, line) != OG_OK) {
+                return OG_EINVAL;
+            }
+            after_number = 1;
+            spaced = 0;
+            continue;
+        }
         if (is_letter(c)) {
             word w;
             size_t k = i + 1;
@@ -808,7 +878,16 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
                 k++;
             }
             size_t num_start = k;
-            r = lex_number(t, len, &k, &w.num);
+            if (pl->params != NULL && starts_expression(t, len, k)) {
+                og_real v;
+                if (og_gexpr_value(t, len, &k, pl->params, &v, e, line) != OG_OK) {
+                    return OG_EINVAL;
+                }
+                number_of_value(v, &w.num);
+                r = 0;
+            } else {
+                r = lex_number(t, len, &k, &w.num);
+            }
             if (r == 1) {
                 size_t end = num_start;
                 int digits = 0;
@@ -1891,6 +1970,36 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
     return OG_OK;
 }
 
+/* One line: lexed (values read with the parameters as they are), executed against *s, then its
+ * parameter assignments applied; all or nothing. */
+static int run_line(og_gcode_state *s, const char *text, size_t len, int line_no, parsed_line *pl,
+                    sink *out, og_gcode_error *e)
+{
+    og_gexpr_pending pending;
+    pl->params = s->params;
+    pl->pending = s->params != NULL ? &pending : NULL;
+    if (lex_line(text, len, line_no, pl, e) != OG_OK) {
+        return OG_EINVAL;
+    }
+    if (pl->pending == NULL || pending.n == 0) {
+        return execute(s, pl, line_no, out, e);
+    }
+    const og_gcode_state before = *s;
+    const size_t n0 = out->n;
+    if (execute(s, pl, line_no, out, e) != OG_OK) {
+        return OG_EINVAL;
+    }
+    if (og_gexpr_pending_apply(s->params, &pending, e) != OG_OK) {
+        *s = before;
+        out->n = n0;
+        if (e->line == 0) {
+            e->line = line_no;
+        }
+        return OG_EINVAL;
+    }
+    return OG_OK;
+}
+
 int og_gcode_line(og_gcode_state *s, const char *text, size_t len, int line_no, og_gcode_block *out,
                   size_t max_out, int *n_out, og_gcode_error *err)
 {
@@ -1911,11 +2020,8 @@ int og_gcode_line(og_gcode_state *s, const char *text, size_t len, int line_no, 
     e->column = 0;
     e->reason = NULL;
     e->detail[0] = '\0';
-    if (lex_line(text, len, line_no, &pl, e) != OG_OK) {
-        return OG_EINVAL;
-    }
     sink k = {out, out != NULL ? max_out : 0, 0, 0};
-    if (execute(s, &pl, line_no, &k, e) != OG_OK) {
+    if (run_line(s, text, len, line_no, &pl, &k, e) != OG_OK) {
         return OG_EINVAL;
     }
     *n_out = (int)k.n;
@@ -1942,15 +2048,50 @@ static int blank_or_percent(const char *t, size_t n, int *pct, int *pct_col)
     return 1;
 }
 
-int og_gcode_parse(const char *text, size_t len, const og_real start_m[3],
-                   const og_gcode_setup *setup, og_gcode_block *blocks, size_t max_blocks,
-                   size_t *n_blocks, og_gcode_error *err)
+/* The state of a whole-program parse, for its per-line step. */
+typedef struct program {
+    og_gcode_state st;
+    sink out;
+    int seen, opened, open_line, open_col;
+} program;
+
+/* One line of a whole program (og_gflow_line_fn): blank and '%' lines (the delimiters), else
+ * interpreted; OG_GFLOW_END at the closing '%'. */
+static int program_line(void *ctx, const char *text, size_t len, int line, og_gcode_error *e)
+{
+    program *pr = ctx;
+    int pct, pct_col = 0;
+    if (blank_or_percent(text, len, &pct, &pct_col)) {
+        if (pct) {
+            if (!pr->seen) {
+                pr->opened = 1;
+                pr->open_line = line;
+                pr->open_col = pct_col;
+            } else if (pr->opened) {
+                pr->opened = 2; /* closed: the rest is ignored */
+                return OG_GFLOW_END;
+            } else {
+                return fail_msg(e, line, pct_col, reason_percent,
+                                "% here closes nothing: a program delimited by % opens with % "
+                                "alone on its first line");
+            }
+            pr->seen = 1;
+        }
+        return OG_OK;
+    }
+    pr->seen = 1;
+    parsed_line pl;
+    return run_line(&pr->st, text, len, line, &pl, &pr->out, e);
+}
+
+int og_gcode_parse_full(const char *text, size_t len, const og_real start_m[3],
+                        const og_gcode_setup *setup, struct og_gcode_params *params,
+                        struct og_gflow_work *flow, og_gcode_block *blocks, size_t max_blocks,
+                        size_t *n_blocks, og_gcode_error *err)
 {
     og_gcode_error scratch;
     og_gcode_error *e = err != NULL ? err : &scratch;
-    og_gcode_state st;
     size_t i = 0;
-    int line = 0, seen = 0, open_line = 0, open_col = 0, opened = 0;
 
     if (n_blocks != NULL) {
         *n_blocks = 0;
@@ -1972,55 +2113,57 @@ int og_gcode_parse(const char *text, size_t len, const og_real start_m[3],
             }
         }
     }
-    og_gcode_init(&st, start_m, setup);
+    program pr;
+    memset(&pr, 0, sizeof pr);
+    og_gcode_init(&pr.st, start_m, setup);
+    pr.st.params = params;
+    pr.out.out = blocks;
+    pr.out.cap = blocks != NULL ? max_blocks : 0;
+    pr.out.program = 1;
     /* A UTF-8 byte order mark is no part of the program. */
     if (len >= 3 && (unsigned char)text[0] == 0xEF && (unsigned char)text[1] == 0xBB &&
         (unsigned char)text[2] == 0xBF) {
         i = 3;
     }
-    sink k = {blocks, blocks != NULL ? max_blocks : 0, 0, 1};
-    while (i < len) {
-        /* A line ends at LF, CR LF or a lone CR. */
-        size_t j = i;
-        while (j < len && text[j] != '\n' && text[j] != '\r') {
-            j++;
-        }
-        size_t next =
-            j < len && text[j] == '\r' && j + 1 < len && text[j + 1] == '\n' ? j + 2 : j + 1;
-        int pct, pct_col = 0;
-        line++;
-        if (blank_or_percent(text + i, j - i, &pct, &pct_col)) {
-            if (pct) {
-                if (!seen) {
-                    opened = 1;
-                    open_line = line;
-                    open_col = pct_col;
-                } else if (opened) {
-                    opened = 2; /* closed: the rest is ignored */
-                    break;
-                } else {
-                    return fail_msg(e, line, pct_col, reason_percent,
-                                    "% here closes nothing: a program delimited by % opens "
-                                    "with % alone on its first line");
-                }
-                seen = 1;
-            }
-            i = next;
-            continue;
-        }
-        seen = 1;
-        parsed_line pl;
-        if (lex_line(text + i, j - i, line, &pl, e) != OG_OK ||
-            execute(&st, &pl, line, &k, e) != OG_OK) {
+    if (flow != NULL && params != NULL) {
+        int rc = og_gflow_run(flow, text + i, len - i, params, program_line, &pr, NULL, e);
+        if (rc != OG_OK) {
             return OG_EINVAL;
         }
-        i = next;
+    } else {
+        int line = 0;
+        while (i < len) {
+            /* A line ends at LF, CR LF or a lone CR. */
+            size_t j = i;
+            while (j < len && text[j] != '\n' && text[j] != '\r') {
+                j++;
+            }
+            size_t next =
+                j < len && text[j] == '\r' && j + 1 < len && text[j + 1] == '\n' ? j + 2 : j + 1;
+            line++;
+            int rc = program_line(&pr, text + i, j - i, line, e);
+            if (rc == OG_GFLOW_END) {
+                break;
+            }
+            if (rc != OG_OK) {
+                return OG_EINVAL;
+            }
+            i = next;
+        }
     }
-    if (opened == 1) {
-        return fail(e, open_line, open_col, reason_percent_open);
+    if (pr.opened == 1) {
+        return fail(e, pr.open_line, pr.open_col, reason_percent_open);
     }
-    *n_blocks = k.n;
+    *n_blocks = pr.out.n;
     return OG_OK;
+}
+
+int og_gcode_parse(const char *text, size_t len, const og_real start_m[3],
+                   const og_gcode_setup *setup, og_gcode_block *blocks, size_t max_blocks,
+                   size_t *n_blocks, og_gcode_error *err)
+{
+    return og_gcode_parse_full(text, len, start_m, setup, NULL, NULL, blocks, max_blocks, n_blocks,
+                               err);
 }
 
 size_t og_gcode_error_format(const og_gcode_error *e, char *buf, size_t n)

@@ -129,7 +129,11 @@ typedef struct og_gcode_setup {
     og_real min_feed_m_s;  /* a feed move slower than this is refused (0: any feed > 0) */
 } og_gcode_setup;
 
-/* Modal state of the interpreter between lines. Fields are read-only for callers. */
+struct og_gcode_params; /* gcode_expr.h */
+struct og_gflow_work;   /* gcode_flow.h */
+
+/* Modal state of the interpreter between lines. Fields are read-only for callers, except
+ * params. */
 typedef struct og_gcode_state {
     og_real pos_m[3]; /* current position, machine coordinates (m) */
     int motion;       /* active motion mode, the G code times ten: 0 10 20 30 (G0..G3), 730 810
@@ -156,6 +160,9 @@ typedef struct og_gcode_state {
     int cycle_has;     /* bits: 1 R, 2 Z, 4 Q, 8 P seen in the series */
     int cycle_series;  /* 1 while contiguous cycle lines run: cycle_level_m holds */
     og_real cycle_level_m; /* the drilling axis's machine coordinate before the series */
+    /* parameters and expressions (gcode_expr.h): NULL after og_gcode_init, and then '#' and
+     * '[' are refused; a caller may point it at its og_gcode_params */
+    struct og_gcode_params *params;
 } og_gcode_state;
 
 /* Defaults: no work offsets, no tool table, spindle words accepted (external), no minimum feed
@@ -198,6 +205,18 @@ int og_gcode_line(og_gcode_state *s, const char *text, size_t len, int line_no,
 int og_gcode_parse(const char *text, size_t len, const og_real start_m[3],
                    const og_gcode_setup *setup, og_gcode_block *blocks, size_t max_blocks,
                    size_t *n_blocks, og_gcode_error *err);
+
+/* og_gcode_parse with LinuxCNC's parameters, expressions and O-word control flow: numbered and
+ * named parameters and their assignments (#1 = 5, #<depth> = [#1 * 2]), values as expressions
+ * (X[#1 + 2], Z-#<depth>, SIN[30]) against params (the caller's, initialised with
+ * og_gexpr_params_init: the program starts with them), and O-word subroutines, conditions and
+ * loops run by og_gflow_run in flow (the caller's working storage, about 5 KB). params NULL:
+ * '#' and '[' are refused; flow NULL: O-words are refused. Same returns as og_gcode_parse; the
+ * errors of gcode_expr.h and gcode_flow.h too. */
+int og_gcode_parse_full(const char *text, size_t len, const og_real start_m[3],
+                        const og_gcode_setup *setup, struct og_gcode_params *params,
+                        struct og_gflow_work *flow, og_gcode_block *blocks, size_t max_blocks,
+                        size_t *n_blocks, og_gcode_error *err);
 
 /* Write "line 7, column 12: unknown G code G5" (or "line 7: ..." when column is 0, or only the
  * message when line is 0) into buf of size n, always NUL-terminated when n > 0, truncated if

@@ -7,6 +7,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "firmware/gcode_expr.h"
+#include "firmware/gcode_flow.h"
 #include "hal/linux/og_report.h"
 
 /* The whole file into a heap buffer (*len bytes, NUL-terminated). */
@@ -103,17 +105,39 @@ int og_program_load_progress(og_program *p, const char *path, const og_machine *
      * into an array of that size; and the END the planner appends. */
     og_gcode_error ge;
     size_t max_blocks = 0;
-    rc = og_gcode_parse(text, len, NULL, setup, NULL, 0, &max_blocks, &ge);
+    /* LinuxCNC's parameters #1..#5399 and named ones, O-word flow: both passes start from the
+     * same (zero) parameters. */
+    og_real *num = calloc(OG_GEXPR_MAX_NUMBERED, sizeof(*num));
+    og_gcode_params *params = calloc(1, sizeof(*params));
+    og_gflow_work *flow = calloc(1, sizeof(*flow));
+    if (num == NULL || params == NULL || flow == NULL) {
+        free(num);
+        free(params);
+        free(flow);
+        free(text);
+        snprintf(err, n, "%s: out of memory", path);
+        return -ENOMEM;
+    }
+    og_gexpr_params_init(params, num, OG_GEXPR_MAX_NUMBERED);
+    rc = og_gcode_parse_full(text, len, NULL, setup, params, flow, NULL, 0, &max_blocks, &ge);
     if (rc == OG_OK) {
         p->blocks = calloc(max_blocks > 0 ? max_blocks : 1, sizeof(*p->blocks));
         p->entries = calloc(max_blocks + 1, sizeof(*p->entries));
         if (p->blocks == NULL || p->entries == NULL) {
+            free(num);
+            free(params);
+            free(flow);
             free(text);
             snprintf(err, n, "%s: out of memory", path);
             return -ENOMEM;
         }
-        rc = og_gcode_parse(text, len, NULL, setup, p->blocks, max_blocks, &p->n_blocks, &ge);
+        og_gexpr_params_init(params, num, OG_GEXPR_MAX_NUMBERED);
+        rc = og_gcode_parse_full(text, len, NULL, setup, params, flow, p->blocks, max_blocks,
+                                 &p->n_blocks, &ge);
     }
+    free(num);
+    free(params);
+    free(flow);
     free(text);
     if (rc != OG_OK) {
         if (ge.line > 0 && ge.column > 0) {

@@ -7,6 +7,8 @@
 #include "og_test.h"
 
 #include "firmware/gcode.h"
+#include "firmware/gcode_expr.h"
+#include "firmware/gcode_flow.h"
 
 #include <math.h>
 #include <string.h>
@@ -455,6 +457,87 @@ static void test_the_line_api_refuses_more_blocks_than_it_holds(void **state)
     assert_int_equal(n, 9);
 }
 
+/* og_gcode_parse_full: parameters and expressions in words (values read before the line's own
+ * assignments apply), codes from expressions, O-word loops and calls producing their blocks in
+ * execution order with their own line numbers; an error inside a subroutine names its line. */
+static void test_parameters_expressions_and_o_words_in_a_whole_program(void **state)
+{
+    (void)state;
+    static og_real num[100];
+    static og_gcode_params params;
+    static og_gflow_work flow;
+    static og_gcode_block b[CAP];
+    og_gcode_error e;
+    size_t n = 0;
+    const char *text = "#1 = 10 (x)\n"
+                       "G0 X#1 Y[#1 * 2] #1 = 3\n" /* X 10, Y 20: #1 is 3 after the line */
+                       "G[0 + 1] X#1 F[50 * 2]\n"  /* G1 X3 at 100 mm/min */
+                       "O10 sub\n"
+                       "  G0 Z[#1 - 1]\n"
+                       "O10 endsub\n"
+                       "#2 = 0\n"
+                       "O11 while [#2 LT 2]\n"
+                       "  O10 call [#2 * 5]\n"
+                       "  #2 = [#2 + 1]\n"
+                       "O11 endwhile\n"
+                       "G0 X[ATAN[1]/[1]] Y[SQRT[16]]\n"
+                       "M2\n";
+    assert_int_equal(og_gexpr_params_init(&params, num, 100), OG_OK);
+    int rc = og_gcode_parse_full(text, strlen(text), NULL, NULL, &params, &flow, b, CAP, &n, &e);
+    if (rc != OG_OK) {
+        char msg[200];
+        og_gcode_error_format(&e, msg, sizeof msg);
+        print_error("%s\n", msg);
+    }
+    assert_int_equal(rc, OG_OK);
+    assert_int_equal(n, 6);
+    assert_point(b[0].end_m, 10, 20, 0);
+    assert_int_equal(b[1].kind, OG_GCODE_LINE);
+    assert_point(b[1].end_m, 3, 20, 0);
+    assert_near(b[1].feed_m_s, 0.1 / 60, OG_TOL(1e-15, 1e-9));
+    /* The sub ran twice with #1 = 0 then 5 (its argument): Z -1 then 4, both from line 5. */
+    assert_point(b[2].end_m, 3, 20, -1);
+    assert_int_equal(b[2].line, 5);
+    assert_point(b[3].end_m, 3, 20, 4);
+    assert_int_equal(b[3].line, 5);
+    assert_point(b[4].end_m, 45, 4, 4);
+    assert_int_equal(b[5].kind, OG_GCODE_END);
+
+    /* Counting gives the same number. */
+    size_t counted = 0;
+    assert_int_equal(og_gexpr_params_init(&params, num, 100), OG_OK);
+    assert_int_equal(
+        og_gcode_parse_full(text, strlen(text), NULL, NULL, &params, &flow, NULL, 0, &counted, &e),
+        OG_OK);
+    assert_int_equal(counted, 6);
+
+    /* An error in a subroutine: its own line; a value out of a word's range likewise. */
+    const char *bad = "O1 sub\nG0 X[1/0]\nO1 endsub\nO1 call\n";
+    assert_int_equal(og_gexpr_params_init(&params, num, 100), OG_OK);
+    assert_int_equal(
+        og_gcode_parse_full(bad, strlen(bad), NULL, NULL, &params, &flow, b, CAP, &n, &e),
+        OG_EINVAL);
+    assert_int_equal(e.line, 2);
+    assert_int_equal(n, 0);
+    assert_string_equal(e.reason, "division by zero");
+    const char *range = "#1 = 200000\nG0 X#1\n";
+    assert_int_equal(og_gexpr_params_init(&params, num, 100), OG_OK);
+    assert_int_equal(
+        og_gcode_parse_full(range, strlen(range), NULL, NULL, &params, &flow, b, CAP, &n, &e),
+        OG_EINVAL);
+    assert_int_equal(e.line, 2);
+    assert_int_equal(e.column, 4);
+    assert_string_equal(e.reason, "value out of range");
+    /* Without parameters, '#' is refused as before; without the flow, O-words. */
+    assert_int_equal(og_gcode_parse_full("#1 = 2\n", 7, NULL, NULL, NULL, NULL, b, CAP, &n, &e),
+                     OG_EINVAL);
+    assert_string_equal(e.detail, "parameters (#) are not supported");
+    assert_int_equal(og_gexpr_params_init(&params, num, 100), OG_OK);
+    assert_int_equal(og_gcode_parse_full("O1 sub\n", 7, NULL, NULL, &params, NULL, b, CAP, &n, &e),
+                     OG_EINVAL);
+    assert_string_equal(e.reason, "unsupported word");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -471,6 +554,7 @@ int main(void)
         cmocka_unit_test(test_a_feed_below_the_minimum_is_refused_with_the_figure),
         cmocka_unit_test(test_unsupported_features_name_themselves),
         cmocka_unit_test(test_the_line_api_refuses_more_blocks_than_it_holds),
+        cmocka_unit_test(test_parameters_expressions_and_o_words_in_a_whole_program),
     };
     return cmocka_run_group_tests_name("gcode-cam", tests, NULL, NULL);
 }
