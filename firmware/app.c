@@ -637,6 +637,9 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
     } else if (a->have_hold) {
         og_mot_step(&a->mo, m, m->servo_period_s, &a->d);
         og_mot_lead(&a->mo, m, p->servo.feedforward_lead_periods * m->servo_period_s, &a->ff);
+        if (a->mo.state != OG_MOT_IDLE && a->mo.plan != NULL) {
+            a->aux = a->mo.plan->entries[a->mo.entry].aux;
+        }
     }
 
     /* The servo cycle. Its torque goes out from the start: a drive applies it only in
@@ -817,6 +820,7 @@ void og_app_status_get(const og_app *a, og_app_status *st)
     }
     st->fault = a->ss.faulted ? og_servo_fault_name(a->ss.fault) : "";
     st->cycles = a->cycles;
+    st->aux = &a->aux;
 }
 
 bool og_app_done(const og_app *a)

@@ -131,6 +131,7 @@ typedef struct og_app {
     og_servo_feedback fb;
     og_traj_sample d;              /* desired state */
     og_traj_sample ff;             /* ... feedforward_lead_periods later (og_mot_lead) */
+    og_gcode_aux aux;              /* spindle, coolant, tool of what runs (or ran last) */
     og_servo_command cmd;          /* measured state, forces, torque */
     og_real p_m[3];                /* MGD of the measured joints */
     og_cia402_out c4out[OG_APP_AXES];
@@ -160,6 +161,8 @@ typedef struct og_app_status {
     og_real following_error_m[3];  /* desired - measured joints */
     const char *fault;             /* "" or the latched fault's name */
     uint32_t cycles;
+    const og_gcode_aux *aux;       /* spindle, coolant, tool (external: the operator's or the
+                                      PLC's to run) */
 } og_app_status;
 
 /* Defaults for machine m: og_co_cfg_defaults with m's period and torque limit, the servo from

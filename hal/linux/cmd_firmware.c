@@ -90,6 +90,7 @@ struct fw {
     const char *ifname;
     struct figures fig;
     FILE *log;
+    og_gcode_aux aux_logged; /* the spindle, coolant, tool last printed */
     int64_t t_boot0_ns, t_cycle_ns;
     /* system calls of the port outside the CAN HAL: clock readings, sleeps, MDI polls */
     uint64_t clock_reads, sleeps, mdi_polls;
@@ -142,6 +143,17 @@ static void log_row(FILE *log, double t, int phase, const og_traj_sample *d, con
 }
 
 /* One JSON line of status for the MDI '?' request. */
+static const char *spindle_name(int spindle)
+{
+    return spindle == 3 ? "cw" : (spindle == 4 ? "ccw" : "off");
+}
+
+static const char *coolant_name(unsigned coolant)
+{
+    static const char *const names[4] = {"off", "mist", "flood", "mist+flood"};
+    return names[coolant & 3u];
+}
+
 static void status_json(char *buf, size_t n, const og_app *app)
 {
     og_app_status st;
@@ -150,12 +162,14 @@ static void status_json(char *buf, size_t n, const og_app *app)
              "{\"state\": \"%s\", \"phase\": \"%s\", \"line\": %d, "
              "\"p_m\": [%.9g, %.9g, %.9g], \"q_m\": [%.9g, %.9g, %.9g], "
              "\"position_inc\": [%ld, %ld, %ld], "
-             "\"following_error_m\": [%.4e, %.4e, %.4e], \"fault\": \"%s\", \"cycles\": %lu}",
+             "\"following_error_m\": [%.4e, %.4e, %.4e], \"fault\": \"%s\", \"cycles\": %lu, "
+             "\"spindle\": \"%s\", \"spindle_rpm\": %.6g, \"coolant\": \"%s\", \"tool\": %d}",
              st.state, st.phase, st.line, (double)st.p_m[0], (double)st.p_m[1], (double)st.p_m[2],
              (double)st.q_m[0], (double)st.q_m[1], (double)st.q_m[2], (long)st.position_inc[0],
              (long)st.position_inc[1], (long)st.position_inc[2], (double)st.following_error_m[0],
              (double)st.following_error_m[1], (double)st.following_error_m[2], st.fault,
-             (unsigned long)st.cycles);
+             (unsigned long)st.cycles, spindle_name(st.aux->spindle),
+             (double)st.aux->spindle_rpm, coolant_name(st.aux->coolant), st.aux->tool);
 }
 
 /* The configuration and the bus budget: everything checked before anything is sent. */
@@ -294,6 +308,18 @@ static void lx_cycle_hook(void *ctx, const og_app *app, enum og_hal_hook when)
         qdd_meas[i] = ((double)cmd->qd_m_s[i] - f->qd_prev[i]) / period;
         f->qd_prev[i] = (double)cmd->qd_m_s[i];
         fig->peak_force = fmax(fig->peak_force, fabs((double)cmd->ctl.force_n[i]));
+    }
+    /* Spindle, coolant and tool for the operator or PLC who runs them ([spindle] external). */
+    if (memcmp(&app->aux, &f->aux_logged, sizeof(app->aux)) != 0) {
+        const og_gcode_aux *x = &app->aux;
+        if (x->spindle != f->aux_logged.spindle || x->spindle_rpm != f->aux_logged.spindle_rpm ||
+            x->coolant != f->aux_logged.coolant || x->tool != f->aux_logged.tool) {
+            printf("og-firmware: line %d: spindle %s %.6g rpm, coolant %s, tool %d\n",
+                   og_mot_line(&app->mo), spindle_name(x->spindle), (double)x->spindle_rpm,
+                   coolant_name(x->coolant), x->tool);
+            fflush(stdout);
+        }
+        f->aux_logged = *x;
     }
     const bool paused = app->mo.state == OG_MOT_PAUSED;
     if (paused && !fig->paused && fig->pauses < 16) {

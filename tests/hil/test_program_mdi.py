@@ -158,7 +158,7 @@ def test_mdi_round_trip_moves_reports_refuses_and_stops(plant: object, tmp_path:
         # Refused before anything moves, with the place.
         err = c.request("G0 X500")
         assert err.startswith("error: line 3: workspace max, axis x"), err
-        assert c.request("G5").startswith("error: line 4, column 1: unknown G code")
+        assert c.request("G6").startswith("error: line 4, column 1: unknown G code")
         # A status request while a move runs answers at once; '!' stops it along its path.
         c.send("G1 X-60 F1200")
         time.sleep(0.5)
@@ -175,6 +175,15 @@ def test_mdi_round_trip_moves_reports_refuses_and_stops(plant: object, tmp_path:
         assert c.request("G91 G0 Y1") == "ok"
         st = c.status()
         assert abs(st["p_m"][1] - (-0.019)) < 50e-6, st
+        # Spindle and coolant words (an external spindle: the words are passed on) are in the
+        # status from the next move on, as every block carries them.
+        assert c.request("S12000 M3 M8") == "ok"
+        assert c.request("G91 G0 Y1") == "ok"
+        st = c.status()
+        assert (st["spindle"], st["spindle_rpm"], st["coolant"]) == ("cw", 12000, "flood"), st
+        assert c.request("M5 M9 G0 Y-1") == "ok"
+        st = c.status()
+        assert (st["spindle"], st["coolant"], st["tool"]) == ("off", "off", 0), st
         c.close()
     finally:
         fw.send_signal(15)
@@ -182,3 +191,29 @@ def test_mdi_round_trip_moves_reports_refuses_and_stops(plant: object, tmp_path:
     assert not sock_path.exists(), "the socket file stays after the end"
     data = json.loads(summary.read_text())
     assert data["fault"] in ("", "stop requested"), err_text.decode()
+
+
+def test_a_cam_program_runs_and_logs_its_spindle_words(plant: object, tmp_path: Path) -> None:
+    """A program in a GRBL sender's shape (tests/gcode/grbl_style_engrave.ngc) in its work
+    coordinate system (tests/gcode/corpus.ini: G54 100 mm off), in lockstep: it runs to its end,
+    and og-firmware logs the spindle words for the operator or PLC who runs the spindle."""
+    program = ROOT / "tests" / "gcode" / "grbl_style_engrave.ngc"
+    corpus = ROOT / "tests" / "gcode" / "corpus.ini"
+    summary = tmp_path / "s.json"
+    proc = subprocess.run(
+        firmware_cmd(
+            "--config", str(corpus), "--program", str(program), "--summary-json", str(summary)
+        ),
+        capture_output=True,
+        timeout=180,
+        cwd=ROOT,
+    )
+    out = proc.stdout.decode()
+    assert proc.returncode == 0, proc.stderr.decode()
+    data = json.loads(summary.read_text())
+    assert data["fault"] == ""
+    # M03 S10000 (line 5) shows from the dwell on line 6, M05 (line 15) from the rapid on line 17:
+    # the log names the line of the first block that carries the change.
+    assert "spindle cw 10000 rpm, coolant off, tool 0" in out, out
+    assert "spindle off 10000 rpm" in out, out
+    print(f"CAM program in HIL: max joint error {data['max_joint_error_m'] * 1e6:.1f} um; {out}")
