@@ -159,7 +159,8 @@ static void resolve_entries(og_mot *mo, const og_machine *m)
         if (mo->tau_s < e->start_s + e->duration_s) {
             return;
         }
-        if (stopping) {
+        /* A stop ends at a motion's end, at rest; a blended motion flows into the next one. */
+        if (stopping && !(e->kind == OG_PLAN_MOTION && e->flows)) {
             idle_at_entry(mo, m, e, OG_MOT_END_STOPPED);
             return;
         }
@@ -169,8 +170,7 @@ static void resolve_entries(og_mot *mo, const og_machine *m)
 
 /* The stop's next clock rate: the fastest fall of r keeping every axis within its joint
  * acceleration limit, given the plan's q' and q'' (per program time) at the current time. */
-static og_real stop_next_rate(const og_machine *m, const og_traj_sample *s, og_real r,
-                              og_real dt_s)
+static og_real stop_next_rate(const og_machine *m, const og_traj_sample *s, og_real r, og_real dt_s)
 {
     og_real fall = -1;
     for (int i = 0; i < 3; i++) {
@@ -209,8 +209,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
             resolve_entries(mo, m);
         }
     }
-    if (mo->state == OG_MOT_STOPPING &&
-        mo->plan->entries[mo->entry].kind != OG_PLAN_MOTION) {
+    if (mo->state == OG_MOT_STOPPING && mo->plan->entries[mo->entry].kind != OG_PLAN_MOTION) {
         /* Stopping during a dwell: already at rest. */
         if ((err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s)) != OG_OK) {
             s = mo->last;
@@ -294,11 +293,10 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
         const og_plan_entry *e = &mo->plan->entries[k];
         const bool over = tau >= e->start_s + e->duration_s;
         if (e->kind == OG_PLAN_PAUSE || e->kind == OG_PLAN_END || k + 1 >= mo->plan->count ||
-            (e->kind == OG_PLAN_MOTION && over && stopping)) {
+            (e->kind == OG_PLAN_MOTION && over && stopping && !e->flows)) {
             og_traj_sample s;
-            int err = e->kind == OG_PLAN_MOTION
-                          ? og_traj_sample_at(m, &e->traj, e->duration_s, &s)
-                          : og_plan_rest_sample(m, e->hold_m, &s);
+            int err = e->kind == OG_PLAN_MOTION ? og_traj_sample_at(m, &e->traj, e->duration_s, &s)
+                                                : og_plan_rest_sample(m, e->hold_m, &s);
             if (err != OG_OK) {
                 return err;
             }
@@ -398,8 +396,8 @@ int og_mot_plan_single(const og_machine *m, const og_traj *traj, og_plan *plan,
 }
 
 int og_mot_plan_joint_move(const og_machine *m, const og_real q0_m[3], const og_real q1_m[3],
-                           og_real slowdown, og_plan *plan, og_plan_entry *storage,
-                           size_t capacity, og_violation *viol)
+                           og_real slowdown, og_plan *plan, og_plan_entry *storage, size_t capacity,
+                           og_violation *viol)
 {
     if (m == NULL || q0_m == NULL || q1_m == NULL || plan == NULL || storage == NULL ||
         capacity < 2 || !isfinite(slowdown) || !(slowdown >= 1)) {

@@ -97,11 +97,81 @@ void og_plan_init(og_plan *plan, og_plan_entry *storage, size_t capacity)
     if (plan == NULL) {
         return;
     }
+    memset(plan, 0, sizeof(*plan));
     plan->entries = storage;
     plan->capacity = storage != NULL ? capacity : 0;
-    plan->count = 0;
-    plan->duration_s = 0;
     plan->err = OG_OK;
+}
+
+void og_plan_set_blend(og_plan *plan, og_traj_knot *knots, size_t knots_cap,
+                       const og_blend_work *work, og_blend_piece *pieces, size_t pieces_cap)
+{
+    if (plan == NULL) {
+        return;
+    }
+    const int ok = knots != NULL && work != NULL && pieces != NULL && work->cap >= knots_cap;
+    plan->knots = ok ? knots : NULL;
+    plan->knots_cap = ok ? knots_cap : 0;
+    plan->n_knots = 0;
+    plan->pieces = ok ? pieces : NULL;
+    plan->pieces_cap = ok ? pieces_cap : 0;
+    if (ok) {
+        plan->blend_work = *work;
+    }
+}
+
+/* A block a G64 run may hold: a feed move under G64. */
+static int blendable(const og_gcode_block *b)
+{
+    return (b->kind == OG_GCODE_LINE || b->kind == OG_GCODE_ARC) && b->feed_m_s > 0 &&
+           b->aux.path_mode == 64;
+}
+
+/* Plan the G64 run blocks[k..k + n) blended into entries from plan->count on; returns 0 when it
+ * did not (no room, a failure: the caller plans it segment by segment). */
+static int plan_run(const og_machine *m, const og_gcode_block *blocks, size_t k, size_t n,
+                    og_plan *plan, og_real cur[3], og_real *t)
+{
+    size_t np = 0, nk = 0;
+    if (plan->knots == NULL || plan->pieces_cap < 2 * n ||
+        plan->capacity < plan->count + 2 * n + 1) {
+        return 0;
+    }
+    og_violation v;
+    int err = og_blend_run(m, &blocks[k], n, cur, plan->pieces, plan->pieces_cap, &np,
+                           plan->knots + plan->n_knots, plan->knots_cap - plan->n_knots, &nk,
+                           &plan->blend_work, &v);
+    if (err != OG_OK) {
+        return 0;
+    }
+    for (size_t j = 0; j < np; j++) {
+        const og_blend_piece *pc = &plan->pieces[j];
+        const og_gcode_block *b = &blocks[k + (size_t)pc->block];
+        og_plan_entry *e = &plan->entries[plan->count++];
+        memset(e, 0, sizeof *e);
+        e->kind = OG_PLAN_MOTION;
+        e->source = b->kind;
+        e->traj = pc->traj;
+        e->start_s = *t;
+        e->duration_s = pc->traj.t_f_s;
+        e->line = b->line;
+        e->column = b->column;
+        e->length_m = pc->length_m;
+        e->t_feed_s = b->feed_m_s > 0 ? pc->length_m / b->feed_m_s : 0;
+        e->limit = OG_PLAN_LIMIT_PROFILE;
+        e->aux = b->aux;
+        e->flows = pc->v_end_m_s > 0;
+        e->deviation_m = pc->deviation_m;
+        for (int i = 0; i < 3; i++) {
+            e->hold_m[i] = pc->end_m[i];
+        }
+        *t += e->duration_s;
+    }
+    plan->n_knots += nk;
+    for (int i = 0; i < 3; i++) {
+        cur[i] = plan->entries[plan->count - 1].hold_m[i];
+    }
+    return 1;
 }
 
 static og_real dist3(const og_real a[3], const og_real b[3])
@@ -115,8 +185,7 @@ static int block_finite(const og_gcode_block *b)
     return og_all_finite(b->start_m, 3) && og_all_finite(b->end_m, 3) &&
            og_all_finite(b->centre_m, 3) && og_all_finite(b->u, 3) && og_all_finite(b->v, 3) &&
            isfinite(b->radius_m) && isfinite(b->sweep_rad) && isfinite(b->helix_m) &&
-           isfinite(b->feed_m_s) &&
-           isfinite(b->dwell_s) && b->feed_m_s >= 0 && b->dwell_s >= 0;
+           isfinite(b->feed_m_s) && isfinite(b->dwell_s) && b->feed_m_s >= 0 && b->dwell_s >= 0;
 }
 
 /* The segment of a motion block from cur (lines) or its own geometry (arcs, helices) lasting
@@ -265,8 +334,22 @@ static int plan_build(const og_machine *m, const og_gcode_block *blocks, size_t 
             cur[i] = blocks[0].start_m[i];
         }
     }
+    plan->n_knots = 0;
     for (size_t k = 0; k < n_blocks; k++) {
         const og_gcode_block *b = &blocks[k];
+        /* A G64 run of two feed moves or more, blended. */
+        if (plan->knots != NULL && blendable(b) && !from_failed) {
+            size_t n = 1;
+            while (k + n < n_blocks && blendable(&blocks[k + n])) {
+                n++;
+            }
+            if (n >= 2 && plan_run(m, blocks, k, n, plan, cur, &t)) {
+                last_line = blocks[k + n - 1].line;
+                last_aux = blocks[k + n - 1].aux;
+                k += n - 1;
+                continue;
+            }
+        }
         og_plan_entry *e = &plan->entries[plan->count++];
         if (opt != NULL && opt->progress != NULL && k % OG_CHECK_PROGRESS_EVERY == 0) {
             opt->progress(opt->progress_ctx, 0, b->line, blocks[n_blocks - 1].line);
@@ -506,8 +589,8 @@ static long coarse_count(const og_plan_entry *e, long n_dense)
     long n = COARSE_MIN_SAMPLES;
     og_real r = e->length_m * COARSE_SAMPLES_PER_M;
     if (e->traj.kind == OG_TRAJ_ARC) {
-        r = og_fmax(r, og_fabs(e->traj.sweep_rad) * OG_R(15.0) / OG_R(8.0) *
-                           COARSE_SAMPLES_PER_RAD);
+        r = og_fmax(r,
+                    og_fabs(e->traj.sweep_rad) * OG_R(15.0) / OG_R(8.0) * COARSE_SAMPLES_PER_RAD);
     }
     if (r > (og_real)n) {
         n = r < (og_real)n_dense ? (long)r + 1 : n_dense;
@@ -576,7 +659,7 @@ int og_plan_check(const og_machine *m, const og_plan *plan, const og_check_optio
                 n = OG_CHECK_MIN_SAMPLES;
             }
             /* Where the bounds prove every check passes, a few samples for the peaks: n
-                 * uniform and the quintic's two acceleration peaks. */
+             * uniform and the quintic's two acceleration peaks. */
             long extra = 0;
             if (!o.dense && entry_proven(m, e, f_lim)) {
                 n = coarse_count(e, n);

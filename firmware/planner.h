@@ -20,6 +20,7 @@
 #ifndef OG_PLANNER_H
 #define OG_PLANNER_H
 
+#include "blend.h"
 #include "gcode.h"
 #include "machine.h"
 #include "og_error.h"
@@ -51,6 +52,7 @@ enum og_plan_limit {
     OG_PLAN_LIMIT_JOINT = 1, /* a joint speed or acceleration limit (t_joint >= t_feed) */
     OG_PLAN_LIMIT_FEED = 2,  /* the feed rate F (t_feed > t_joint) */
     OG_PLAN_LIMIT_SERVO = 3, /* the shortest segment the servo loop samples well (t_servo) */
+    OG_PLAN_LIMIT_PROFILE = 4, /* a blended run's speed profile (feed, joint limits, look-ahead) */
 };
 
 /* The shortest motion segment, in servo periods (og_plan_min_segment_s). */
@@ -73,6 +75,10 @@ typedef struct og_plan_entry {
     enum og_plan_limit limit;
     og_gcode_aux aux;          /* the block's spindle, coolant, tool, path mode (the END the
                                 * planner appends: the last block's) */
+    int flows;                 /* MOTION of a blended run (G64): it ends moving, into the next
+                                * entry (no rest between them) */
+    og_real deviation_m;       /* a corner's blend: its largest distance from the programmed
+                                * corner (<= the path tolerance P) */
     /* OG_OK, or the og_traj_*_init code: this segment could not be planned (then duration 0,
      * traj unusable). */
     int err;
@@ -84,6 +90,12 @@ typedef struct og_plan {
     size_t count;
     og_real duration_s; /* sum of the durations */
     int err;            /* OG_OK when every entry was planned, else the first failure's code */
+    /* continuous motion through G64 runs (og_plan_set_blend; none: every segment stops) */
+    og_traj_knot *knots;
+    size_t knots_cap, n_knots;
+    og_blend_piece *pieces;
+    size_t pieces_cap;
+    og_blend_work blend_work;
 } og_plan;
 
 /* Progress of og_program_check (the core has no clock: the caller times and prints): phase 0
@@ -156,8 +168,16 @@ typedef struct og_check_report {
  * OG_PLAN_MIN_SEGMENT_PERIODS servo periods (0 for a NULL m). */
 og_real og_plan_min_segment_s(const og_machine *m);
 
-/* Attach storage: capacity entries at storage. An empty plan. */
+/* Attach storage: capacity entries at storage. An empty plan, without blending. */
 void og_plan_init(og_plan *plan, og_plan_entry *storage, size_t capacity);
+
+/* Let og_plan_build blend G64 runs (firmware/blend.h) with the caller's storage: knots
+ * (knots_cap, og_blend_knots_bound of the blocks), work (its arrays of work->cap >= knots_cap)
+ * and pieces (pieces_cap >= twice the longest run). The entries then need capacity 2 n + 1 for
+ * n blocks. A run that does not fit, or that cannot be blended, is planned segment by segment
+ * (each stopping). NULL knots: no blending. */
+void og_plan_set_blend(og_plan *plan, og_traj_knot *knots, size_t knots_cap,
+                       const og_blend_work *work, og_blend_piece *pieces, size_t pieces_cap);
 
 /* Plan n_blocks blocks (from og_gcode_parse) into plan, replacing its contents; an END entry is
  * appended when the blocks do not end with one, so capacity must be >= n_blocks + 1. Blocks after

@@ -493,9 +493,9 @@ static int piece_bound(const og_machine *m, const og_traj *t, const arc_phase *p
             r.hi += rpad;
             tg.lo -= rpad;
             tg.hi += rpad;
-            p[i] = ival_add(ival_of(t->centre_m[i] + t->radius_m * r.lo,
-                                    t->centre_m[i] + t->radius_m * r.hi),
-                            ax);
+            p[i] = ival_add(
+                ival_of(t->centre_m[i] + t->radius_m * r.lo, t->centre_m[i] + t->radius_m * r.hi),
+                ax);
             p[i].lo -= ppad;
             p[i].hi += ppad;
             dp[i] = ival_of(rw * tg.lo + hn, rw * tg.hi + hn);
@@ -601,8 +601,7 @@ static int cart_bound(const og_machine *m, const og_traj *t, og_traj_bounds *b)
     memset(b, 0, sizeof *b);
     b->w_min_m = m->leg_length_m;
     if (t->kind == OG_TRAJ_ARC) {
-        og_real np = ceil_r(og_fabs(t->sweep_rad) * OG_R(15.0) / OG_R(8.0) *
-                             BOUND_PIECES_PER_RAD);
+        og_real np = ceil_r(og_fabs(t->sweep_rad) * OG_R(15.0) / OG_R(8.0) * BOUND_PIECES_PER_RAD);
         if (!(np <= (og_real)BOUND_MAX_PIECES)) {
             return 0;
         }
@@ -880,8 +879,8 @@ static og_real norm3(const og_real a[3])
 /* A helix's geometry into w after checking the arguments: u, v normalised, v made orthogonal to
  * u, n = u x v. */
 static int helix_geometry(const og_real centre_m[3], const og_real u[3], const og_real v[3],
-                          og_real radius_m, og_real angle0_rad, og_real sweep_rad,
-                          og_real helix_m, og_real t_f_s, og_traj *w, og_violation *viol)
+                          og_real radius_m, og_real angle0_rad, og_real sweep_rad, og_real helix_m,
+                          og_real t_f_s, og_traj *w, og_violation *viol)
 {
     const og_real *const vecs[] = {centre_m, u, v};
     og_real nu, nv, dot;
@@ -894,10 +893,10 @@ static int helix_geometry(const og_real centre_m[3], const og_real u[3], const o
     if (!isfinite(radius_m) || !isfinite(angle0_rad) || !isfinite(sweep_rad) ||
         !isfinite(helix_m)) {
         return invalid(viol, OG_CONSTRAINT_FINITE, -1,
-                       !isfinite(radius_m)
-                           ? radius_m
-                           : (!isfinite(angle0_rad) ? angle0_rad
-                                                    : (!isfinite(sweep_rad) ? sweep_rad : helix_m)));
+                       !isfinite(radius_m) ? radius_m
+                                           : (!isfinite(angle0_rad)
+                                                  ? angle0_rad
+                                                  : (!isfinite(sweep_rad) ? sweep_rad : helix_m)));
     }
     if (!(radius_m > 0)) {
         return invalid(viol, OG_CONSTRAINT_NONE, -1, radius_m);
@@ -916,8 +915,7 @@ static int helix_geometry(const og_real centre_m[3], const og_real u[3], const o
     }
     dot = w->u[0] * w->v[0] + w->u[1] * w->v[1] + w->u[2] * w->v[2];
     if (!(og_fabs(dot) <= ORTHO_TOL)) {
-        return og_violation_set(viol, OG_EINVAL, OG_CONSTRAINT_NONE, -1, og_fabs(dot),
-                                ORTHO_TOL);
+        return og_violation_set(viol, OG_EINVAL, OG_CONSTRAINT_NONE, -1, og_fabs(dot), ORTHO_TOL);
     }
     /* Remove the residual u component so the path is an exact circle. */
     for (int i = 0; i < 3; i++) {
@@ -940,9 +938,8 @@ static int helix_geometry(const og_real centre_m[3], const og_real u[3], const o
 }
 
 int og_traj_helix_init(const og_machine *m, const og_real centre_m[3], const og_real u[3],
-                       const og_real v[3], og_real radius_m, og_real angle0_rad,
-                       og_real sweep_rad, og_real helix_m, og_real t_f_s, og_traj *t,
-                       og_violation *viol)
+                       const og_real v[3], og_real radius_m, og_real angle0_rad, og_real sweep_rad,
+                       og_real helix_m, og_real t_f_s, og_traj *t, og_violation *viol)
 {
     og_traj w;
     int err;
@@ -959,9 +956,9 @@ int og_traj_helix_init(const og_machine *m, const og_real centre_m[3], const og_
 }
 
 int og_traj_helix_plan(const og_machine *m, const og_real centre_m[3], const og_real u[3],
-                       const og_real v[3], og_real radius_m, og_real angle0_rad,
-                       og_real sweep_rad, og_real helix_m, og_real t_floor_s, og_traj *t,
-                       og_real *t_joint_s, og_violation *viol)
+                       const og_real v[3], og_real radius_m, og_real angle0_rad, og_real sweep_rad,
+                       og_real helix_m, og_real t_floor_s, og_traj *t, og_real *t_joint_s,
+                       og_violation *viol)
 {
     og_traj w;
     int err;
@@ -1033,12 +1030,81 @@ static int joint_state(const og_machine *m, const og_traj *t, og_real tau, og_tr
     return OG_OK;
 }
 
+/* Cartesian state of a profiled LINE or ARC at time t_s (clamped to its knots): the interval's
+ * constant path acceleration gives s, v, a; then p(s), pd = p' v, pdd = p'' v^2 + p' a. */
+static void profile_state(const og_traj *t, og_real t_s, og_real p[3], og_real pd[3],
+                          og_real pdd[3])
+{
+    const og_traj_knot *k = t->knots;
+    int lo = 0, hi = t->n_knots - 1;
+    if (t_s <= k[0].t_s) {
+        t_s = k[0].t_s;
+    }
+    if (t_s >= k[hi].t_s) {
+        t_s = k[hi].t_s;
+        lo = hi - 1;
+    } else {
+        /* The interval [lo, lo + 1] holding t_s. */
+        while (hi - lo > 1) {
+            int mid = (lo + hi) / 2;
+            if (k[mid].t_s <= t_s) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+    }
+    const og_traj_knot *k0 = &k[lo], *k1 = &k[lo + 1];
+    const og_real ds = k1->s_m - k0->s_m;
+    const og_real a = ds > 0 ? (k1->v_m_s * k1->v_m_s - k0->v_m_s * k0->v_m_s) / (2 * ds) : 0;
+    const og_real dt = t_s - k0->t_s;
+    og_real sv = k0->s_m + k0->v_m_s * dt + OG_R(0.5) * a * dt * dt;
+    og_real v = k0->v_m_s + a * dt;
+    sv = sv < k0->s_m ? k0->s_m : (sv > k1->s_m ? k1->s_m : sv);
+    v = v < 0 ? 0 : v;
+    og_real dp[3], ddp[3];
+    const og_real len = t->length_m;
+    const og_real frac = len > 0 ? sv / len : 0;
+    path_eval(t, frac < 0 ? 0 : (frac > 1 ? 1 : frac), p, dp, ddp);
+    const og_real vl = len > 0 ? v / len : 0, al = len > 0 ? a / len : 0;
+    for (int i = 0; i < 3; i++) {
+        pd[i] = dp[i] * vl;
+        pdd[i] = ddp[i] * vl * vl + dp[i] * al;
+    }
+}
+
+void og_traj_path_eval(const og_traj *t, og_real frac, og_real p[3], og_real dp[3], og_real ddp[3])
+{
+    path_eval(t, frac, p, dp, ddp);
+}
+
+int og_traj_line_shape(const og_real p0_m[3], const og_real p1_m[3], og_traj *t)
+{
+    og_violation v;
+    return line_geometry(p0_m, p1_m, 0, t, &v);
+}
+
+int og_traj_helix_shape(const og_real centre_m[3], const og_real u[3], const og_real v[3],
+                        og_real radius_m, og_real sweep_rad, og_real helix_m, og_traj *t)
+{
+    og_violation viol;
+    return helix_geometry(centre_m, u, v, radius_m, 0, sweep_rad, helix_m, 0, t, &viol);
+}
+
 int og_traj_sample_at(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s)
 {
     og_real tau = 1;
 
     if (!isfinite(t_s)) {
         return OG_EINVAL;
+    }
+    if (t->knots != NULL && (t->kind == OG_TRAJ_LINE || t->kind == OG_TRAJ_ARC)) {
+        if (t->n_knots < 2) {
+            return OG_EINVAL;
+        }
+        profile_state(t, t_s, s->p_m, s->pd_m_s, s->pdd_m_s2);
+        return og_kin_cart_to_joint(m, s->p_m, s->pd_m_s, s->pdd_m_s2, s->q_m, s->qd_m_s,
+                                    s->qdd_m_s2);
     }
     if (t->t_f_s > 0) {
         og_real tc = t_s < 0 ? 0 : (t_s > t->t_f_s ? t->t_f_s : t_s);

@@ -53,7 +53,18 @@ typedef struct og_traj_bounds {
     og_real w_min_m;   /* smallest q_i - p_i along the path */
 } og_traj_bounds;
 
-/* One motion with the quintic time law. Fill it with an og_traj_*_init function. */
+/* One knot of a motion's speed profile (the blended motions of G64, firmware/blend.h): arc
+ * length s from the motion's start, the path speed v there, the time t. Between two knots the
+ * path acceleration is constant: a = (v1^2 - v0^2) / (2 (s1 - s0)). */
+typedef struct og_traj_knot {
+    og_real s_m;
+    og_real v_m_s;
+    og_real t_s;
+} og_traj_knot;
+
+/* One motion: the quintic time law (an og_traj_*_init function), or a speed profile along its
+ * LINE or ARC path (knots set: its first knot at s = 0, t = 0, its last at the path's length and
+ * t_f; speeds may be non-zero at both ends, where the motion flows into its neighbours). */
 typedef struct og_traj {
     enum og_traj_kind kind;
     og_real t_f_s;      /* duration of the motion */
@@ -70,6 +81,9 @@ typedef struct og_traj {
     og_real n[3];        /* ARC: unit normal u x v, the helix axis */
     og_real helix_m;     /* ARC: displacement along n over the whole sweep, 0 for a planar arc */
     og_traj_bounds bounds; /* LINE, ARC: what the path checks proved */
+    const og_traj_knot *knots; /* NULL: the quintic law; else n_knots >= 2 of a profile */
+    int n_knots;
+    og_real length_m;          /* the path's length (profile: the last knot's s) */
 } og_traj;
 
 /* The thesis path: three quarters of a circle, quintic law on the angle (DESIGN.md §4). */
@@ -146,6 +160,18 @@ int og_traj_helix_plan(const og_machine *m, const og_real centre_m[3], const og_
 /* The thesis path as an arc in the xy-plane. Same contract. */
 int og_traj_thesis_circle(const og_machine *m, const og_thesis_circle *c, og_traj *t,
                           og_violation *v);
+
+/* The geometry of a LINE or ARC t at fraction frac of its path (0..1): p, dp/dfrac,
+ * d2p/dfrac2 (no time law). */
+void og_traj_path_eval(const og_traj *t, og_real frac, og_real p[3], og_real dp[3],
+                       og_real ddp[3]);
+
+/* A LINE p0 -> p1 / an ARC (helix) as og_traj_helix_init has it, geometry only (no checks, no
+ * time law: t_f 0). Returns OG_OK or OG_EINVAL (non-finite input; an ARC: radius <= 0, a zero
+ * sweep, u and v not orthogonal). */
+int og_traj_line_shape(const og_real p0_m[3], const og_real p1_m[3], og_traj *t);
+int og_traj_helix_shape(const og_real centre_m[3], const og_real u[3], const og_real v[3],
+                        og_real radius_m, og_real sweep_rad, og_real helix_m, og_traj *t);
 
 /* Desired state at time t_s (clamped to [0, t_f]; a motion with t_f = 0 gives its end).
  * Returns OG_OK, OG_EINVAL (t_s not finite, unknown kind), or a kinematic error (cannot happen

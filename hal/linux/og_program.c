@@ -79,11 +79,11 @@ static void progress_line(void *ctx, int phase, int line, int last_line)
 }
 
 int og_program_load(og_program *p, const char *path, const og_machine *m,
-                    const og_gcode_setup *setup, double bus_load, double max_duration_s,
-                    char *err, size_t n)
+                    const og_gcode_setup *setup, double bus_load, double max_duration_s, char *err,
+                    size_t n)
 {
-    return og_program_load_progress(p, path, m, setup, bus_load, max_duration_s, stderr, 1.0,
-                                    err, n);
+    return og_program_load_progress(p, path, m, setup, bus_load, max_duration_s, stderr, 1.0, err,
+                                    n);
 }
 
 int og_program_load_progress(og_program *p, const char *path, const og_machine *m,
@@ -122,8 +122,8 @@ int og_program_load_progress(og_program *p, const char *path, const og_machine *
     rc = og_gcode_parse_full(text, len, NULL, setup, params, flow, NULL, 0, &max_blocks, &ge);
     if (rc == OG_OK) {
         p->blocks = calloc(max_blocks > 0 ? max_blocks : 1, sizeof(*p->blocks));
-        p->entries = calloc(max_blocks + 1, sizeof(*p->entries));
-        if (p->blocks == NULL || p->entries == NULL) {
+        p->entries = NULL; /* sized below, with the blending's */
+        if (p->blocks == NULL) {
             free(num);
             free(params);
             free(flow);
@@ -149,7 +149,38 @@ int og_program_load_progress(og_program *p, const char *path, const og_machine *
         }
         return 1;
     }
-    og_plan_init(&p->plan, p->entries, max_blocks + 1);
+    /* Blending (G64 runs): a corner's blend is an entry more, and the profiles' knots. */
+    size_t n_blend = 0, run = 0, longest = 0;
+    for (size_t k = 0; k < p->n_blocks; k++) {
+        const og_gcode_block *b = &p->blocks[k];
+        const int g64 =
+            (b->kind == OG_GCODE_LINE || b->kind == OG_GCODE_ARC) && b->aux.path_mode == 64;
+        run = g64 ? run + 1 : 0;
+        n_blend += g64 ? 1 : 0;
+        longest = run > longest ? run : longest;
+    }
+    const size_t n_entries = max_blocks + 1 + n_blend;
+    p->entries = calloc(n_entries, sizeof(*p->entries));
+    if (p->entries == NULL) {
+        snprintf(err, n, "%s: out of memory", path);
+        return -ENOMEM;
+    }
+    og_plan_init(&p->plan, p->entries, n_entries);
+    if (n_blend > 1) {
+        const size_t nk = og_blend_knots_bound(n_blend);
+        p->knots = calloc(nk, sizeof(*p->knots));
+        p->pieces = calloc(2 * longest + 2, sizeof(*p->pieces));
+        p->qp = calloc(nk, sizeof(*p->qp));
+        p->qpp = calloc(nk, sizeof(*p->qpp));
+        p->vlim = calloc(nk, sizeof(*p->vlim));
+        if (p->knots == NULL || p->pieces == NULL || p->qp == NULL || p->qpp == NULL ||
+            p->vlim == NULL) {
+            snprintf(err, n, "%s: out of memory (blending %zu moves)", path, n_blend);
+            return -ENOMEM;
+        }
+        og_blend_work w = {p->qp, p->qpp, p->vlim, nk};
+        og_plan_set_blend(&p->plan, p->knots, nk, &w, p->pieces, 2 * longest + 2);
+    }
     og_check_options opt;
     og_check_options_defaults(&opt);
     opt.bus_load = (og_real)bus_load;
@@ -203,8 +234,7 @@ static void print_peaks(FILE *f, const char *what, const og_check_peak pk[3], co
 /* Where a violation is, in the machine frame and the program's (the offsets of its line's
  * block): the desired pose at its time when the plan samples, the coordinate itself for a
  * workspace bound, else the block's programmed end; "" when the line has no block. */
-static void violation_place(const og_program *p, const og_check_violation *cv, char *buf,
-                            size_t n)
+static void violation_place(const og_program *p, const og_check_violation *cv, char *buf, size_t n)
 {
     buf[0] = '\0';
     const og_gcode_block *b = NULL;
@@ -240,8 +270,8 @@ static void violation_place(const og_program *p, const og_check_violation *cv, c
         snprintf(buf, n,
                  "; the block ends at machine (%.3f, %.3f, %.3f) mm = program (%.3f, %.3f, "
                  "%.3f) mm",
-                 1e3 * e[0], 1e3 * e[1], 1e3 * e[2], 1e3 * (e[0] - off[0]),
-                 1e3 * (e[1] - off[1]), 1e3 * (e[2] - off[2]));
+                 1e3 * e[0], 1e3 * e[1], 1e3 * e[2], 1e3 * (e[0] - off[0]), 1e3 * (e[1] - off[1]),
+                 1e3 * (e[2] - off[2]));
     }
 }
 
@@ -257,8 +287,8 @@ void og_program_print_check(FILE *f, const og_program *p)
     print_peaks(f, "peak joint speed", r->qd_m_s, "m/s");
     print_peaks(f, "peak joint accel", r->qdd_m_s2, "m/s2");
     print_peaks(f, "peak drive force", r->force_n, "N");
-    fprintf(f, "  %-18s  %.4g m/s (line %d)\n", "peak path speed",
-            (double)r->path_speed_m_s.value, r->path_speed_m_s.line);
+    fprintf(f, "  %-18s  %.4g m/s (line %d)\n", "peak path speed", (double)r->path_speed_m_s.value,
+            r->path_speed_m_s.line);
     fprintf(f, "  %-18s  %.4g N\n", "drive force limit", (double)r->force_limit_n);
     fprintf(f, "  %-18s  %.1f %%\n", "bus load", 100 * (double)r->bus_load);
     for (int k = 0; k < r->n_violations; k++) {
@@ -279,7 +309,16 @@ void og_program_free(og_program *p)
 {
     free(p->blocks);
     free(p->entries);
+    free(p->knots);
+    free(p->pieces);
+    free(p->qp);
+    free(p->qpp);
+    free(p->vlim);
     p->blocks = NULL;
     p->entries = NULL;
+    p->knots = NULL;
+    p->pieces = NULL;
+    p->qp = p->qpp = NULL;
+    p->vlim = NULL;
     p->n_blocks = 0;
 }

@@ -25,6 +25,9 @@ typedef struct og_program {
     og_gcode_block *blocks;   /* n_blocks, heap */
     size_t n_blocks;
     og_plan_entry *entries;   /* the plan's storage, heap */
+    og_traj_knot *knots;      /* blending's (G64): the profiles, heap; NULL without G64 */
+    og_blend_piece *pieces;
+    og_real (*qp)[3], (*qpp)[3], *vlim;
     og_plan plan;
     og_check_report rep;
     int n_pauses;             /* M0 entries in the plan */
