@@ -5,6 +5,14 @@
 
 #include <string.h>
 
+/* A line shorter than this is what rounding leaves of one two blends took whole: dropped (the
+ * float build rounds ~0.3 m points to ~3e-8 m). */
+#ifdef OG_REAL_FLOAT
+#define MIN_PIECE_M OG_R(1e-7)
+#else
+#define MIN_PIECE_M OG_R(1e-9)
+#endif
+
 /* Bisection steps of the speed searches (2^-24 of the bracket). */
 #define BISECT 24
 
@@ -21,6 +29,17 @@ static og_real dot3(const og_real a[3], const og_real b[3])
 static og_real norm3(const og_real a[3])
 {
     return og_sqrt(dot3(a, a));
+}
+
+/* The angle between two unit directions (rad), from the cross and dot products: accurate near 0,
+ * where the dot product alone is not (1 - cos of 1e-3 is a few float ulps). */
+static og_real turn_angle(const og_real u1[3], const og_real u2[3])
+{
+    og_real cr[3];
+    for (int i = 0; i < 3; i++) {
+        cr[i] = u1[(i + 1) % 3] * u2[(i + 2) % 3] - u1[(i + 2) % 3] * u2[(i + 1) % 3];
+    }
+    return og_atan2(norm3(cr), dot3(u1, u2));
 }
 
 /* The element of block b from cur: a LINE, or the block's ARC. */
@@ -158,11 +177,7 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
             }
             tangent(&el, 1, u1);
             tangent(&next_el, 0, u2);
-            og_real cr[3];
-            for (int i = 0; i < 3; i++) {
-                cr[i] = u1[(i + 1) % 3] * u2[(i + 2) % 3] - u1[(i + 2) % 3] * u2[(i + 1) % 3];
-            }
-            theta = og_atan2(norm3(cr), dot3(u1, u2));
+            theta = turn_angle(u1, u2);
             if (b[j].kind == OG_GCODE_LINE && b[j + 1].kind == OG_GCODE_LINE &&
                 theta > OG_BLEND_TANGENT_RAD && theta <= OG_BLEND_MAX_TURN_RAD && len > 0 &&
                 next_len > 0) {
@@ -194,7 +209,7 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
                 p1[i] = el.p1_m[i] - trim_end * d[i];
             }
             const og_real l = len - trim_start - trim_end;
-            if (l > OG_R(1e-9)) { /* what rounding leaves of a line two blends took whole */
+            if (l > MIN_PIECE_M) {
                 og_traj t;
                 if (og_traj_line_shape(p0, p1, &t) != OG_OK ||
                     add_piece(pieces, cap, &np, &t, l, (int)j, 0, 0) != OG_OK) {
@@ -234,7 +249,8 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
     for (size_t j = 0; j < np; j++) {
         og_blend_piece *pc = &pieces[j];
         og_traj *t = &pc->traj;
-        int iv = 1;
+        /* Two intervals at least: a piece between two stops accelerates, then decelerates. */
+        int iv = 2;
         const og_real by_len = pc->length_m / OG_BLEND_DS_M;
         const og_real by_ang = t->kind == OG_TRAJ_ARC ? og_fabs(t->sweep_rad) / OG_BLEND_DA_RAD : 0;
         const og_real want = by_len > by_ang ? by_len : by_ang;
@@ -290,7 +306,7 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
         og_real u1[3], u2[3];
         tangent(&pieces[j].traj, 1, u1);
         tangent(&pieces[j + 1].traj, 0, u2);
-        if (dot3(u1, u2) < og_cos(OG_BLEND_TANGENT_RAD)) {
+        if (turn_angle(u1, u2) > OG_BLEND_TANGENT_RAD) {
             work->vlim[kk - 1] = 0;
             work->vlim[kk] = 0;
         }

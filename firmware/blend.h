@@ -37,7 +37,7 @@ extern "C" {
 /* Look-ahead window, in pieces (a block gives at most two: its line and a corner's blend). */
 #define OG_BLEND_WINDOW 128
 /* Intervals of the speed profile per piece at most (one per OG_BLEND_DS_M of length or
- * OG_BLEND_DA_RAD of turning, at least one). */
+ * OG_BLEND_DA_RAD of turning, at least two). */
 #define OG_BLEND_KNOTS 8
 #define OG_BLEND_DS_M OG_R(0.005)
 #define OG_BLEND_DA_RAD OG_R(0.2)
