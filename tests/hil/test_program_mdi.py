@@ -217,3 +217,33 @@ def test_a_cam_program_runs_and_logs_its_spindle_words(plant: object, tmp_path: 
     assert "spindle cw 10000 rpm, coolant off, tool 0" in out, out
     assert "spindle off 10000 rpm" in out, out
     print(f"CAM program in HIL: max joint error {data['max_joint_error_m'] * 1e6:.1f} um; {out}")
+
+
+def test_lockstep_blended_chord_circle_equals_og_sim_period_by_period(
+    plant: object, tmp_path: Path
+) -> None:
+    """A 10 mm circle of 0.1 mm G1 chords at F6000 under G64 P0.01: blended, it runs at its
+    feed (0.69 s of circle where exact stop takes 31 s), and over the CAN stack in lockstep it is
+    og-sim's run command for command."""
+    import math
+
+    rows = ["G21 G90 G17 G64 P0.01", "G0 X10 Y0 Z0", "G1 F6000"]
+    for k in range(1, 629):
+        a = 2 * math.pi * k / 628
+        rows.append(f"X{10 * math.cos(a):.5f} Y{10 * math.sin(a):.5f}")
+    program = tmp_path / "circle.ngc"
+    program.write_text("\n".join([*rows, "M2"]) + "\n")
+    rc, hil, err = run_firmware(
+        tmp_path, "--program", str(program), "--log", str(tmp_path / "hil.csv")
+    )
+    assert rc == 0, err + (tmp_path / "og-plant.err").read_text()
+    sim = og_sim("--program", str(program), "--log", str(tmp_path / "sim.csv"))
+    cmp = compare_logs(tmp_path / "hil.csv", tmp_path / "sim.csv")
+    gap = assert_by_line_equal(hil, sim)
+    print(
+        f"lockstep blended chord circle: {cmp}, per-line gap {gap * 1e6:.3f} um; HIL max "
+        f"{hil['max_joint_error_m'] * 1e6:.1f} um, {hil['path_cycles']} cycles of program"
+    )
+    assert hil["fault"] == ""
+    assert cmp["cmd_mismatches"] == 0 and cmp["rows"] >= cmp["rows_sim"] - 1
+    assert cmp["max_joint_difference_m"] <= INCREMENT_M / 2 + 1e-9

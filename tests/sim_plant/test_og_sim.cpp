@@ -12,7 +12,10 @@
 extern "C" {
 #include "firmware/gcode.h"
 #include "firmware/planner.h"
+#include "hal/linux/og_program.h"
 }
+
+#include <cmath>
 
 // cmocka's macros (fail, ...) clash with the C++ headers: include it last.
 extern "C" {
@@ -231,6 +234,88 @@ void test_restoring_the_integral_keeps_the_arc_after_a_dwell_of_any_length(void 
     }
 }
 
+// A circle of radius 10 mm about the isotropic pose as 0.1 mm G1 chords at F6000 (a CAM curve).
+std::string chord_circle(const char *mode)
+{
+    std::string t = std::string("G21 G90 G17 ") + mode + "\nG0 X10 Y0 Z0\nG1 F6000\n";
+    const int n = 628;
+    char row[64];
+    for (int k = 1; k <= n; k++) {
+        const double a = 2 * 3.14159265358979323846 * k / n;
+        std::snprintf(row, sizeof row, "X%.5f Y%.5f\n", 10 * std::cos(a), 10 * std::sin(a));
+        t += row;
+    }
+    return t + "M2\n";
+}
+
+// Blended (G64 P0.01), the chord circle takes the feed: at least 10x faster than exact stop
+// (measured 0.693 s planned against 31.27 s); executed by og-sim (plant = model), the true
+// path stays within P = 10 um of the 10 mm circle (measured 5.4 um) and every joint within
+// 25 um of its desired position (measured 20.8 um, at the start of the circle).
+void test_a_blended_chord_circle_runs_at_its_feed_within_p_in_og_sim(void **state)
+{
+    (void)state;
+    og_config cfg;
+    og_config_defaults(&cfg);
+    static og_program blended, exact;
+    double dur[2];
+    for (int c = 0; c < 2; c++) {
+        const std::string text = chord_circle(c == 0 ? "G64 P0.01" : "G61");
+        const char *path = "/tmp/og-sim-chord-circle.ngc";
+        std::FILE *f = std::fopen(path, "w");
+        assert_non_null(f);
+        std::fputs(text.c_str(), f);
+        std::fclose(f);
+        og_program *p = c == 0 ? &blended : &exact;
+        char err[512];
+        assert_int_equal(og_program_load(p, path, &cfg.machine, nullptr, 0, 0, err, sizeof err), 0);
+        dur[c] = (double)p->plan.duration_s;
+        std::remove(path);
+    }
+    std::printf("chord circle: %.3f s blended, %.3f s exact stop (%.1fx)\n", dur[0], dur[1],
+                dur[1] / dur[0]);
+    assert_true(dur[1] >= 10 * dur[0]);
+    og::sim::SimOptions opt;
+    opt.duration_s = dur[0] + 0.3;
+    char *buf = nullptr;
+    size_t len = 0;
+    opt.log = open_memstream(&buf, &len);
+    assert_non_null(opt.log);
+    og::sim::write_log_header(opt.log);
+    og::sim::SimSummary sum =
+        og::sim::run_closed_loop(cfg, og::plant::PlantParams{}, blended.plan, opt);
+    std::fclose(opt.log);
+    assert_int_equal(sum.fault, OG_SERVO_OK);
+    // The circle is run from the rapid's end (its first entry) to the plan's end.
+    const double t0 = (double)blended.plan.entries[1].start_s;
+    double worst = 0;
+    long rows = 0;
+    for (const char *line = std::strchr(buf, '\n') + 1; *line != '\0';
+         line = std::strchr(line, '\n') + 1) {
+        double v[7];
+        int n = 0;
+        const char *c = line;
+        while (n < 7) {
+            char *end;
+            v[n++] = std::strtod(c, &end);
+            c = end + 1;
+        }
+        if (v[0] > t0 + 0.01 && v[0] < dur[0] - 0.01) {
+            worst = std::fmax(worst, std::fabs(std::hypot(v[4], v[5]) - 0.010));
+            rows++;
+        }
+    }
+    std::free(buf);
+    std::printf("og-sim: %ld rows on the circle, the true path within %.2f um of it; max joint "
+                "error %.1f um\n",
+                rows, worst * 1e6, sum.max_joint_error_m * 1e6);
+    assert_true(rows > 500);
+    assert_true(worst <= 10e-6);
+    assert_true(sum.max_joint_error_m <= 25e-6);
+    og_program_free(&blended);
+    og_program_free(&exact);
+}
+
 void test_same_run_twice_gives_an_identical_log(void **state)
 {
     (void)state;
@@ -392,6 +477,7 @@ int main(void)
         cmocka_unit_test(test_feedforward_lead_of_one_and_a_half_periods_beats_one_and_two),
         cmocka_unit_test(test_with_a_current_lag_the_best_lead_grows_by_the_lag),
         cmocka_unit_test(test_restoring_the_integral_keeps_the_arc_after_a_dwell_of_any_length),
+        cmocka_unit_test(test_a_blended_chord_circle_runs_at_its_feed_within_p_in_og_sim),
         cmocka_unit_test(test_heavier_plant_with_more_friction_tracks_within_100_um),
         cmocka_unit_test(test_same_run_twice_gives_an_identical_log),
         cmocka_unit_test(test_force_applied_is_the_command_of_two_rows_before),
