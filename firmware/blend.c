@@ -42,19 +42,55 @@ static og_real turn_angle(const og_real u1[3], const og_real u2[3])
     return og_atan2(norm3(cr), dot3(u1, u2));
 }
 
-/* The element of block b from cur: a LINE, or the block's ARC. */
-static int element(const og_gcode_block *b, const og_real cur[3], og_traj *t, og_real *len)
+/* The element starting with block j from cur: the block's ARC, or a LINE that takes the
+ * following lines too while every point they pass through is within q_tol of it (G64 Q, the
+ * naive-CAM tolerance; 0: one block) and none turns back. *jn: the block after it; *feed: the
+ * lowest feed of its blocks. */
+static int element(const og_gcode_block *b, size_t n, size_t j, const og_real cur[3], og_real q_tol,
+                   og_traj *t, og_real *len, size_t *jn, og_real *feed)
 {
-    if (b->kind == OG_GCODE_ARC) {
-        int err =
-            og_traj_helix_shape(b->centre_m, b->u, b->v, b->radius_m, b->sweep_rad, b->helix_m, t);
-        og_real arc = b->radius_m * b->sweep_rad;
-        *len = og_sqrt(arc * arc + b->helix_m * b->helix_m);
+    *jn = j + 1;
+    *feed = b[j].feed_m_s;
+    if (b[j].kind == OG_GCODE_ARC) {
+        int err = og_traj_helix_shape(b[j].centre_m, b[j].u, b[j].v, b[j].radius_m, b[j].sweep_rad,
+                                      b[j].helix_m, t);
+        og_real arc = b[j].radius_m * b[j].sweep_rad;
+        *len = og_sqrt(arc * arc + b[j].helix_m * b[j].helix_m);
         return err;
     }
-    og_real d[3] = {b->end_m[0] - cur[0], b->end_m[1] - cur[1], b->end_m[2] - cur[2]};
+    size_t k = j;
+    while (q_tol > 0 && k + 1 < n && b[k + 1].kind == OG_GCODE_LINE) {
+        /* Would cur -> end of block k + 1 pass within q_tol of every point before it? */
+        const og_real *e = b[k + 1].end_m;
+        og_real d[3] = {e[0] - cur[0], e[1] - cur[1], e[2] - cur[2]};
+        const og_real dd = dot3(d, d);
+        int ok = dd > 0;
+        for (size_t i = j; ok && i <= k; i++) {
+            og_real w[3] = {b[i].end_m[0] - cur[0], b[i].end_m[1] - cur[1], b[i].end_m[2] - cur[2]};
+            const og_real s = dot3(w, d) / dd;
+            og_real r[3] = {w[0] - s * d[0], w[1] - s * d[1], w[2] - s * d[2]};
+            ok = s > 0 && s < 1 && norm3(r) <= q_tol;
+        }
+        if (!ok) {
+            break;
+        }
+        k++;
+        *feed = b[k].feed_m_s < *feed ? b[k].feed_m_s : *feed;
+    }
+    *jn = k + 1;
+    og_real d[3] = {b[k].end_m[0] - cur[0], b[k].end_m[1] - cur[1], b[k].end_m[2] - cur[2]};
     *len = norm3(d);
-    return og_traj_line_shape(cur, b->end_m, t);
+    return og_traj_line_shape(cur, b[k].end_m, t);
+}
+
+/* The naive-CAM tolerance of block j (G64 Q, at most half of P) and its corners' (P less it). */
+static void tolerances(const og_gcode_block *b, og_real *q_tol, og_real *p_tol)
+{
+    og_real p = b->aux.blend_tol_m > 0 ? b->aux.blend_tol_m : OG_BLEND_DEFAULT_TOL_M;
+    og_real q = b->aux.naive_tol_m;
+    q = q > OG_R(0.5) * p ? OG_R(0.5) * p : q;
+    *q_tol = q;
+    *p_tol = p - q;
 }
 
 /* Unit tangent of t at frac 0 (end = 0) or 1 (end = 1); 0 when it has none. */
@@ -70,7 +106,7 @@ static void tangent(const og_traj *t, int end, og_real u[3])
 
 /* A piece: geometry t of length len from block k into pieces[*np]. */
 static int add_piece(og_blend_piece *pieces, size_t cap, size_t *np, const og_traj *t, og_real len,
-                     int block, int blend, og_real dev)
+                     int block, int blend, og_real dev, og_real feed)
 {
     if (*np >= cap) {
         return OG_EINVAL;
@@ -83,6 +119,7 @@ static int add_piece(og_blend_piece *pieces, size_t cap, size_t *np, const og_tr
     pc->block = block;
     pc->blend = blend;
     pc->deviation_m = dev;
+    pc->feed_m_s = feed;
     og_real p[3], dp[3], ddp[3];
     og_traj_path_eval(t, OG_R(1.0), p, dp, ddp);
     for (int i = 0; i < 3; i++) {
@@ -153,23 +190,26 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
     og_traj el, next_el;
     og_real len, next_len, trim_start = 0;
     size_t np = 0;
-    if (b[0].kind != OG_GCODE_LINE && b[0].kind != OG_GCODE_ARC) {
-        return OG_EINVAL;
-    }
-    if (element(&b[0], cur, &el, &len) != OG_OK) {
-        return OG_EINVAL;
-    }
     for (size_t j = 0; j < n; j++) {
+        if (b[j].kind != OG_GCODE_LINE && b[j].kind != OG_GCODE_ARC) {
+            return OG_EINVAL;
+        }
+    }
+    size_t bj = 0, bn, bnn = 0;
+    og_real q_tol, p_tol, feed, next_feed = 0;
+    tolerances(&b[0], &q_tol, &p_tol);
+    if (element(b, n, 0, cur, q_tol, &el, &len, &bn, &feed) != OG_OK) {
+        return OG_EINVAL;
+    }
+    while (bj < n) {
         og_real trim_end = 0, rho = 0, theta = 0, dev = 0;
         og_real u1[3], u2[3], corner[3];
-        int has_next = j + 1 < n, blend = 0;
+        int has_next = bn < n, blend = 0;
         if (has_next) {
-            if (b[j + 1].kind != OG_GCODE_LINE && b[j + 1].kind != OG_GCODE_ARC) {
-                return OG_EINVAL;
-            }
-            og_real p[3], dp[3], ddp[3];
+            og_real p[3], dp[3], ddp[3], q2, p2;
             og_traj_path_eval(&el, OG_R(1.0), p, dp, ddp);
-            if (element(&b[j + 1], p, &next_el, &next_len) != OG_OK) {
+            tolerances(&b[bn], &q2, &p2);
+            if (element(b, n, bn, p, q2, &next_el, &next_len, &bnn, &next_feed) != OG_OK) {
                 return OG_EINVAL;
             }
             for (int i = 0; i < 3; i++) {
@@ -178,13 +218,10 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
             tangent(&el, 1, u1);
             tangent(&next_el, 0, u2);
             theta = turn_angle(u1, u2);
-            if (b[j].kind == OG_GCODE_LINE && b[j + 1].kind == OG_GCODE_LINE &&
+            if (b[bj].kind == OG_GCODE_LINE && b[bn].kind == OG_GCODE_LINE &&
                 theta > OG_BLEND_TANGENT_RAD && theta <= OG_BLEND_MAX_TURN_RAD && len > 0 &&
                 next_len > 0) {
-                og_real tol = b[j].aux.blend_tol_m;
-                const og_real tol2 = b[j + 1].aux.blend_tol_m;
-                tol = tol > 0 && (tol2 <= 0 || tol <= tol2) ? tol : tol2;
-                tol = tol > 0 ? tol : OG_BLEND_DEFAULT_TOL_M;
+                const og_real tol = p_tol < p2 ? p_tol : p2;
                 const og_real half = OG_R(0.5) * theta;
                 const og_real tn = og_sin(half) / og_cos(half);
                 const og_real k_dev = OG_R(1.0) / og_cos(half) - 1;
@@ -199,6 +236,8 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
                 dev = rho * k_dev;
                 blend = rho > 0 && trim_end > 0;
             }
+            p_tol = p2;
+            q_tol = q2;
         }
         /* The element's own piece (a line trimmed at both ends). */
         if (el.kind == OG_TRAJ_LINE) {
@@ -212,11 +251,11 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
             if (l > MIN_PIECE_M) {
                 og_traj t;
                 if (og_traj_line_shape(p0, p1, &t) != OG_OK ||
-                    add_piece(pieces, cap, &np, &t, l, (int)j, 0, 0) != OG_OK) {
+                    add_piece(pieces, cap, &np, &t, l, (int)bj, 0, 0, feed) != OG_OK) {
                     return OG_EINVAL;
                 }
             }
-        } else if (add_piece(pieces, cap, &np, &el, len, (int)j, 0, 0) != OG_OK) {
+        } else if (add_piece(pieces, cap, &np, &el, len, (int)bj, 0, 0, feed) != OG_OK) {
             return OG_EINVAL;
         }
         /* The corner's blend: an arc tangent to both lines, from T1 = corner - d u1. */
@@ -232,14 +271,18 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
                 ua[i] = -nrm[i];
             }
             og_traj t;
+            const og_real fb = feed < next_feed ? feed : next_feed;
             if (og_traj_helix_shape(cen, ua, u1, rho, theta, 0, &t) != OG_OK ||
-                add_piece(pieces, cap, &np, &t, rho * theta, (int)j, 1, dev) != OG_OK) {
+                add_piece(pieces, cap, &np, &t, rho * theta, (int)bj, 1, dev, fb) != OG_OK) {
                 return OG_EINVAL;
             }
         }
+        bj = bn;
         if (has_next) {
             el = next_el;
             len = next_len;
+            feed = next_feed;
+            bn = bnn;
             trim_start = blend ? trim_end : 0;
         }
     }
@@ -262,7 +305,7 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
         }
         t->knots = &knots[nk];
         t->n_knots = iv + 1;
-        const og_real feed = b[pc->block].feed_m_s;
+        const og_real vf = pc->feed_m_s;
         for (int k = 0; k <= iv; k++) {
             const og_real frac = (og_real)k / (og_real)iv;
             og_real p[3], dp[3], ddp[3], pd[3], pdd[3], q[3];
@@ -285,7 +328,7 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
             knots[nk].s_m = frac * L;
             knots[nk].v_m_s = 0;
             knots[nk].t_s = 0;
-            work->vlim[nk] = knot_vlim(m, work->qp[nk], work->qpp[nk], feed);
+            work->vlim[nk] = knot_vlim(m, work->qp[nk], work->qpp[nk], vf);
             nk++;
         }
     }

@@ -71,6 +71,7 @@ typedef struct og_blend_piece {
     int block;        /* index of the block it comes from */
     int blend;        /* 1: a corner's blend arc */
     og_real deviation_m; /* a blend: its largest distance from the programmed corner */
+    og_real feed_m_s;    /* the speed bound of its blocks (F) */
 } og_blend_piece;
 
 /* Plan the run of n feed blocks b[0..n) (LINE or ARC, feed > 0) from start_m: pieces into

@@ -337,6 +337,40 @@ static void test_g61_and_a_pause_end_a_run_and_exact_stop_plans_as_before(void *
     assert_true(a.plan.duration_s < b.plan.duration_s);
 }
 
+/* G64 Q: chords of a straight line with 2 um of noise are one line within Q (2 pieces a corner
+ * otherwise), and the path still stays within P of the programmed points. */
+static void test_g64_q_takes_nearly_collinear_chords_as_one_line(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    static prog with_q, without_q;
+    static char text[65536];
+    og_rng r;
+    og_rng_seed(&r, 19);
+    for (int c = 0; c < 2; c++) {
+        size_t len = (size_t)snprintf(text, sizeof text, "G21 G90 G64 P0.02%s\nG1 F3000\n",
+                                      c == 0 ? " Q0.005" : "");
+        for (int k = 1; k <= 100; k++) {
+            len +=
+                (size_t)snprintf(text + len, sizeof text - len, "X%.4f Y%.4f\n", 0.5 * k,
+                                 og_rng_uniform(&r, -0.002, 0.002) + (k > 50 ? 0.5 * (k - 50) : 0));
+        }
+        snprintf(text + len, sizeof text - len, "M2\n");
+        prog *p = c == 0 ? &with_q : &without_q;
+        plan(&m, p, text, 1);
+        for (og_real t = 0; t <= p->plan.duration_s; t += OG_R(2e-4)) {
+            og_traj_sample s;
+            assert_int_equal(og_plan_sample_at(&m, &p->plan, t, &s, NULL), OG_OK);
+            assert_true(path_dist(p, s.p_m) <= 2e-5 + DIST_TOL);
+        }
+    }
+    /* Two straight stretches and one corner with Q; a blend at every chord without. */
+    print_message("G64 Q: %zu entries with Q0.005, %zu without\n", with_q.plan.count,
+                  without_q.plan.count);
+    assert_true(with_q.plan.count <= 6);
+    assert_true(without_q.plan.count >= 100);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -346,6 +380,7 @@ int main(void)
         cmocka_unit_test(test_the_look_ahead_commits_only_from_its_window),
         cmocka_unit_test(test_a_controlled_stop_in_blended_motion_lands_on_the_path),
         cmocka_unit_test(test_g61_and_a_pause_end_a_run_and_exact_stop_plans_as_before),
+        cmocka_unit_test(test_g64_q_takes_nearly_collinear_chords_as_one_line),
     };
     return cmocka_run_group_tests_name("blend", tests, NULL, NULL);
 }
