@@ -63,7 +63,12 @@ static void check_blocks(const og_gcode_block *b, size_t n)
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static og_gcode_block blocks[FUZZ_MAX_BLOCKS];
-    static og_plan_entry entries[FUZZ_MAX_BLOCKS + 1];
+    static og_plan_entry entries[2 * FUZZ_MAX_BLOCKS + 1];
+    /* G64 runs blended, as og_program_load sets it up. */
+    enum { NK = 2 * FUZZ_MAX_BLOCKS * (OG_BLEND_KNOTS + 1) + 2 };
+    static og_traj_knot knots[NK];
+    static og_real qp[NK][3], qpp[NK][3], vlim[NK];
+    static og_blend_piece pieces[2 * FUZZ_MAX_BLOCKS + 2];
     static og_check_report rep;
     og_machine m;
     og_gcode_error e;
@@ -106,12 +111,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     o.sample_period_s = OG_R(0.01);
     o.max_samples_per_entry = 200;
     o.bus_load = size > 0 ? OG_R(0.5) * (og_real)(data[0] & 3) : 0;
-    og_plan_init(&plan, entries, FUZZ_MAX_BLOCKS + 1);
+    og_plan_init(&plan, entries, 2 * FUZZ_MAX_BLOCKS + 1);
+    og_blend_work bw = {qp, qpp, vlim, NK};
+    og_plan_set_blend(&plan, knots, NK, &bw, pieces, 2 * FUZZ_MAX_BLOCKS + 2);
     rc = og_program_check(&m, blocks, n, &o, &plan, &rep);
     require(rc != OG_EINVAL || rep.n_violations > 0); /* the arguments are valid */
     require((rc == OG_OK) == (rep.n_violations == 0));
     require(rep.n_violations <= OG_CHECK_MAX_VIOLATIONS && rep.n_dropped >= 0);
-    require(plan.count >= 1 && plan.count <= n + 1);
+    require(plan.count >= 1 && plan.count <= 2 * n + 1);
     require(plan.entries[plan.count - 1].kind == OG_PLAN_END);
     for (int k = 0; k < rep.n_violations; k++) {
         const og_check_violation *cv = &rep.violations[k];
