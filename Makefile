@@ -131,7 +131,7 @@ $(BIN)/og-kin: $(B)/cmd/og_kin.o $(LIBHAL) $(LIBCORE)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@
 
-$(BIN)/og-bench: $(B)/cmd/og_bench.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
+$(BIN)/og-bench: $(B)/cmd/og_bench.o $(B)/cmd/topp_bound.o $(LIBPLANT) $(LIBHAL) $(LIBCORE)
 	@mkdir -p $(@D)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CXX) $(LDFLAGS) $^ $(INIH_LIBS) -lm -o $@

@@ -30,6 +30,7 @@
 #include "firmware/trajectory.h"
 #include "hal/linux/og_config.h"
 #include "sim_plant/og_sim_c.h"
+#include "cmd/topp_bound.h"
 
 #define POINTS 256
 #define CALLS 2000
@@ -37,6 +38,7 @@
 #define SIM_RUNS 5
 #define SIM_DURATION_S 12.0
 #define MDI_RUNS 51
+#define BENCH_PI 3.14159265358979323846
 
 static volatile double sink;
 
@@ -274,6 +276,384 @@ out:
     return result;
 }
 
+/* ----- blending figures (G64): speed-up, efficiency against a time-optimal bound, throughput ---
+ * docs/blend-bench.md says how each is computed. */
+
+/* Grid step of the time-optimal bound (m). */
+#define BOUND_DS_M 1e-5
+/* Segments of the throughput program, and its runs (the median is reported). */
+#define BLEND_SEGMENTS 60000
+#define BLEND_RUNS 3
+/* Runs of the CAM pocket's throughput under G64 (slow while blend.c cannot blend a run that ends
+ * with a line shorter than OG_BLEND_DS_M after a stop: docs/blend-bench.md). */
+#define BLEND_CAM_RUNS 1
+/* The feed (mm/min) of the joint-limited variants of the efficiency paths (1 m/s). */
+#define FAST_FEED 60000
+
+/* A program, its blocks and a plan with the blending storage og_program_load gives. */
+struct blend_prog {
+    og_gcode_block *blocks;
+    size_t n_blocks;
+    og_plan_entry *entries;
+    size_t n_entries;
+    og_traj_knot *knots;
+    og_blend_piece *pieces;
+    og_real (*qp)[3], (*qpp)[3], *vlim;
+    size_t nk, n_pieces, n_motions;
+    og_plan plan;
+};
+
+static void blend_prog_free(struct blend_prog *bp)
+{
+    free(bp->blocks);
+    free(bp->entries);
+    free(bp->knots);
+    free(bp->pieces);
+    free(bp->qp);
+    free(bp->qpp);
+    free(bp->vlim);
+    memset(bp, 0, sizeof(*bp));
+}
+
+/* (Re)attach the plan's storage, as og_program_load does. */
+static void blend_prog_plan_init(struct blend_prog *bp)
+{
+    og_plan_init(&bp->plan, bp->entries, bp->n_entries);
+    if (bp->knots != NULL) {
+        og_blend_work w = {bp->qp, bp->qpp, bp->vlim, bp->nk};
+        og_plan_set_blend(&bp->plan, bp->knots, bp->nk, &w, bp->pieces, bp->n_pieces);
+    }
+}
+
+/* Parse text from start_m and allocate the plan's storage as og_program_load does (the entries,
+ * and for G64 runs the knots, pieces and work arrays). Returns 0, or -1 (reported). */
+static int blend_prog_load(struct blend_prog *bp, const char *text, size_t len,
+                           const og_real start_m[3])
+{
+    og_gcode_error ge;
+    size_t max_blocks = 0;
+    memset(bp, 0, sizeof(*bp));
+    if (og_gcode_parse(text, len, start_m, NULL, NULL, 0, &max_blocks, &ge) != OG_OK ||
+        (bp->blocks = calloc(max_blocks + 1, sizeof(*bp->blocks))) == NULL ||
+        og_gcode_parse(text, len, start_m, NULL, bp->blocks, max_blocks + 1, &bp->n_blocks, &ge) !=
+            OG_OK) {
+        fprintf(stderr, "og-bench: a blending program: line %d: %s\n", ge.line, ge.detail);
+        blend_prog_free(bp);
+        return -1;
+    }
+    size_t n_blend = 0, run = 0, longest = 0;
+    for (size_t k = 0; k < bp->n_blocks; k++) {
+        const og_gcode_block *b = &bp->blocks[k];
+        const int move = b->kind == OG_GCODE_LINE || b->kind == OG_GCODE_ARC;
+        const int g64 = move && b->aux.path_mode == 64;
+        bp->n_motions += move || b->kind == OG_GCODE_RAPID;
+        run = g64 ? run + 1 : 0;
+        n_blend += g64 ? 1 : 0;
+        longest = run > longest ? run : longest;
+    }
+    bp->n_entries = bp->n_blocks + 1 + n_blend;
+    bp->entries = calloc(bp->n_entries, sizeof(*bp->entries));
+    if (bp->entries == NULL) {
+        blend_prog_free(bp);
+        return -1;
+    }
+    if (n_blend > 1) {
+        bp->nk = og_blend_knots_bound(n_blend);
+        bp->n_pieces = 2 * longest + 2;
+        bp->knots = calloc(bp->nk, sizeof(*bp->knots));
+        bp->pieces = calloc(bp->n_pieces, sizeof(*bp->pieces));
+        bp->qp = calloc(bp->nk, sizeof(*bp->qp));
+        bp->qpp = calloc(bp->nk, sizeof(*bp->qpp));
+        bp->vlim = calloc(bp->nk, sizeof(*bp->vlim));
+        if (bp->knots == NULL || bp->pieces == NULL || bp->qp == NULL || bp->qpp == NULL ||
+            bp->vlim == NULL) {
+            blend_prog_free(bp);
+            return -1;
+        }
+    }
+    blend_prog_plan_init(bp);
+    return 0;
+}
+
+/* Plan the loaded program; its duration (s), or -1 when it fails. */
+static double blend_prog_build(const og_machine *m, struct blend_prog *bp)
+{
+    blend_prog_plan_init(bp);
+    if (og_plan_build(m, bp->blocks, bp->n_blocks, &bp->plan, NULL) != OG_OK) {
+        fprintf(stderr, "og-bench: a blending program cannot be planned (%d)\n", bp->plan.err);
+        return -1;
+    }
+    return (double)bp->plan.duration_s;
+}
+
+/* Points of a chord polyline, mm, in the xy-plane at z = 0. */
+struct polyline {
+    double (*p)[2];
+    size_t n, cap;
+};
+
+static int poly_add(struct polyline *pl, double x, double y)
+{
+    if (pl->n == pl->cap) {
+        size_t cap = pl->cap ? 2 * pl->cap : 1024;
+        double(*np)[2] = realloc(pl->p, cap * sizeof(*np));
+        if (np == NULL) {
+            return -1;
+        }
+        pl->p = np;
+        pl->cap = cap;
+    }
+    pl->p[pl->n][0] = x;
+    pl->p[pl->n][1] = y;
+    pl->n++;
+    return 0;
+}
+
+/* A circle of radius r (mm) about the isotropic pose by chords of about chord mm, closed. */
+static int poly_circle(struct polyline *pl, double r, double chord)
+{
+    const long n = (long)ceil(2 * BENCH_PI * r / chord);
+    for (long k = 0; k <= n; k++) {
+        const double a = 2 * BENCH_PI * (double)(k % n) / (double)n;
+        if (poly_add(pl, r * cos(a), r * sin(a)) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* An Archimedean spiral r = r0 + pitch theta / (2 pi) (mm) by chords of about chord mm, out to
+ * r1, or to max_chords chords when max_chords > 0. */
+static int poly_spiral(struct polyline *pl, double r0, double r1, double pitch, double chord,
+                       long max_chords)
+{
+    const double b = pitch / (2 * BENCH_PI);
+    double th = 0, r = r0;
+    if (poly_add(pl, r0, 0) != 0) {
+        return -1;
+    }
+    while (max_chords > 0 ? (long)pl->n <= max_chords : r < r1) {
+        /* the chord's arc length from the local radius (mid-step) */
+        const double dth0 = chord / sqrt(r * r + b * b);
+        const double rm = r + 0.5 * b * dth0;
+        th += chord / sqrt(rm * rm + b * b);
+        r = r0 + b * th;
+        if (max_chords <= 0 && r > r1) {
+            r = r1;
+            th = (r1 - r0) / b;
+        }
+        if (poly_add(pl, r * cos(th), r * sin(th)) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* y = amp sin(2 pi x / wavelength) for x in [x0, x1] (mm) by chords of about chord mm. */
+static int poly_sine(struct polyline *pl, double amp, double wavelength, double x0, double x1,
+                     double chord)
+{
+    const double k = 2 * BENCH_PI / wavelength;
+    double x = x0;
+    if (poly_add(pl, x, amp * sin(k * x)) != 0) {
+        return -1;
+    }
+    while (x < x1) {
+        const double s0 = amp * k * cos(k * x);
+        const double xm = x + 0.5 * chord / sqrt(1 + s0 * s0);
+        const double sm = amp * k * cos(k * xm);
+        x += chord / sqrt(1 + sm * sm);
+        x = x > x1 ? x1 : x;
+        if (poly_add(pl, x, amp * sin(k * x)) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* The program of a polyline: mode ("G64 P0.01", "G61"), feed (mm/min), one G1 per chord from
+ * its first point (where the program starts: no rapid). Heap text, *len bytes; NULL on failure. */
+static char *poly_program(const struct polyline *pl, const char *mode, double feed, size_t *len)
+{
+    const size_t cap = pl->n * 40 + 256;
+    char *buf = malloc(cap);
+    size_t n = 0;
+    if (buf == NULL) {
+        return NULL;
+    }
+    n += (size_t)snprintf(buf + n, cap - n, "(og-bench chords)\nG21 G90 G17 %s\n", mode);
+    for (size_t k = 1; k < pl->n; k++) {
+        int w = snprintf(buf + n, cap - n, k == 1 ? "G1 X%.4f Y%.4f F%.0f\n" : "G1 X%.4f Y%.4f\n",
+                         pl->p[k][0], pl->p[k][1], feed);
+        if (w < 0 || (size_t)w >= cap - n) {
+            free(buf);
+            return NULL;
+        }
+        n += (size_t)w;
+    }
+    n += (size_t)snprintf(buf + n, cap - n, "M30\n");
+    *len = n;
+    return buf;
+}
+
+/* Plan a polyline's program under mode; its duration, -1 on failure. bp keeps the plan (free it
+ * with blend_prog_free). */
+static double poly_plan(const og_machine *m, const struct polyline *pl, const char *mode,
+                        double feed, struct blend_prog *bp)
+{
+    size_t len = 0;
+    char *text = poly_program(pl, mode, feed, &len);
+    const og_real start[3] = {(og_real)(1e-3 * pl->p[0][0]), (og_real)(1e-3 * pl->p[0][1]), 0};
+    double d = -1;
+    if (text != NULL && blend_prog_load(bp, text, len, start) == 0) {
+        d = blend_prog_build(m, bp);
+    }
+    free(text);
+    return d;
+}
+
+/* Efficiency of one path: program time of its blended run / the bound (topp_bound.h). */
+struct blend_eff {
+    double program_s, bound_s, efficiency, grid_change, ratio;
+    long n_faster;
+    int ok;
+};
+
+static struct blend_eff blend_efficiency(const og_machine *m, const struct polyline *pl,
+                                         double feed, const char *name)
+{
+    struct blend_eff out = {0};
+    struct blend_prog bp;
+    size_t first, count;
+    topp_result r, r2;
+    if (poly_plan(m, pl, "G64 P0.01", feed, &bp) < 0) {
+        return out;
+    }
+    if (!topp_find_run(&bp.plan, 0, &first, &count)) {
+        fprintf(stderr, "og-bench: %s: no blended run in the plan\n", name);
+    } else if (topp_bound(m, &bp.plan, first, count, BOUND_DS_M, &r) != OG_OK ||
+               topp_bound(m, &bp.plan, first, count, 0.5 * BOUND_DS_M, &r2) != OG_OK) {
+        fprintf(stderr, "og-bench: %s: the bound failed (%d)\n", name, r.err);
+    } else {
+        out.program_s = r.profile_s;
+        out.bound_s = r.bound_s;
+        out.efficiency = r.profile_s / r.bound_s;
+        out.grid_change = fabs(r.bound_s - r2.bound_s) / r2.bound_s;
+        out.ratio = r.profile_ratio;
+        out.n_faster = r.n_faster;
+        out.ok = 1;
+        if (getenv("OG_BENCH_VERBOSE") != NULL) {
+            fprintf(stderr,
+                    "og-bench: %s: %d entries, %.1f mm, %ld points, profile %.4f s, bound %.4f s "
+                    "(ds/2: %.4f s), kinks %d, planner stops %d, flows through kinks %d, "
+                    "profile/limit %.4f (kind %d at s = %.2f mm), faster points %ld (max %.3g "
+                    "at s = %.2f mm)\n",
+                    name, r.n_entries, 1e3 * r.length_m, r.n_samples, r.profile_s, r.bound_s,
+                    r2.bound_s, r.n_kinks, r.n_planner_stops, r.n_flow_kinks, r.profile_ratio,
+                    r.profile_ratio_kind, 1e3 * r.profile_ratio_s_m, r.n_faster, r.faster_max,
+                    1e3 * r.faster_s_m);
+        }
+    }
+    blend_prog_free(&bp);
+    return out;
+}
+
+/* og_plan_build's throughput on a G64 program: motion blocks per second of wall time, median of
+ * BLEND_RUNS (the parse and the allocation outside the timing). 0 on failure. */
+static double blend_build_rate(const og_machine *m, const char *text, size_t len,
+                               const og_real start_m[3], int runs, size_t *segments)
+{
+    struct blend_prog bp;
+    double rate[BLEND_RUNS];
+    runs = runs < 1 ? 1 : runs > BLEND_RUNS ? BLEND_RUNS : runs;
+    if (blend_prog_load(&bp, text, len, start_m) != 0) {
+        return 0;
+    }
+    for (int r = 0; r < runs; r++) {
+        blend_prog_plan_init(&bp);
+        double t0 = now_ns();
+        int rc = og_plan_build(m, bp.blocks, bp.n_blocks, &bp.plan, NULL);
+        double t1 = now_ns();
+        if (rc != OG_OK) {
+            fprintf(stderr, "og-bench: the throughput program cannot be planned (%d)\n", rc);
+            blend_prog_free(&bp);
+            return 0;
+        }
+        rate[r] = (double)bp.n_motions / ((t1 - t0) * 1e-9);
+    }
+    *segments = bp.n_motions;
+    blend_prog_free(&bp);
+    qsort(rate, (size_t)runs, sizeof(rate[0]), cmp_double);
+    return rate[runs / 2];
+}
+
+struct blend_figures {
+    double circle_s, exact_circle_s, speedup;
+    struct blend_eff circle, spiral, sine;
+    struct blend_eff circle_fast, spiral_fast, sine_fast; /* at FAST_FEED: joint-limited */
+    double seg_per_s, cam_seg_per_s;
+    size_t segments, cam_segments;
+};
+
+static int blend_figures(const og_machine *m, struct blend_figures *f)
+{
+    struct polyline circle = {0}, spiral = {0}, sine = {0}, longsp = {0};
+    struct blend_prog bp;
+    int ok = 0;
+    memset(f, 0, sizeof(*f));
+    if (poly_circle(&circle, 10, 0.1) != 0 || poly_spiral(&spiral, 2, 40, 2, 0.2, 0) != 0 ||
+        poly_sine(&sine, 10, 40, -40, 40, 0.2) != 0 ||
+        poly_spiral(&longsp, 2, 0, 2, 0.2, BLEND_SEGMENTS) != 0) {
+        goto out;
+    }
+    /* 1. The chord circle, blended and in exact stop. */
+    f->circle_s = poly_plan(m, &circle, "G64 P0.01", 6000, &bp);
+    blend_prog_free(&bp);
+    f->exact_circle_s = poly_plan(m, &circle, "G61", 6000, &bp);
+    blend_prog_free(&bp);
+    if (f->circle_s <= 0 || f->exact_circle_s <= 0) {
+        goto out;
+    }
+    f->speedup = f->exact_circle_s / f->circle_s;
+    /* 2. Efficiency against the bound. */
+    f->circle = blend_efficiency(m, &circle, 6000, "circle");
+    f->spiral = blend_efficiency(m, &spiral, 3000, "spiral");
+    f->sine = blend_efficiency(m, &sine, 4000, "sine");
+    f->circle_fast = blend_efficiency(m, &circle, FAST_FEED, "circle fast");
+    f->spiral_fast = blend_efficiency(m, &spiral, FAST_FEED, "spiral fast");
+    f->sine_fast = blend_efficiency(m, &sine, FAST_FEED, "sine fast");
+    /* 3. Throughput: the spiral continued to BLEND_SEGMENTS chords; the CAM pocket under G64. */
+    {
+        size_t len = 0;
+        char *text = poly_program(&longsp, "G64 P0.01", 3000, &len);
+        const og_real start[3] = {(og_real)(1e-3 * longsp.p[0][0]), 0, 0};
+        f->seg_per_s =
+            text != NULL ? blend_build_rate(m, text, len, start, BLEND_RUNS, &f->segments) : 0;
+        free(text);
+    }
+    {
+        const size_t cap = (size_t)BLEND_SEGMENTS * 48 + 256;
+        char *text = malloc(cap + 32);
+        size_t len = 0;
+        if (text != NULL) {
+            int w = snprintf(text, 32, "G64 P0.01\n");
+            len = cam_program(text + w, cap, BLEND_SEGMENTS);
+            len = len > 0 ? len + (size_t)w : 0;
+        }
+        f->cam_seg_per_s =
+            len > 0 ? blend_build_rate(m, text, len, NULL, BLEND_CAM_RUNS, &f->cam_segments) : 0;
+        free(text);
+    }
+    ok = f->circle.ok && f->spiral.ok && f->sine.ok && f->circle_fast.ok && f->spiral_fast.ok &&
+         f->sine_fast.ok && f->seg_per_s > 0;
+out:
+    free(circle.p);
+    free(spiral.p);
+    free(sine.p);
+    free(longsp.p);
+    return ok ? 0 : -1;
+}
+
 /* Write the generated program of n_moves moves to path (og-bench --cam-program N PATH). */
 static int write_cam_program(const char *n_text, const char *path)
 {
@@ -368,6 +748,21 @@ int main(int argc, char **argv)
     double period_ns = (double)cfg.machine.servo_period_s * 1e9;
     double check_bps = check_blocks_per_s(&cfg.machine);
 
+    struct blend_figures bf;
+    if (blend_figures(&cfg.machine, &bf) != 0) {
+        fprintf(stderr, "og-bench: the blending figures failed\n");
+        return 1;
+    }
+    const struct blend_eff *bfe[6] = {&bf.circle,      &bf.spiral,      &bf.sine,
+                                      &bf.circle_fast, &bf.spiral_fast, &bf.sine_fast};
+    double bf_ratio = 0, bf_grid = 0;
+    long bf_faster = 0;
+    for (int k = 0; k < 6; k++) {
+        bf_ratio = fmax(bf_ratio, bfe[k]->ratio);
+        bf_grid = fmax(bf_grid, bfe[k]->grid_change);
+        bf_faster += bfe[k]->n_faster;
+    }
+
     double sim_wall[SIM_RUNS], sim_err = 0;
     for (int r = 0; r < SIM_RUNS; r++) {
         char err[256];
@@ -387,8 +782,29 @@ int main(int argc, char **argv)
            "\"control_step_fraction_of_period\": %.6f, \"sim_realtime_factor\": %.1f, "
            "\"sim_duration_s\": %.1f, \"sim_max_joint_error_m\": %.3e, "
            "\"motion_step_ns\": %.1f, \"motion_step_lead_ns\": %.1f, \"mdi_request_us\": %.1f, "
-           "\"check_blocks_per_s\": %.0f, \"check_moves\": %d}\n",
+           "\"check_blocks_per_s\": %.0f, \"check_moves\": %d, ",
            OG_REAL_NAME, BATCHES, CALLS, mgi, mgd, dyn, ctl, period_ns, ctl / period_ns, sim_rt,
            SIM_DURATION_S, sim_err, mot, mot_lead, mdi, check_bps, CAM_MOVES);
+    printf("\"blend_circle_s\": %.4f, \"exact_circle_s\": %.4f, \"blend_circle_speedup\": %.2f, "
+           "\"blend_efficiency_circle\": %.4f, \"blend_efficiency_spiral\": %.4f, "
+           "\"blend_efficiency_sine\": %.4f, \"blend_program_circle_s\": %.4f, "
+           "\"blend_program_spiral_s\": %.4f, \"blend_program_sine_s\": %.4f, "
+           "\"blend_bound_circle_s\": %.4f, \"blend_bound_spiral_s\": %.4f, "
+           "\"blend_bound_sine_s\": %.4f, \"blend_fast_feed_mm_min\": %d, "
+           "\"blend_efficiency_circle_fast\": %.4f, \"blend_efficiency_spiral_fast\": %.4f, "
+           "\"blend_efficiency_sine_fast\": %.4f, \"blend_bound_circle_fast_s\": %.4f, "
+           "\"blend_bound_spiral_fast_s\": %.4f, \"blend_bound_sine_fast_s\": %.4f, "
+           "\"blend_bound_step_m\": %.0e, "
+           "\"blend_bound_grid_change\": %.2e, \"blend_profile_limit_ratio\": %.4f, "
+           "\"blend_profile_faster_points\": %ld, \"blend_segments_per_s\": %.0f, "
+           "\"blend_segments\": %zu, \"blend_segments_per_s_cam\": %.0f, "
+           "\"blend_segments_cam\": %zu}\n",
+           bf.circle_s, bf.exact_circle_s, bf.speedup, bf.circle.efficiency, bf.spiral.efficiency,
+           bf.sine.efficiency, bf.circle.program_s, bf.spiral.program_s, bf.sine.program_s,
+           bf.circle.bound_s, bf.spiral.bound_s, bf.sine.bound_s, FAST_FEED,
+           bf.circle_fast.efficiency, bf.spiral_fast.efficiency, bf.sine_fast.efficiency,
+           bf.circle_fast.bound_s, bf.spiral_fast.bound_s, bf.sine_fast.bound_s, BOUND_DS_M,
+           bf_grid, bf_ratio, bf_faster, bf.seg_per_s, bf.segments, bf.cam_seg_per_s,
+           bf.cam_segments);
     return 0;
 }
