@@ -12,7 +12,10 @@
  * move), median of MDI_RUNS: og-firmware does it at the end of a cycle, so it delays the next
  * wake-up. check_blocks_per_s is the whole pre-check (parse + og_program_check, as og-firmware
  * --check) on a generated CAM-like pocket of CAM_MOVES motion blocks, in motion blocks per second
- * of wall time, median of CAM_RUNS (--cam-program N PATH writes that program of N moves). */
+ * of wall time, median of CAM_RUNS (--cam-program N PATH writes that program of N moves).
+ * blend_*: G64 blending (docs/blend-bench.md): the speed-up of a chord circle over G61, the
+ * blended runs' time over an independent time-optimal bound (cmd/topp_bound.h) for a circle, a
+ * spiral and a sine of chords, and og_plan_build's throughput on a 60 000-chord G64 program. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
