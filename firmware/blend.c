@@ -13,6 +13,10 @@
 #define MIN_PIECE_M OG_R(1e-9)
 #endif
 
+/* Intervals shorter than this keep one speed (a = 0): over a few nanometres the bisection's
+ * rounding of the speeds alone would make a path acceleration of hundreds of m/s^2. */
+#define MIN_DS_M OG_R(1e-6)
+
 /* Bisection steps of the speed searches (2^-24 of the bracket). */
 #define BISECT 24
 
@@ -342,13 +346,22 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
         }
         s0 += pieces[j].length_m;
     }
-    /* A junction that stops (not blended, not tangent) has no speed. */
+    /* A junction that stops (not blended, not tangent) has no speed. The direction of a
+     * leftover line of less than MIN_DS_M (rounding between two blends) means nothing: the
+     * junction is judged between the pieces around it. */
     kk = 0;
     for (size_t j = 0; j + 1 < np; j++) {
         kk += (size_t)pieces[j].traj.n_knots;
         og_real u1[3], u2[3];
-        tangent(&pieces[j].traj, 1, u1);
-        tangent(&pieces[j + 1].traj, 0, u2);
+        size_t a = j, c = j + 1;
+        while (a > 0 && pieces[a].length_m < MIN_DS_M) {
+            a--;
+        }
+        while (c + 1 < np && pieces[c].length_m < MIN_DS_M) {
+            c++;
+        }
+        tangent(&pieces[a].traj, 1, u1);
+        tangent(&pieces[c].traj, 0, u2);
         if (turn_angle(u1, u2) > OG_BLEND_TANGENT_RAD) {
             work->vlim[kk - 1] = 0;
             work->vlim[kk] = 0;
@@ -361,7 +374,15 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
     size_t kdone = 0;     /* their knots */
     og_real v_commit = 0; /* speed at the first knot not committed */
     while (done < np) {
-        size_t end = done + OG_BLEND_WINDOW < np ? done + OG_BLEND_WINDOW : np;
+        /* The window: OG_BLEND_WINDOW pieces and OG_BLEND_WINDOW_M of path at least (short
+         * chords: a piece count alone would leave too little room to stop), capped. */
+        size_t end = done;
+        og_real wlen = 0;
+        while (end < np && end - done < OG_BLEND_WINDOW_MAX &&
+               (end - done < OG_BLEND_WINDOW || wlen < OG_BLEND_WINDOW_M)) {
+            wlen += pieces[end].length_m;
+            end++;
+        }
         size_t kend = kdone;
         for (size_t j = done; j < end; j++) {
             kend += (size_t)pieces[j].traj.n_knots;
@@ -373,7 +394,7 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
             for (size_t k = kend - 1; k-- > kdone;) {
                 og_real vnext = knots[k + 1].v_m_s;
                 const og_real ds = knots[k + 1].s_m - knots[k].s_m;
-                if (!(ds > 0)) {
+                if (!(ds > MIN_DS_M)) {
                     knots[k].v_m_s = vnext < work->vlim[k] ? vnext : work->vlim[k];
                     continue;
                 }
@@ -405,7 +426,7 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
         for (size_t k = kdone; k + 1 < kend; k++) {
             const og_real ds = knots[k + 1].s_m - knots[k].s_m;
             const og_real vk = knots[k].v_m_s, vb1 = knots[k + 1].v_m_s;
-            if (!(ds > 0)) {
+            if (!(ds > MIN_DS_M)) {
                 knots[k + 1].v_m_s = vk < vb1 ? vk : vb1;
                 continue;
             }
@@ -430,8 +451,7 @@ int og_blend_run(const og_machine *m, const og_gcode_block *b, size_t n, const o
             knots[k + 1].v_m_s = good;
         }
         /* Commit half the window (all of it at the run's end). */
-        size_t commit =
-            end == np ? end : done + (OG_BLEND_WINDOW / 2 > 0 ? OG_BLEND_WINDOW / 2 : 1);
+        size_t commit = end == np ? end : done + (end - done + 1) / 2;
         if (commit > end) {
             commit = end;
         }

@@ -14,9 +14,9 @@
  * knot the joint velocity per unit path speed q' = J^-1 t and the joint acceleration at unit
  * speed q'' = J^-1 (kappa n - c) give the limits |q'_i| v <= qd_max_i, |q'_i a + q''_i v^2| <=
  * qdd_max_i (both times OG_BLEND_MARGIN), and v <= the block's feed. A backward pass from a stop
- * at the end of the look-ahead window (OG_BLEND_WINDOW pieces) and a forward pass from the
- * committed speed give the profile (constant path acceleration between knots); half a window is
- * committed at a time, so the speed at every knot lets the machine stop within the pieces known
+ * at the end of the look-ahead window (OG_BLEND_WINDOW pieces and OG_BLEND_WINDOW_M of path at
+ * least) and a forward pass from the committed speed give the profile (constant path
+ * acceleration between knots); half a window (in pieces) is committed at a time, so the speed at every knot lets the machine stop within the pieces known
  * when it was planned. The pre-check then checks every sample of the result (og_plan_check).
  */
 #ifndef OG_BLEND_H
@@ -34,8 +34,12 @@
 extern "C" {
 #endif
 
-/* Look-ahead window, in pieces (a block gives at most two: its line and a corner's blend). */
+/* Look-ahead window: at least OG_BLEND_WINDOW pieces (a block gives at most two: its line and a
+ * corner's blend) and OG_BLEND_WINDOW_M of path (more than the stopping distance at the joint
+ * limits: 1.2 m/s at 17 m/s^2 is 42 mm), at most OG_BLEND_WINDOW_MAX pieces. */
 #define OG_BLEND_WINDOW 128
+#define OG_BLEND_WINDOW_M OG_R(0.05)
+#define OG_BLEND_WINDOW_MAX 4096
 /* Intervals of the speed profile per piece at most (one per OG_BLEND_DS_M of length or
  * OG_BLEND_DA_RAD of turning, at least two). */
 #define OG_BLEND_KNOTS 8

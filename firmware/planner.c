@@ -335,10 +335,11 @@ static int plan_build(const og_machine *m, const og_gcode_block *blocks, size_t 
         }
     }
     plan->n_knots = 0;
+    size_t no_blend_until = 0; /* a run that could not be blended: its blocks one by one */
     for (size_t k = 0; k < n_blocks; k++) {
         const og_gcode_block *b = &blocks[k];
         /* A G64 run of two feed moves or more, blended. */
-        if (plan->knots != NULL && blendable(b) && !from_failed) {
+        if (plan->knots != NULL && blendable(b) && !from_failed && k >= no_blend_until) {
             size_t n = 1;
             while (k + n < n_blocks && blendable(&blocks[k + n])) {
                 n++;
@@ -349,6 +350,7 @@ static int plan_build(const og_machine *m, const og_gcode_block *blocks, size_t 
                 k += n - 1;
                 continue;
             }
+            no_blend_until = k + n;
         }
         og_plan_entry *e = &plan->entries[plan->count++];
         if (opt != NULL && opt->progress != NULL && k % OG_CHECK_PROGRESS_EVERY == 0) {

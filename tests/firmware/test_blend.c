@@ -16,7 +16,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#define MAXB 700
+#define MAXB 1200
 #define MAXK (2 * MAXB * (OG_BLEND_KNOTS + 1) + 2)
 /* Distances: rounding of the geometry (double), of q and p near 0.3 m (float). */
 #define DIST_TOL OG_TOL(1e-9, 3e-7)
@@ -371,6 +371,34 @@ static void test_g64_q_takes_nearly_collinear_chords_as_one_line(void **state)
     assert_true(without_q.plan.count >= 100);
 }
 
+/* Chords rounded to 0.1 um (as CAM writes them) leave lines of nanometres between the blends;
+ * at 1 m/s on a 37 mm circle (the joint limits bind) those must not turn the speed's rounding
+ * into acceleration: the pre-check finds no violation (seen: 30 m/s^2 of 17 before). */
+static void test_nanometre_leftovers_of_rounded_chords_stay_within_the_limits(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    static prog p;
+    static char text[65536];
+    size_t len = (size_t)snprintf(text, sizeof text, "G21 G90 G64 P0.01\nG0 X37 Y0\nG1 F60000\n");
+    const int n = 1162; /* 0.2 mm chords */
+    for (int k = 1; k <= n; k++) {
+        const double a = 2 * 3.14159265358979323846 * k / n;
+        len += (size_t)snprintf(text + len, sizeof text - len, "X%.4f Y%.4f\n", 37 * cos(a),
+                                37 * sin(a));
+    }
+    snprintf(text + len, sizeof text - len, "M2\n");
+    plan(&m, &p, text, 1);
+    og_check_options o;
+    og_check_options_defaults(&o);
+    og_check_report_init(&p.rep);
+    assert_int_equal(og_plan_check(&m, &p.plan, &o, &p.rep), OG_OK);
+    assert_true(p.plan.duration_s < 1.0); /* blended: exact stop takes 58 s */
+    print_message("37 mm chord circle at F60000: %.3f s, peak |qdd| %.2f %.2f m/s2\n",
+                  (double)p.plan.duration_s, (double)p.rep.qdd_m_s2[0].value,
+                  (double)p.rep.qdd_m_s2[1].value);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -381,6 +409,7 @@ int main(void)
         cmocka_unit_test(test_a_controlled_stop_in_blended_motion_lands_on_the_path),
         cmocka_unit_test(test_g61_and_a_pause_end_a_run_and_exact_stop_plans_as_before),
         cmocka_unit_test(test_g64_q_takes_nearly_collinear_chords_as_one_line),
+        cmocka_unit_test(test_nanometre_leftovers_of_rounded_chords_stay_within_the_limits),
     };
     return cmocka_run_group_tests_name("blend", tests, NULL, NULL);
 }
