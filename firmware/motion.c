@@ -9,12 +9,21 @@
 /* Joint speeds below this (m/s) do not bound the stop's deceleration. */
 #define STOP_SPEED_FLOOR_M_S 1e-9
 
-/* The plan's own state (derivatives with respect to program time) at tau_s in entry e. */
-static int sample_entry(const og_machine *m, const og_plan_entry *e, og_real tau_s,
-                        og_traj_sample *s)
+/* Add dt to the clock (tau_s + tau_lo_s), compensated (Kahan): in a long entry (a dwell of
+ * hours) a float tau_s alone would stop moving once the period is below half its ulp. */
+static void clock_add(og_mot *mo, og_real dt)
+{
+    const og_real y = dt - mo->tau_lo_s;
+    const og_real t = mo->tau_s + y;
+    mo->tau_lo_s = (t - mo->tau_s) - y;
+    mo->tau_s = t;
+}
+
+/* The plan's own state (derivatives with respect to program time) at t_s into entry e. */
+static int sample_entry(const og_machine *m, const og_plan_entry *e, og_real t_s, og_traj_sample *s)
 {
     if (e->kind == OG_PLAN_MOTION) {
-        return og_traj_sample_at(m, &e->traj, tau_s - e->start_s, s);
+        return og_traj_sample_at(m, &e->traj, t_s, s);
     }
     return og_plan_rest_sample(m, e->hold_m, s);
 }
@@ -30,6 +39,7 @@ static void go_idle(og_mot *mo, const og_traj_sample *s, enum og_mot_end how)
     mo->plan = NULL;
     mo->entry = 0;
     mo->tau_s = 0;
+    mo->tau_lo_s = 0;
     mo->rate = 1;
     mo->last_end = how;
     mo->ended++;
@@ -81,7 +91,7 @@ int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real s
     }
     /* The first entry's start must be the pose held. */
     og_traj_sample s0;
-    if (sample_entry(m, &plan->entries[0], plan->entries[0].start_s, &s0) != OG_OK) {
+    if (sample_entry(m, &plan->entries[0], 0, &s0) != OG_OK) {
         return OG_EINVAL;
     }
     og_real d2 = 0;
@@ -95,6 +105,7 @@ int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real s
     mo->plan = plan;
     mo->entry = 0;
     mo->tau_s = 0;
+    mo->tau_lo_s = 0;
     mo->rate = 1;
     mo->state = OG_MOT_RUNNING;
     return OG_OK;
@@ -148,7 +159,8 @@ static void resolve_entries(og_mot *mo, const og_machine *m)
             return;
         }
         if (e->kind == OG_PLAN_PAUSE) {
-            mo->tau_s = e->start_s;
+            mo->tau_s = 0;
+            mo->tau_lo_s = 0;
             if (stopping) {
                 idle_at_entry(mo, m, e, OG_MOT_END_STOPPED);
             } else {
@@ -156,7 +168,7 @@ static void resolve_entries(og_mot *mo, const og_machine *m)
             }
             return;
         }
-        if (mo->tau_s < e->start_s + e->duration_s) {
+        if (mo->tau_s < e->duration_s) {
             return;
         }
         /* A stop ends at a motion's end, at rest; a blended motion flows into the next one. */
@@ -164,6 +176,10 @@ static void resolve_entries(og_mot *mo, const og_machine *m)
             idle_at_entry(mo, m, e, OG_MOT_END_STOPPED);
             return;
         }
+        /* The clock is the time into the running entry: it stays small (a float keeps the
+         * period's microseconds over a program of days). */
+        mo->tau_s -= e->duration_s; /* exact: tau_s is within an ulp or so of the duration */
+        clock_add(mo, 0);
         mo->entry++;
     }
 }
@@ -243,7 +259,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
                 d->qd_m_s[i] = s.qd_m_s[i] * r;
                 d->qdd_m_s2[i] = s.qdd_m_s2[i] * r * r + s.qd_m_s[i] * rd;
             }
-            mo->tau_s += dt_s * (r + r_next) / 2;
+            clock_add(mo, dt_s * (r + r_next) / 2);
             mo->rate = r_next;
         }
     }
@@ -283,7 +299,7 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
         r1 = 0;
         rd = 0;
     }
-    const og_real tau = mo->last_tau_s + dtau;
+    og_real tau = mo->last_tau_s + dtau; /* into entry last_entry */
 
     /* The entry running at tau: walk past motions and dwells that are over; a pause or the
      * END holds at rest; a stop never goes past the running motion. */
@@ -291,7 +307,7 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
     size_t k = mo->last_entry;
     for (;;) {
         const og_plan_entry *e = &mo->plan->entries[k];
-        const bool over = tau >= e->start_s + e->duration_s;
+        const bool over = tau >= e->duration_s;
         if (e->kind == OG_PLAN_PAUSE || e->kind == OG_PLAN_END || k + 1 >= mo->plan->count ||
             (e->kind == OG_PLAN_MOTION && over && stopping && !e->flows)) {
             og_traj_sample s;
@@ -312,6 +328,7 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
         if (!over) {
             break;
         }
+        tau -= e->duration_s;
         k++;
     }
     const og_plan_entry *e = &mo->plan->entries[k];

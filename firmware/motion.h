@@ -56,7 +56,10 @@ typedef struct og_mot {
     enum og_mot_state state;
     const og_plan *plan; /* the running plan (caller's storage, unchanged while it runs) */
     size_t entry;        /* index of the running entry */
-    og_real tau_s;       /* program time of the running plan (s) */
+    og_real tau_s;       /* time into the running entry (s), with tau_lo_s the compensation of
+                            its sum: the float build keeps the period over a program or a dwell
+                            of any length */
+    og_real tau_lo_s;
     og_real rate;        /* clock rate: 1 running, falling to 0 while stopping */
     og_real hold_p_m[3]; /* pose held when idle (m) */
     og_real hold_q_m[3]; /* its joints (m) */
@@ -64,7 +67,7 @@ typedef struct og_mot {
     /* where the last sample came from, for og_mot_lead */
     bool last_on_plan;   /* sampled from a MOTION of the running or stopping plan */
     size_t last_entry;   /* ... that entry */
-    og_real last_tau_s;  /* ... at this program time */
+    og_real last_tau_s;  /* ... at this time into it */
     og_real last_rate;   /* ... at this clock rate */
     og_real last_rate_dot_1_s; /* ... changing this fast (1/s, < 0 while stopping) */
     enum og_mot_end last_end;

@@ -328,6 +328,48 @@ static void test_the_lead_sample_during_a_stop_is_the_next_step(void **st)
     }
 }
 
+/* The supervisor's clock is the time into the running entry: after a 10 h dwell the float
+ * build still advances by the period (an absolute program time in float stops moving at
+ * 4.7 h: 1 ms is below half its ulp), and the move after it is sampled as the planner has it. */
+static void test_the_clock_keeps_the_period_after_a_ten_hour_dwell(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, "G4 P36000\nG0 X10\nM2\n");
+    og_mot mo;
+    idle_at_iso(&m, &mo);
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+    og_traj_sample d, ref;
+    long k = 0;
+    const long n_dwell = 36000L * 1000L;
+    while (k < n_dwell) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        k++;
+    }
+    /* The move: about 20 periods into it (the sum of 36 million periods rounds by a period
+     * at most), each step one period further, sampled as the planner has its entry. */
+    for (int j = 0; j < 20; j++) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    }
+    assert_int_equal(mo.state, OG_MOT_RUNNING);
+    assert_int_equal(og_mot_line(&mo), 2);
+    const double t0 = (double)mo.last_tau_s;
+    assert_true(t0 >= 18 * DT && t0 <= 21 * DT);
+    assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    assert_near((double)mo.last_tau_s - t0, DT, OG_TOL(1e-12, 1e-7));
+    assert_int_equal(og_traj_sample_at(&m, &p.plan.entries[1].traj, mo.last_tau_s, &ref), OG_OK);
+    for (int i = 0; i < 3; i++) {
+        assert_near(d.q_m[i], ref.q_m[i], SAMPLE_TOL);
+    }
+    int guard = 0;
+    while (mo.state != OG_MOT_IDLE && guard++ < 100000) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    }
+    assert_int_equal(mo.last_end, OG_MOT_END_DONE);
+    assert_near(mo.hold_p_m[0], 0.010, OG_TOL(1e-12, 1e-6));
+}
+
 static void test_a_stop_during_a_dwell_or_a_pause_ends_at_once_at_rest(void **st)
 {
     (void)st;
@@ -458,6 +500,7 @@ int main(void)
         cmocka_unit_test(test_the_lead_sample_is_the_plan_ahead_across_entries),
         cmocka_unit_test(test_the_lead_sample_rests_when_idle_paused_or_at_zero_lead),
         cmocka_unit_test(test_the_lead_sample_during_a_stop_is_the_next_step),
+        cmocka_unit_test(test_the_clock_keeps_the_period_after_a_ten_hour_dwell),
         cmocka_unit_test(
             test_the_joint_approach_takes_slowdown_times_its_minimum_and_ends_at_the_target),
         cmocka_unit_test(test_bad_calls_are_refused_and_change_nothing),
