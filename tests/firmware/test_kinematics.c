@@ -2,6 +2,7 @@
  * finite differences, the isotropic pose, the cube's corners, and every rejection path. */
 #include "og_test.h"
 
+#include "firmware/drive.h"
 #include "firmware/kinematics.h"
 
 #include <math.h>
@@ -400,6 +401,53 @@ static void test_check_joints_names_each_violated_constraint(void **state)
     assert_int_equal(og_kin_check_joints(&m, iso, &v), OG_OK);
 }
 
+/* In both builds, against double arithmetic written here: the MGI, MGD(MGI(p)) and the servo's
+ * joint error e = q_d - q (q from the drive's increments) within a quarter of an encoder
+ * increment (1.0417 um) over 10 000 random points of the workspace cube and its 8 corners
+ * (measured in float: 0.11, 0.17 and under 0.1 increment). */
+static void test_mgi_mgd_and_the_joint_error_within_a_quarter_increment_of_double(void **state)
+{
+    (void)state;
+    og_machine m;
+    og_machine_defaults(&m);
+    const double inc = 1e-3 / 960.0, L = (double)m.leg_length_m;
+    const double lo = (double)m.workspace_min_m[0], hi = (double)m.workspace_max_m[0];
+    og_rng r;
+    og_rng_seed(&r, 40);
+    double w_mgi = 0, w_rt = 0, w_e = 0;
+    int n = 0;
+    for (int k = 0; k < 10008; k++) {
+        double pd[3];
+        for (int i = 0; i < 3; i++) {
+            pd[i] = k < 8 ? ((k >> i) & 1 ? hi : lo) : og_rng_uniform(&r, lo, hi);
+        }
+        og_real p[3] = {(og_real)pd[0], (og_real)pd[1], (og_real)pd[2]}, q[3], p2[3];
+        if (og_kin_mgi(&m, p, q) != OG_OK || og_kin_mgd(&m, q, p2) != OG_OK) {
+            continue;
+        }
+        n++;
+        for (int i = 0; i < 3; i++) {
+            const int j = (i + 1) % 3, l = (i + 2) % 3;
+            /* the exact MGI of the point as the build holds it */
+            const double pi = (double)p[i], pj = (double)p[j], pl = (double)p[l];
+            const double qx = pi + sqrt(L * L - pj * pj - pl * pl);
+            w_mgi = fmax(w_mgi, fabs((double)q[i] - qx));
+            w_rt = fmax(w_rt, fabs((double)p2[i] - pi));
+            /* the drive reports the exact joint rounded to increments; e against double */
+            const int32_t counts = (int32_t)lround(qx / inc);
+            const og_real q_meas = og_drive_inc_to_m(&m, counts);
+            const double e = (double)(q[i] - q_meas), e_exact = qx - counts * inc;
+            w_e = fmax(w_e, fabs(e - e_exact));
+        }
+    }
+    print_message("%d points: MGI %.3f, MGD(MGI) %.3f, joint error %.3f increment\n", n,
+                  w_mgi / inc, w_rt / inc, w_e / inc);
+    assert_true(n > 5000);
+    assert_true(w_mgi <= 0.25 * inc);
+    assert_true(w_rt <= 0.25 * inc);
+    assert_true(w_e <= 0.25 * inc);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -409,7 +457,8 @@ int main(void)
         cmocka_unit_test(test_mgd_picks_the_working_branch_at_the_isotropic_joints),
         cmocka_unit_test(test_jacobians_match_central_finite_differences),
         cmocka_unit_test(test_jdot_qdot_matches_finite_difference_of_the_jacobian),
-        cmocka_unit_test(test_cartesian_to_joint_motion_matches_finite_differences_along_a_parabola),
+        cmocka_unit_test(
+            test_cartesian_to_joint_motion_matches_finite_differences_along_a_parabola),
         cmocka_unit_test(test_transmission_factors_within_half_and_two_at_the_cube_corners),
         cmocka_unit_test(test_singular_values_satisfy_determinant_and_frobenius_identities),
         cmocka_unit_test(test_mgi_rejects_non_finite_and_unreachable_points),
@@ -417,6 +466,7 @@ int main(void)
         cmocka_unit_test(test_jacobians_reject_singular_configurations),
         cmocka_unit_test(test_check_pose_names_each_violated_constraint),
         cmocka_unit_test(test_check_joints_names_each_violated_constraint),
+        cmocka_unit_test(test_mgi_mgd_and_the_joint_error_within_a_quarter_increment_of_double),
     };
     return cmocka_run_group_tests_name("kinematics", tests, NULL, NULL);
 }
