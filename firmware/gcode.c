@@ -577,6 +577,27 @@ static const char *letter_message(char u)
     }
 }
 
+/* Fail on a word the dialect names but does not run: "G41: cutter compensation ...". */
+static int fail_unsupported(og_gcode_error *e, int line, const word *w, const char *why)
+{
+    og_sbuf b = err_detail(e, line, w->col, reason_unsupported);
+    sb_word(&b, w);
+    og_sb_puts(&b, ": ");
+    og_sb_puts(&b, why);
+    return OG_EINVAL;
+}
+
+/* Fail on two codes of one modal group on a line: "G1 conflicts with G0 (same modal group)". */
+static int fail_modal(og_gcode_error *e, int line, const word *w, const word *other)
+{
+    og_sbuf b = err_detail(e, line, w->col, reason_modal);
+    sb_word(&b, w);
+    og_sb_puts(&b, " conflicts with ");
+    sb_word(&b, other);
+    og_sb_puts(&b, " (same modal group)");
+    return OG_EINVAL;
+}
+
 /* Record one word, checking the word-level rules. */
 static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
 {
@@ -609,11 +630,7 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
         w->group = w->code10 < 0 ? -1 : g_group(w->code10);
         const char *why = w->code10 < 0 ? NULL : g_unsupported(w->code10);
         if (why != NULL) {
-            b = err_detail(e, line, w->col, reason_unsupported);
-            sb_word(&b, w);
-            og_sb_puts(&b, ": ");
-            og_sb_puts(&b, why);
-            return OG_EINVAL;
+            return fail_unsupported(e, line, w, why);
         }
         if (w->group < 0) {
             b = err_detail(e, line, w->col, reason_unknown_g);
@@ -628,12 +645,7 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
                                                  : &pl->g80_word;
             const int oc = other != NULL ? other->code10 : -1;
             if ((w->code10 == 800 && pl->g80) || oc >= 730 || (w->code10 >= 730 && oc == 800)) {
-                b = err_detail(e, line, w->col, reason_modal);
-                sb_word(&b, w);
-                og_sb_puts(&b, " conflicts with ");
-                sb_word(&b, other != NULL ? other : &pl->g80_word);
-                og_sb_puts(&b, " (same modal group)");
-                return OG_EINVAL;
+                return fail_modal(e, line, w, other != NULL ? other : &pl->g80_word);
             }
             if (w->code10 == 800) {
                 pl->g80 = 1;
@@ -642,12 +654,8 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
             }
         }
         if (pl->group[w->group] >= 0 || pl->n_g >= MAX_G) {
-            b = err_detail(e, line, w->col, reason_modal);
-            sb_word(&b, w);
-            og_sb_puts(&b, " conflicts with ");
-            sb_word(&b, &pl->g[pl->group[w->group] >= 0 ? pl->group[w->group] : 0]);
-            og_sb_puts(&b, " (same modal group)");
-            return OG_EINVAL;
+            return fail_modal(e, line, w,
+                              &pl->g[pl->group[w->group] >= 0 ? pl->group[w->group] : 0]);
         }
         pl->group[w->group] = pl->n_g;
         pl->g[pl->n_g++] = *w;
@@ -658,11 +666,7 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
         w->group = w->code10 < 0 ? -1 : m_group(w->code10);
         const char *why = w->code10 < 0 ? NULL : m_unsupported(w->code10);
         if (why != NULL) {
-            b = err_detail(e, line, w->col, reason_unsupported);
-            sb_word(&b, w);
-            og_sb_puts(&b, ": ");
-            og_sb_puts(&b, why);
-            return OG_EINVAL;
+            return fail_unsupported(e, line, w, why);
         }
         if (w->group < 0) {
             b = err_detail(e, line, w->col, reason_unknown_m);
@@ -675,12 +679,7 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
                                   w->code10 != 90 && pl->m[pl->mgroup[M_COOLANT]].code10 != 90 &&
                                   pl->m[pl->mgroup[M_COOLANT]].code10 != w->code10;
         if (pl->mgroup[w->group] >= 0 && !both_coolants) {
-            b = err_detail(e, line, w->col, reason_modal);
-            sb_word(&b, w);
-            og_sb_puts(&b, " conflicts with ");
-            sb_word(&b, &pl->m[pl->mgroup[w->group]]);
-            og_sb_puts(&b, " (same modal group)");
-            return OG_EINVAL;
+            return fail_modal(e, line, w, &pl->m[pl->mgroup[w->group]]);
         }
         if (w->group == M_COOLANT && w->code10 != 90) {
             pl->coolant_on |= w->code10 == 70 ? OG_GCODE_MIST : OG_GCODE_FLOOD;
