@@ -246,17 +246,15 @@ static void violation_place(const og_program *p, const og_check_violation *cv, c
     if (b == NULL) {
         return;
     }
-    const double *o = NULL;
-    double off[3] = {(double)b->offset_m[0], (double)b->offset_m[1], (double)b->offset_m[2]};
+    const double off[3] = {(double)b->offset_m[0], (double)b->offset_m[1], (double)b->offset_m[2]};
     og_traj_sample s;
     const int i = cv->v.axis;
     if (p->plan.err == OG_OK &&
         og_plan_sample_at(p->machine, &p->plan, cv->v.t_s, &s, NULL) == OG_OK) {
         double m[3] = {(double)s.p_m[0], (double)s.p_m[1], (double)s.p_m[2]};
-        o = off;
         snprintf(buf, n, ", at machine (%.3f, %.3f, %.3f) mm = program (%.3f, %.3f, %.3f) mm",
-                 1e3 * m[0], 1e3 * m[1], 1e3 * m[2], 1e3 * (m[0] - o[0]), 1e3 * (m[1] - o[1]),
-                 1e3 * (m[2] - o[2]));
+                 1e3 * m[0], 1e3 * m[1], 1e3 * m[2], 1e3 * (m[0] - off[0]), 1e3 * (m[1] - off[1]),
+                 1e3 * (m[2] - off[2]));
     } else if ((cv->v.constraint == OG_CONSTRAINT_WORKSPACE_MIN ||
                 cv->v.constraint == OG_CONSTRAINT_WORKSPACE_MAX) &&
                i >= 0 && i < 3) {
@@ -264,9 +262,7 @@ static void violation_place(const og_program *p, const og_check_violation *cv, c
         snprintf(buf, n, ", machine %c = %.3f mm = program %c = %.3f mm", "xyz"[i], 1e3 * v,
                  "XYZ"[i], 1e3 * (v - off[i]));
     } else {
-        const double *e = NULL;
-        double end[3] = {(double)b->end_m[0], (double)b->end_m[1], (double)b->end_m[2]};
-        e = end;
+        const double e[3] = {(double)b->end_m[0], (double)b->end_m[1], (double)b->end_m[2]};
         snprintf(buf, n,
                  "; the block ends at machine (%.3f, %.3f, %.3f) mm = program (%.3f, %.3f, "
                  "%.3f) mm",
