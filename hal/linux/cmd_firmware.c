@@ -310,15 +310,13 @@ static void lx_cycle_hook(void *ctx, const og_app *app, enum og_hal_hook when)
         fig->peak_force = fmax(fig->peak_force, fabs((double)cmd->ctl.force_n[i]));
     }
     /* Spindle, coolant and tool for the operator or PLC who runs them ([spindle] external). */
-    if (memcmp(&app->aux, &f->aux_logged, sizeof(app->aux)) != 0) {
-        const og_gcode_aux *x = &app->aux;
-        if (x->spindle != f->aux_logged.spindle || x->spindle_rpm != f->aux_logged.spindle_rpm ||
-            x->coolant != f->aux_logged.coolant || x->tool != f->aux_logged.tool) {
-            printf("og-firmware: line %d: spindle %s %.6g rpm, coolant %s, tool %d\n",
-                   og_mot_line(&app->mo), spindle_name(x->spindle), (double)x->spindle_rpm,
-                   coolant_name(x->coolant), x->tool);
-            fflush(stdout);
-        }
+    const og_gcode_aux *x = &app->aux;
+    if (x->spindle != f->aux_logged.spindle || x->spindle_rpm != f->aux_logged.spindle_rpm ||
+        x->coolant != f->aux_logged.coolant || x->tool != f->aux_logged.tool) {
+        printf("og-firmware: line %d: spindle %s %.6g rpm, coolant %s, tool %d\n",
+               og_mot_line(&app->mo), spindle_name(x->spindle), (double)x->spindle_rpm,
+               coolant_name(x->coolant), x->tool);
+        fflush(stdout);
         f->aux_logged = *x;
     }
     const bool paused = app->mo.state == OG_MOT_PAUSED;
