@@ -130,37 +130,27 @@ static char to_upper(char c)
 
 /* ----- errors ----- */
 
-/* Start an error: location and reason, detail = reason; returns a builder on the detail so the
- * caller can replace it with a specific message (sb_init then sb_puts...). */
-static og_sbuf err_set(og_gcode_error *e, int line, int col, const char *reason)
+og_sbuf og_gcode_err_at(og_gcode_error *e, int line, int col, const char *reason)
 {
     og_sbuf b;
     e->line = line;
     e->column = col;
     e->reason = reason;
     og_sb_init(&b, e->detail, sizeof e->detail);
+    return b;
+}
+
+int og_gcode_fail(og_gcode_error *e, int line, int col, const char *reason)
+{
+    og_sbuf b = og_gcode_err_at(e, line, col, reason);
     og_sb_puts(&b, reason);
-    return b;
-}
-
-static int fail(og_gcode_error *e, int line, int col, const char *reason)
-{
-    (void)err_set(e, line, col, reason);
     return OG_EINVAL;
-}
-
-/* As err_set with an empty detail: the caller writes the specific message. */
-static og_sbuf err_detail(og_gcode_error *e, int line, int col, const char *reason)
-{
-    og_sbuf b = err_set(e, line, col, reason);
-    og_sb_init(&b, e->detail, sizeof e->detail);
-    return b;
 }
 
 /* An error whose detail is the message msg. */
 static int fail_msg(og_gcode_error *e, int line, int col, const char *reason, const char *msg)
 {
-    og_sbuf b = err_detail(e, line, col, reason);
+    og_sbuf b = og_gcode_err_at(e, line, col, reason);
     og_sb_puts(&b, msg);
     return OG_EINVAL;
 }
@@ -580,7 +570,7 @@ static const char *letter_message(char u)
 /* Fail on a word the dialect names but does not run: "G41: cutter compensation ...". */
 static int fail_unsupported(og_gcode_error *e, int line, const word *w, const char *why)
 {
-    og_sbuf b = err_detail(e, line, w->col, reason_unsupported);
+    og_sbuf b = og_gcode_err_at(e, line, w->col, reason_unsupported);
     sb_word(&b, w);
     og_sb_puts(&b, ": ");
     og_sb_puts(&b, why);
@@ -590,7 +580,7 @@ static int fail_unsupported(og_gcode_error *e, int line, const word *w, const ch
 /* Fail on two codes of one modal group on a line: "G1 conflicts with G0 (same modal group)". */
 static int fail_modal(og_gcode_error *e, int line, const word *w, const word *other)
 {
-    og_sbuf b = err_detail(e, line, w->col, reason_modal);
+    og_sbuf b = og_gcode_err_at(e, line, w->col, reason_modal);
     sb_word(&b, w);
     og_sb_puts(&b, " conflicts with ");
     sb_word(&b, other);
@@ -610,13 +600,13 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
     switch (w->letter) {
     case 'N':
         if (pl->n_words > 0) {
-            return fail(e, line, w->col, reason_n_first);
+            return og_gcode_fail(e, line, w->col, reason_n_first);
         }
         if ((w->num.neg && w->num.mant != 0) || w->num.mant % ipow10(w->num.frac) != 0) {
-            return fail(e, line, w->col, reason_n_integer);
+            return og_gcode_fail(e, line, w->col, reason_n_integer);
         }
         if (w->num.mant / ipow10(w->num.frac) > MAX_N) {
-            b = err_detail(e, line, w->col, reason_range);
+            b = og_gcode_err_at(e, line, w->col, reason_range);
             sb_word(&b, w);
             og_sb_puts(&b, ": N is at most 99999999");
             return OG_EINVAL;
@@ -633,7 +623,7 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
             return fail_unsupported(e, line, w, why);
         }
         if (w->group < 0) {
-            b = err_detail(e, line, w->col, reason_unknown_g);
+            b = og_gcode_err_at(e, line, w->col, reason_unknown_g);
             og_sb_puts(&b, "unknown G code ");
             sb_word(&b, w);
             return OG_EINVAL;
@@ -669,7 +659,7 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
             return fail_unsupported(e, line, w, why);
         }
         if (w->group < 0) {
-            b = err_detail(e, line, w->col, reason_unknown_m);
+            b = og_gcode_err_at(e, line, w->col, reason_unknown_m);
             og_sb_puts(&b, "unknown M code ");
             sb_word(&b, w);
             return OG_EINVAL;
@@ -693,7 +683,7 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
     default: {
         int k = w->letter - 'A';
         if (pl->has[k]) {
-            b = err_detail(e, line, w->col, reason_duplicate);
+            b = og_gcode_err_at(e, line, w->col, reason_duplicate);
             og_sb_puts(&b, "duplicate word ");
             og_sb_putc(&b, w->letter);
             return OG_EINVAL;
@@ -702,7 +692,7 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
         const char *what = "";
         if (w->letter == 'F') {
             if (!(val > 0)) {
-                return fail(e, line, w->col, reason_f_positive);
+                return og_gcode_fail(e, line, w->col, reason_f_positive);
             }
             max = MAX_FEED;
             what = " (units per minute)";
@@ -720,7 +710,7 @@ static int add_word(parsed_line *pl, word *w, int line, og_gcode_error *e)
             max = (og_real)MAX_L;
         }
         if (og_fabs(val) > max) {
-            b = err_detail(e, line, w->col, reason_range);
+            b = og_gcode_err_at(e, line, w->col, reason_range);
             sb_word(&b, w);
             og_sb_puts(&b, " out of range: |");
             og_sb_putc(&b, w->letter);
@@ -828,12 +818,12 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
             size_t j = i + 1;
             while (j < len && t[j] != ')') {
                 if (t[j] == '(') {
-                    return fail(e, line, (int)j + 1, reason_nested);
+                    return og_gcode_fail(e, line, (int)j + 1, reason_nested);
                 }
                 j++;
             }
             if (j >= len) {
-                return fail(e, line, col, reason_unclosed);
+                return og_gcode_fail(e, line, col, reason_unclosed);
             }
             i = j + 1;
             after_number = spaced = 0;
@@ -862,7 +852,7 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
             }
             if (!letter_supported(w.letter)) {
                 const char *why = letter_message(w.letter);
-                b = err_detail(e, line, col, reason_unsupported_word);
+                b = og_gcode_err_at(e, line, col, reason_unsupported_word);
                 og_sb_puts(&b, "unsupported word ");
                 og_sb_putc(&b, w.letter);
                 if (why != NULL) {
@@ -896,7 +886,7 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
                     end++;
                 }
                 w.text_len = end - i;
-                b = err_detail(e, line, col, reason_malformed);
+                b = og_gcode_err_at(e, line, col, reason_malformed);
                 if (num_start < len && (t[num_start] == '#' || t[num_start] == '[')) {
                     og_sb_putc(&b, w.letter);
                     og_sb_puts(&b, t[num_start] == '#'
@@ -913,7 +903,7 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
             }
             w.text_len = k - i;
             if (r == 2) {
-                b = err_detail(e, line, col, reason_range);
+                b = og_gcode_err_at(e, line, col, reason_range);
                 og_sb_puts(&b, "value out of range: ");
                 sb_word(&b, &w);
                 og_sb_puts(&b, " (at most 9 digits before the point)");
@@ -928,19 +918,17 @@ static int lex_line(const char *t, size_t len, int line, parsed_line *pl, og_gco
             continue;
         }
         if ((is_digit(c) || c == '.') && after_number && spaced) {
-            return fail(e, line, col, reason_space_number);
+            return og_gcode_fail(e, line, col, reason_space_number);
         }
         if (is_digit(c) || c == '.' || c == '+' || c == '-') {
-            return fail(e, line, col, reason_no_letter);
+            return og_gcode_fail(e, line, col, reason_no_letter);
         }
-        b = err_detail(e, line, col, reason_unexpected);
+        b = og_gcode_err_at(e, line, col, reason_unexpected);
         switch (c) {
         case ')':
-            (void)err_set(e, line, col, reason_close_paren);
-            return OG_EINVAL;
+            return og_gcode_fail(e, line, col, reason_close_paren);
         case '%':
-            (void)err_set(e, line, col, reason_percent);
-            return OG_EINVAL;
+            return og_gcode_fail(e, line, col, reason_percent);
         case '#':
             og_sb_puts(&b, "parameters (#) are not supported");
             break;
@@ -1113,8 +1101,8 @@ static int emit(sink *k, const og_gcode_block *b, og_gcode_error *e)
 {
     if (k->out != NULL) {
         if (k->n >= k->cap) {
-            og_sbuf sb = err_detail(e, b->line, b->column,
-                                    k->program ? reason_too_long : reason_line_blocks);
+            og_sbuf sb = og_gcode_err_at(e, b->line, b->column,
+                                         k->program ? reason_too_long : reason_line_blocks);
             og_sb_puts(&sb,
                        k->program ? "program too long: more than " : "line produces more than ");
             og_sb_putu(&sb, (unsigned long)k->cap);
@@ -1172,7 +1160,7 @@ static int feed_of(const og_gcode_state *st, const parsed_line *pl, int line, in
 {
     og_sbuf sb;
     if (!(st->feed > 0)) {
-        sb = err_detail(e, line, col, reason_no_feed);
+        sb = og_gcode_err_at(e, line, col, reason_no_feed);
         og_sb_puts(&sb, name);
         og_sb_puts(&sb, " needs a feed rate F");
         return OG_EINVAL;
@@ -1182,7 +1170,7 @@ static int feed_of(const og_gcode_state *st, const parsed_line *pl, int line, in
     if (min > 0 && *feed_m_s < min) {
         const int here = has_letter(pl, 'F');
         int fcol = here ? get_letter(pl, 'F')->col : col;
-        sb = err_detail(e, line, fcol, reason_feed_min);
+        sb = og_gcode_err_at(e, line, fcol, reason_feed_min);
         og_sb_puts(&sb, name);
         og_sb_puts(&sb, " feed ");
         if (here) {
@@ -1218,7 +1206,7 @@ static int target(const og_gcode_state *st, const parsed_line *pl, int g53, int 
             og_real d = to_m(st, w->num.value);
             end[i] = g53 ? d : (st->incremental ? st->pos_m[i] + d : d + off[i]);
             if (!(og_fabs(end[i]) <= MAX_POS_M)) {
-                og_sbuf sb = err_detail(e, line, w->col, reason_range);
+                og_sbuf sb = og_gcode_err_at(e, line, w->col, reason_range);
                 og_sb_puts(&sb, "position out of range on ");
                 og_sb_putc(&sb, axis_letter[i]);
                 og_sb_puts(&sb, ": more than 1000 m from the machine origin");
@@ -1248,7 +1236,7 @@ static int arc_block(const og_gcode_state *st, const parsed_line *pl, int ccw, c
      * says nothing. */
     if (has_letter(pl, offset_letter[n]) && get_letter(pl, offset_letter[n])->num.value != 0) {
         const word *w = get_letter(pl, offset_letter[n]);
-        sb = err_detail(e, line, w->col, reason_offset_normal);
+        sb = og_gcode_err_at(e, line, w->col, reason_offset_normal);
         og_sb_putc(&sb, offset_letter[n]);
         og_sb_puts(&sb, " word not allowed with G");
         og_sb_puti(&sb, st->plane);
@@ -1257,10 +1245,10 @@ static int arc_block(const og_gcode_state *st, const parsed_line *pl, int ccw, c
     has_off = has_letter(pl, offset_letter[a]) || has_letter(pl, offset_letter[bb]);
     has_r = has_letter(pl, 'R');
     if (has_r && has_off) {
-        return fail(e, line, get_letter(pl, 'R')->col, reason_r_and_ijk);
+        return og_gcode_fail(e, line, get_letter(pl, 'R')->col, reason_r_and_ijk);
     }
     if (!has_r && !has_off) {
-        sb = err_detail(e, line, mcol, reason_arc_needs);
+        sb = og_gcode_err_at(e, line, mcol, reason_arc_needs);
         og_sb_puts(&sb, ccw ? "G3 needs " : "G2 needs ");
         og_sb_putc(&sb, offset_letter[a < bb ? a : bb]);
         og_sb_puts(&sb, ", ");
@@ -1277,7 +1265,7 @@ static int arc_block(const og_gcode_state *st, const parsed_line *pl, int ccw, c
         const word *wp = get_letter(pl, 'P');
         turns = whole(&wp->num, &ok);
         if (!ok || turns < 1 || turns > 1000) {
-            return fail(e, line, wp->col, reason_turns);
+            return og_gcode_fail(e, line, wp->col, reason_turns);
         }
     }
     c[n] = s[n];
@@ -1307,16 +1295,16 @@ static int arc_block(const og_gcode_state *st, const parsed_line *pl, int ccw, c
         og_real sgn = (ccw != 0) == (r > 0) ? OG_R(1.0) : OG_R(-1.0);
         off_col = wr->col;
         if (ar < MIN_RADIUS_M) {
-            return fail(e, line, wr->col, reason_radius_small);
+            return og_gcode_fail(e, line, wr->col, reason_radius_small);
         }
         if (dl <= POS_EPS_M) {
-            return fail(e, line, wr->col, reason_r_same);
+            return og_gcode_fail(e, line, wr->col, reason_r_same);
         }
         /* h = sqrt(R^2 - half^2) is ill-conditioned near a half circle: a rounding-level
          * difference is taken as zero (the circle through both ends then has radius half). */
         if (half > ar) {
             if (half - ar > arc_tol(ar)) {
-                return fail(e, line, wr->col, reason_r_far);
+                return og_gcode_fail(e, line, wr->col, reason_r_far);
             }
         } else if (ar - half > 8 * OG_REAL_EPS * ar) {
             h = og_sqrt((ar - half) * (ar + half));
@@ -1329,13 +1317,13 @@ static int arc_block(const og_gcode_state *st, const parsed_line *pl, int ccw, c
     }
     og_real r0 = hypot2(s[a] - c[a], s[bb] - c[bb]);
     if (!(r0 >= MIN_RADIUS_M)) {
-        return fail(e, line, off_col, reason_radius_small);
+        return og_gcode_fail(e, line, off_col, reason_radius_small);
     }
     og_real ea = end[a] - c[a], eb = end[bb] - c[bb];
     og_real r1 = hypot2(ea, eb);
     int full = hypot2(end[a] - s[a], end[bb] - s[bb]) <= POS_EPS_M;
     if (!full && (!(r1 >= MIN_RADIUS_M) || og_fabs(r1 - r0) > arc_tol(r0))) {
-        return fail(e, line, mcol, reason_off_circle);
+        return og_gcode_fail(e, line, mcol, reason_off_circle);
     }
     u[a] = (s[a] - c[a]) / r0;
     u[bb] = (s[bb] - c[bb]) / r0;
@@ -1420,13 +1408,13 @@ static int cycle(og_gcode_state *st, const parsed_line *pl, int line, int col, l
     if (has_letter(pl, 'P')) {
         const word *wp = get_letter(pl, 'P');
         if (wp->num.value < 0) {
-            return fail(e, line, wp->col, reason_p_positive);
+            return og_gcode_fail(e, line, wp->col, reason_p_positive);
         }
         st->cycle_p_s = wp->num.value;
         st->cycle_has |= 8;
     }
     if ((st->cycle_has & 3) != 3) {
-        sb = err_detail(e, line, col, reason_cycle);
+        sb = og_gcode_err_at(e, line, col, reason_cycle);
         og_sb_puts(&sb, name);
         og_sb_puts(&sb, " needs R and ");
         og_sb_putc(&sb, axis_letter[n]);
@@ -1434,7 +1422,7 @@ static int cycle(og_gcode_state *st, const parsed_line *pl, int line, int col, l
         return OG_EINVAL;
     }
     if ((code == 730 || code == 830) && !(st->cycle_has & 4)) {
-        sb = err_detail(e, line, col, reason_cycle);
+        sb = og_gcode_err_at(e, line, col, reason_cycle);
         og_sb_puts(&sb, name);
         og_sb_puts(&sb, " needs Q (the peck depth)");
         return OG_EINVAL;
@@ -1460,7 +1448,7 @@ static int cycle(og_gcode_state *st, const parsed_line *pl, int line, int col, l
     const og_real r_lvl = st->incremental ? base + st->cycle_r_m : st->cycle_r_m + off[n];
     const og_real z_lvl = st->incremental ? r_lvl + st->cycle_z_m : st->cycle_z_m + off[n];
     if (!(z_lvl < r_lvl)) {
-        sb = err_detail(e, line, col, reason_cycle);
+        sb = og_gcode_err_at(e, line, col, reason_cycle);
         og_sb_puts(&sb, name);
         og_sb_puts(&sb, ": the hole bottom ");
         og_sb_putc(&sb, axis_letter[n]);
@@ -1468,7 +1456,7 @@ static int cycle(og_gcode_state *st, const parsed_line *pl, int line, int col, l
         return OG_EINVAL;
     }
     if ((code == 730 || code == 830) && (r_lvl - z_lvl) / st->cycle_q_m > (og_real)MAX_PECKS) {
-        sb = err_detail(e, line, col, reason_cycle);
+        sb = og_gcode_err_at(e, line, col, reason_cycle);
         og_sb_puts(&sb, name);
         og_sb_puts(&sb, ": more than 10000 pecks of Q in the hole");
         return OG_EINVAL;
@@ -1590,7 +1578,7 @@ static const og_gcode_tool *find_tool(const og_gcode_state *st, long t)
 static int fail_tool(const og_gcode_state *st, og_gcode_error *e, int line, int col, char letter,
                      long t)
 {
-    og_sbuf sb = err_detail(e, line, col, reason_tool);
+    og_sbuf sb = og_gcode_err_at(e, line, col, reason_tool);
     og_sb_putc(&sb, letter);
     og_sb_puti(&sb, t);
     og_sb_puts(&sb, ": tool ");
@@ -1612,7 +1600,7 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
     og_gcode_block b;
 
     if (st.ended && pl->n_words > 0) {
-        sb = err_detail(e, line, pl->first_col, reason_last);
+        sb = og_gcode_err_at(e, line, pl->first_col, reason_last);
         og_sb_puts(&sb, st.ended == 30 ? "M30 must be last" : "M2 must be last");
         return OG_EINVAL;
     }
@@ -1667,7 +1655,7 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
     const int mco = mcode_of(pl, M_COOLANT);
     if (!st.setup->spindle_external && (msp == 30 || msp == 40 || pl->coolant_on != 0)) {
         const int col = (msp == 30 || msp == 40) ? mcol_of(pl, M_SPINDLE) : mcol_of(pl, M_COOLANT);
-        sb = err_detail(e, line, col, reason_spindle);
+        sb = og_gcode_err_at(e, line, col, reason_spindle);
         og_sb_puts(&sb, (msp == 30 || msp == 40) ? (msp == 30 ? "M3" : "M4")
                                                  : (pl->coolant_on & OG_GCODE_MIST ? "M7" : "M8"));
         og_sb_puts(&sb, ": this controller drives no spindle or coolant ([spindle] mode = none)");
@@ -1683,11 +1671,11 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
     /* 7. dwell */
     if (g0 == 40) {
         if (!has_letter(pl, 'P')) {
-            return fail(e, line, g0col, reason_g4_p);
+            return og_gcode_fail(e, line, g0col, reason_g4_p);
         }
         const word *wp = get_letter(pl, 'P');
         if (wp->num.value < 0) {
-            return fail(e, line, wp->col, reason_p_positive);
+            return og_gcode_fail(e, line, wp->col, reason_p_positive);
         }
         used['P' - 'A'] = 1;
         b = block_base(&st, OG_GCODE_DWELL, line, g0col, n_word, "G4");
@@ -1802,7 +1790,7 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
                             "table file");
         }
         if (!ok_l || !ok_p || (l != 2 && l != 20) || p < 0 || p > OG_GCODE_N_COORD) {
-            return fail(e, line, g0col, reason_g10);
+            return og_gcode_fail(e, line, g0col, reason_g10);
         }
         if (has_letter(pl, 'R')) {
             return fail_msg(e, line, get_letter(pl, 'R')->col, reason_g10,
@@ -1843,7 +1831,7 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
         st.g92_on = 1;
     }
     if (axes_used && pl->group[1] >= 0) {
-        sb = err_detail(e, line, gcol_of(pl, 1), reason_axes_twice);
+        sb = og_gcode_err_at(e, line, gcol_of(pl, 1), reason_axes_twice);
         og_sb_puts(&sb, "G");
         og_sb_putr(&sb, (og_real)gcode_of(pl, 1) / 10);
         og_sb_puts(&sb, " and G");
@@ -1870,7 +1858,7 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
         }
     } else if (st.motion >= 730 && (has_axis || explicit_motion) && !axes_used) {
         if (g53) {
-            return fail(e, line, g0col, reason_g53);
+            return og_gcode_fail(e, line, g0col, reason_g53);
         }
         if (cycle(&st, pl, line, mcol, n_word, out, e) != OG_OK) {
             return OG_EINVAL;
@@ -1880,12 +1868,12 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
                (has_axis || (explicit_motion && st.motion >= 20 && st.motion <= 30))) {
         og_real end[3];
         if (st.motion < 0) {
-            sb = err_detail(e, line, axis_col, reason_no_motion);
+            sb = og_gcode_err_at(e, line, axis_col, reason_no_motion);
             og_sb_puts(&sb, "axis words without a motion mode (G0 G1 G2 G3)");
             return OG_EINVAL;
         }
         if (g53 && (st.motion > 10 || st.incremental)) {
-            return fail(e, line, g0col, reason_g53);
+            return og_gcode_fail(e, line, g0col, reason_g53);
         }
         if (target(&st, pl, g53, line, end, e) != OG_OK) {
             return OG_EINVAL;
@@ -1918,7 +1906,7 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
         }
         st.cycle_series = 0;
     } else if (g53) {
-        return fail(e, line, g0col, reason_g53);
+        return og_gcode_fail(e, line, g0col, reason_g53);
     }
     /* Words no command of the line used. */
     {
@@ -1935,12 +1923,12 @@ static int execute(og_gcode_state *s, const parsed_line *pl, int line, sink *out
         if (first != NULL) {
             if (first->letter == 'I' || first->letter == 'J' || first->letter == 'K' ||
                 first->letter == 'R') {
-                sb = err_detail(e, line, first->col, reason_offset_unused);
+                sb = og_gcode_err_at(e, line, first->col, reason_offset_unused);
                 og_sb_putc(&sb, first->letter);
                 og_sb_puts(&sb, " word without a G2/G3 move or canned cycle");
                 return OG_EINVAL;
             }
-            sb = err_detail(e, line, first->col, reason_word_unused);
+            sb = og_gcode_err_at(e, line, first->col, reason_word_unused);
             og_sb_putc(&sb, first->letter);
             og_sb_puts(&sb,
                        first->letter == 'P'   ? " word unused: P goes with G4, G10, G64, G82, G2/G3"
@@ -2010,10 +1998,10 @@ int og_gcode_line(og_gcode_state *s, const char *text, size_t len, int line_no, 
         *n_out = 0;
     }
     if (s == NULL || (text == NULL && len > 0) || n_out == NULL || s->setup == NULL) {
-        return fail(e, line_no, 0, reason_null);
+        return og_gcode_fail(e, line_no, 0, reason_null);
     }
     if (len > OG_GCODE_MAX_TEXT) {
-        return fail(e, line_no, 0, reason_text_long);
+        return og_gcode_fail(e, line_no, 0, reason_text_long);
     }
     e->line = 0;
     e->column = 0;
@@ -2100,15 +2088,15 @@ int og_gcode_parse_full(const char *text, size_t len, const og_real start_m[3],
     e->reason = NULL;
     e->detail[0] = '\0';
     if ((text == NULL && len > 0) || n_blocks == NULL) {
-        return fail(e, 0, 0, reason_null);
+        return og_gcode_fail(e, 0, 0, reason_null);
     }
     if (len > OG_GCODE_MAX_TEXT) {
-        return fail(e, 0, 0, reason_text_long);
+        return og_gcode_fail(e, 0, 0, reason_text_long);
     }
     if (start_m != NULL) {
         for (int k = 0; k < 3; k++) {
             if (!(og_fabs(start_m[k]) <= MAX_POS_M)) {
-                return fail(e, 0, 0, reason_start);
+                return og_gcode_fail(e, 0, 0, reason_start);
             }
         }
     }
@@ -2151,7 +2139,7 @@ int og_gcode_parse_full(const char *text, size_t len, const og_real start_m[3],
         }
     }
     if (pr.opened == 1) {
-        return fail(e, pr.open_line, pr.open_col, reason_percent_open);
+        return og_gcode_fail(e, pr.open_line, pr.open_col, reason_percent_open);
     }
     *n_blocks = pr.out.n;
     return OG_OK;

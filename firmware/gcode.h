@@ -27,6 +27,7 @@
 
 #include "og_error.h"
 #include "og_real.h"
+#include "og_text.h"
 
 #include <stddef.h>
 
@@ -55,6 +56,13 @@ typedef struct og_gcode_error {
     const char *reason;
     char detail[OG_GCODE_DETAIL_LEN];
 } og_gcode_error;
+
+/* Start an error report for the parser, its expressions and its flow: line, column and reason
+ * set, the detail empty; returns a builder on e->detail for the specific message. */
+og_sbuf og_gcode_err_at(og_gcode_error *e, int line, int col, const char *reason);
+
+/* Report an error whose detail is its reason. Returns OG_EINVAL. */
+int og_gcode_fail(og_gcode_error *e, int line, int col, const char *reason);
 
 /* What a block does. */
 enum og_gcode_kind {

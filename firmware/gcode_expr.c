@@ -110,26 +110,6 @@ static char to_lower(char c)
 
 /* ----- errors ----- */
 
-/* Start an error at column col with its reason and an empty detail; returns a builder on the
- * detail. */
-static og_sbuf err_at(og_gcode_error *e, int line, int col, const char *reason)
-{
-    og_sbuf b;
-    e->line = line;
-    e->column = col;
-    e->reason = reason;
-    og_sb_init(&b, e->detail, sizeof e->detail);
-    return b;
-}
-
-/* An error whose detail is its reason. */
-static int fail(og_gcode_error *e, int line, int col, const char *reason)
-{
-    og_sbuf b = err_at(e, line, col, reason);
-    og_sb_puts(&b, reason);
-    return OG_EINVAL;
-}
-
 static void clear_err(og_gcode_error *e)
 {
     e->line = 0;
@@ -183,7 +163,7 @@ static void sb_text(og_sbuf *b, const char *t, size_t a, size_t end)
 
 static int not_finite(reader *r, size_t at, const char *what)
 {
-    og_sbuf b = err_at(r->e, r->line, col_of(r, at), r_finite);
+    og_sbuf b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_finite);
     og_sb_puts(&b, "value not finite: ");
     og_sb_puts(&b, what);
     return OG_EINVAL;
@@ -246,7 +226,7 @@ static int number_at(const char *t, size_t len, size_t *k, og_gexpr_num *num, og
             while (j < len && is_digit(t[j])) {
                 j++;
             }
-            b = err_at(e, line, (int)i + 1, r_exponent);
+            b = og_gcode_err_at(e, line, (int)i + 1, r_exponent);
             og_sb_puts(&b, "exponents (");
             sb_text(&b, t, start, j);
             og_sb_puts(&b, ") are not G-code");
@@ -257,13 +237,13 @@ static int number_at(const char *t, size_t len, size_t *k, og_gexpr_num *num, og
         while (i < len && (is_digit(t[i]) || t[i] == '.')) {
             i++;
         }
-        b = err_at(e, line, (int)start + 1, r_malformed);
+        b = og_gcode_err_at(e, line, (int)start + 1, r_malformed);
         og_sb_puts(&b, "malformed number ");
         sb_text(&b, t, start, i);
         return OG_EINVAL;
     }
     if (too_big) {
-        b = err_at(e, line, (int)start + 1, r_range);
+        b = og_gcode_err_at(e, line, (int)start + 1, r_range);
         og_sb_puts(&b, "value out of range: ");
         sb_text(&b, t, start, i);
         og_sb_puts(&b, " (at most 9 integer digits)");
@@ -283,7 +263,7 @@ int og_gexpr_number(const char *text, size_t len, size_t *k, og_gexpr_num *num,
     og_gcode_error scratch;
     og_gcode_error *e = err != NULL ? err : &scratch;
     if (k == NULL || num == NULL || (text == NULL && len > 0)) {
-        return fail(e, line, 0, r_null);
+        return og_gcode_fail(e, line, 0, r_null);
     }
     clear_err(e);
     return number_at(text, len, k, num, e, line);
@@ -431,19 +411,19 @@ static int read_name(reader *r, size_t at, char out[OG_GEXPR_NAME_LEN + 1])
         j++;
     }
     if (j >= r->len) {
-        b = err_at(r->e, r->line, col_of(r, at), r_name);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_name);
         og_sb_puts(&b, "'>' missing after #<");
         sb_text(&b, r->t, a, j);
         return OG_EINVAL;
     }
     n = normalise(r->t + a, j - a, out);
     if (n == 0) {
-        b = err_at(r->e, r->line, col_of(r, at), r_name);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_name);
         og_sb_puts(&b, "#<> has no name");
         return OG_EINVAL;
     }
     if (n < 0) {
-        b = err_at(r->e, r->line, col_of(r, at), r_name);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_name);
         og_sb_puts(&b, "#<");
         sb_text(&b, r->t, a, j);
         og_sb_puts(&b, "> is longer than 31 characters");
@@ -459,7 +439,7 @@ static int param_index(reader *r, size_t at, og_real v, size_t *index)
     og_sbuf b;
     og_real f;
     if (!(v > OG_R(-1e9) && v < OG_R(1e9))) {
-        b = err_at(r->e, r->line, col_of(r, at), r_index);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_index);
         og_sb_puts(&b, "#");
         og_sb_putr(&b, v);
         og_sb_puts(&b, ": parameter number out of range");
@@ -469,14 +449,14 @@ static int param_index(reader *r, size_t at, og_real v, size_t *index)
     if (v - f > OG_R(1) - INDEX_TOL) {
         f += OG_R(1);
     } else if (v - f > INDEX_TOL) {
-        b = err_at(r->e, r->line, col_of(r, at), r_integer);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_integer);
         og_sb_puts(&b, "#");
         og_sb_putr(&b, v);
         og_sb_puts(&b, ": a parameter number is an integer");
         return OG_EINVAL;
     }
     if (f < OG_R(1) || (size_t)f > (r->p != NULL ? r->p->n : 0)) {
-        b = err_at(r->e, r->line, col_of(r, at), r_index);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_index);
         og_sb_putc(&b, '#');
         og_sb_puti(&b, (int64_t)f);
         if (r->p == NULL || r->p->n == 0) {
@@ -506,7 +486,7 @@ NOINLINE static int read_param(reader *r, og_real *v)
         }
         i = r->p != NULL ? find_named(r->p, nm, scope_of(r->p, nm)) : -1;
         if (i < 0) {
-            og_sbuf b = err_at(r->e, r->line, col_of(r, at), r_undefined);
+            og_sbuf b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_undefined);
             og_sb_puts(&b, "#<");
             og_sb_puts(&b, nm);
             og_sb_puts(&b, "> is not defined");
@@ -642,13 +622,13 @@ static int read_op(reader *r, int *op)
                 return OG_OK;
             }
         }
-        b = err_at(r->e, r->line, col_of(r, a), r_operator);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, a), r_operator);
         og_sb_puts(&b, "unknown operator '");
         sb_text(&b, r->t, a, j);
         og_sb_putc(&b, '\'');
         return OG_EINVAL;
     }
-    b = err_at(r->e, r->line, col_of(r, a), r_operator);
+    b = og_gcode_err_at(r->e, r->line, col_of(r, a), r_operator);
     og_sb_puts(&b, "unknown operator '");
     og_sb_putc(&b, c);
     og_sb_puts(&b, "': an operator or ']' expected");
@@ -663,7 +643,7 @@ NOINLINE static int apply_op(reader *r, og_real *l, int op, og_real rv, size_t a
     switch (op) {
     case OP_POW:
         if (x < 0 && m_floor(rv) != rv) {
-            b = err_at(r->e, r->line, col_of(r, at), r_domain);
+            b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_domain);
             og_sb_puts(&b, "negative value ");
             og_sb_putr(&b, x);
             og_sb_puts(&b, " ** non-integer ");
@@ -671,7 +651,7 @@ NOINLINE static int apply_op(reader *r, og_real *l, int op, og_real rv, size_t a
             return OG_EINVAL;
         }
         if (x == 0 && rv < 0) {
-            b = err_at(r->e, r->line, col_of(r, at), r_div0);
+            b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_div0);
             og_sb_puts(&b, "division by zero: 0 ** ");
             og_sb_putr(&b, rv);
             return OG_EINVAL;
@@ -684,7 +664,7 @@ NOINLINE static int apply_op(reader *r, og_real *l, int op, og_real rv, size_t a
     case OP_DIV:
     case OP_MOD:
         if (rv == 0) {
-            b = err_at(r->e, r->line, col_of(r, at), r_div0);
+            b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_div0);
             og_sb_puts(&b, op == OP_DIV ? "division by zero" : "division by zero (MOD 0)");
             return OG_EINVAL;
         }
@@ -732,7 +712,7 @@ NOINLINE static int apply_op(reader *r, og_real *l, int op, og_real rv, size_t a
         break;
     }
     if (!isfinite(x)) {
-        b = err_at(r->e, r->line, col_of(r, at), r_finite);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_finite);
         og_sb_puts(&b, "value not finite: result of '");
         og_sb_puts(&b, op_names[op]);
         og_sb_putc(&b, '\'');
@@ -760,7 +740,7 @@ static int read_bracket(reader *r, og_real *v)
         char c = peek(r, r->i);
         int op;
         if (r->i >= r->len) {
-            return fail(r->e, r->line, col_of(r, open), r_unclosed);
+            return og_gcode_fail(r->e, r->line, col_of(r, open), r_unclosed);
         }
         if (c == ']') {
             r->i++;
@@ -774,7 +754,7 @@ static int read_bracket(reader *r, og_real *v)
             return OG_OK;
         }
         if (spaced > 0 && (is_digit(c) || c == '.')) {
-            return fail(r->e, r->line, col_of(r, r->i), r_space);
+            return og_gcode_fail(r->e, r->line, col_of(r, r->i), r_space);
         }
         size_t at = r->i;
         if (read_op(r, &op) != OG_OK) {
@@ -799,7 +779,7 @@ static int read_bracket(reader *r, og_real *v)
 
 static int domain_error(reader *r, size_t at, const char *fn, og_real x, const char *why)
 {
-    og_sbuf b = err_at(r->e, r->line, col_of(r, at), r_domain);
+    og_sbuf b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_domain);
     og_sb_puts(&b, fn);
     og_sb_puts(&b, " of ");
     og_sb_putr(&b, x);
@@ -812,7 +792,7 @@ static int expect_bracket(reader *r, const char *what)
 {
     (void)skip_ws(r);
     if (peek(r, r->i) != '[') {
-        og_sbuf b = err_at(r->e, r->line, col_of(r, r->i), r_bracket);
+        og_sbuf b = og_gcode_err_at(r->e, r->line, col_of(r, r->i), r_bracket);
         og_sb_puts(&b, "'[' expected after ");
         og_sb_puts(&b, what);
         return OG_EINVAL;
@@ -828,7 +808,7 @@ NOINLINE static int read_exists(reader *r, og_real *v)
     (void)skip_ws(r);
     at = r->i;
     if (peek(r, at) != '#') {
-        og_sbuf b = err_at(r->e, r->line, col_of(r, at), r_value);
+        og_sbuf b = og_gcode_err_at(r->e, r->line, col_of(r, at), r_value);
         og_sb_puts(&b, "EXISTS needs a parameter: EXISTS[#<name>]");
         return OG_EINVAL;
     }
@@ -850,7 +830,7 @@ NOINLINE static int read_exists(reader *r, og_real *v)
     }
     (void)skip_ws(r);
     if (peek(r, r->i) != ']') {
-        og_sbuf b = err_at(r->e, r->line, col_of(r, r->i), r_unclosed);
+        og_sbuf b = og_gcode_err_at(r->e, r->line, col_of(r, r->i), r_unclosed);
         og_sb_puts(&b, "']' expected after EXISTS[#...");
         return OG_EINVAL;
     }
@@ -867,7 +847,7 @@ NOINLINE static int function_name(reader *r, int *f)
     }
     *f = function_of(r->t, a, j - a);
     if (*f < 0) {
-        og_sbuf b = err_at(r->e, r->line, col_of(r, a), r_function);
+        og_sbuf b = og_gcode_err_at(r->e, r->line, col_of(r, a), r_function);
         og_sb_puts(&b, "unknown function '");
         sb_text(&b, r->t, a, j);
         og_sb_putc(&b, '\'');
@@ -896,7 +876,7 @@ NOINLINE static int function_apply(reader *r, int f, size_t a, og_real x, og_rea
         og_real xx;
         (void)skip_ws(r);
         if (peek(r, r->i) != '/') {
-            og_sbuf b = err_at(r->e, r->line, col_of(r, r->i), r_bracket);
+            og_sbuf b = og_gcode_err_at(r->e, r->line, col_of(r, r->i), r_bracket);
             og_sb_puts(&b, "ATAN needs two arguments: ATAN[y]/[x]");
             return OG_EINVAL;
         }
@@ -965,7 +945,7 @@ NOINLINE static int read_plain(reader *r, og_real *v, int top)
                (is_digit(r->t[j]) || r->t[j] == '.' || r->t[j] == '+' || r->t[j] == '-')) {
             j++;
         }
-        og_sbuf b = err_at(r->e, r->line, col_of(r, start), r_malformed);
+        og_sbuf b = og_gcode_err_at(r->e, r->line, col_of(r, start), r_malformed);
         og_sb_puts(&b, "malformed number ");
         sb_text(&b, r->t, start, j);
         return OG_EINVAL;
@@ -978,13 +958,13 @@ NOINLINE static int value_error(reader *r, int deep)
 {
     og_sbuf b;
     if (deep) {
-        b = err_at(r->e, r->line, col_of(r, r->i), r_deep);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, r->i), r_deep);
         og_sb_puts(&b, "expression nested deeper than 32 levels");
     } else if (r->i >= r->len) {
-        b = err_at(r->e, r->line, col_of(r, r->i), r_value);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, r->i), r_value);
         og_sb_puts(&b, "value expected at the end of the line");
     } else {
-        b = err_at(r->e, r->line, col_of(r, r->i), r_value);
+        b = og_gcode_err_at(r->e, r->line, col_of(r, r->i), r_value);
         og_sb_puts(&b, "value expected, found '");
         og_sb_putc(&b, r->t[r->i]);
         og_sb_putc(&b, '\'');
@@ -1044,7 +1024,7 @@ int og_gexpr_value(const char *text, size_t len, size_t *k, const og_gcode_param
     reader r;
     og_real v;
     if (k == NULL || value == NULL || (text == NULL && len > 0)) {
-        return fail(e, line, 0, r_null);
+        return og_gcode_fail(e, line, 0, r_null);
     }
     clear_err(e);
     r.t = text;
@@ -1096,7 +1076,7 @@ int og_gexpr_assignment(const char *text, size_t len, size_t *k, const og_gcode_
     og_sbuf b;
 
     if (k == NULL || pending == NULL || params == NULL || (text == NULL && len > 0)) {
-        return fail(e, line, 0, r_null);
+        return og_gcode_fail(e, line, 0, r_null);
     }
     clear_err(e);
     memset(&a, 0, sizeof a);
@@ -1109,7 +1089,7 @@ int og_gexpr_assignment(const char *text, size_t len, size_t *k, const og_gcode_
     r.depth = 0;
     at = r.i;
     if (peek(&r, at) != '#' || at >= len) {
-        b = err_at(e, line, col_of(&r, at), r_assign);
+        b = og_gcode_err_at(e, line, col_of(&r, at), r_assign);
         og_sb_puts(&b, "'#' expected: #1 = value or #<name> = value");
         return OG_EINVAL;
     }
@@ -1129,7 +1109,7 @@ int og_gexpr_assignment(const char *text, size_t len, size_t *k, const og_gcode_
     }
     (void)skip_ws(&r);
     if (peek(&r, r.i) != '=' || r.i >= len) {
-        b = err_at(e, line, col_of(&r, r.i), r_assign);
+        b = og_gcode_err_at(e, line, col_of(&r, r.i), r_assign);
         og_sb_puts(&b, "'=' expected after the parameter");
         return OG_EINVAL;
     }
@@ -1142,12 +1122,12 @@ int og_gexpr_assignment(const char *text, size_t len, size_t *k, const og_gcode_
         a.value = 0;
     }
     if (pending->n < 0 || pending->n >= OG_GEXPR_MAX_PENDING) {
-        b = err_at(e, line, col_of(&r, at), r_pending);
+        b = og_gcode_err_at(e, line, col_of(&r, at), r_pending);
         og_sb_puts(&b, "more than 16 parameter assignments on one line");
         return OG_EINVAL;
     }
     if (a.named && params->n_named + count_fresh(params, pending, &a) > OG_GEXPR_MAX_NAMES) {
-        b = err_at(e, line, col_of(&r, at), r_full);
+        b = og_gcode_err_at(e, line, col_of(&r, at), r_full);
         og_sb_puts(&b, "#<");
         og_sb_puts(&b, a.name);
         og_sb_puts(&b, ">: all 64 named parameters are in use");
@@ -1165,17 +1145,17 @@ int og_gexpr_pending_apply(og_gcode_params *params, og_gexpr_pending *pending,
     og_gcode_error *e = err != NULL ? err : &scratch;
     if (params == NULL || pending == NULL || pending->n < 0 ||
         pending->n > OG_GEXPR_MAX_PENDING) {
-        return fail(e, 0, 0, r_null);
+        return og_gcode_fail(e, 0, 0, r_null);
     }
     clear_err(e);
     for (int i = 0; i < pending->n; i++) {
         const og_gexpr_assign *q = &pending->a[i];
         if (!q->named && (q->index < 1 || q->index > params->n)) {
-            return fail(e, 0, 0, r_index);
+            return og_gcode_fail(e, 0, 0, r_index);
         }
     }
     if (params->n_named + count_fresh(params, pending, NULL) > OG_GEXPR_MAX_NAMES) {
-        return fail(e, 0, 0, r_full);
+        return og_gcode_fail(e, 0, 0, r_full);
     }
     for (int i = 0; i < pending->n; i++) {
         const og_gexpr_assign *q = &pending->a[i];

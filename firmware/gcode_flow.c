@@ -89,23 +89,6 @@ typedef struct oline {
     int line;
 } oline;
 
-static og_sbuf err_at(og_gcode_error *e, int line, int col, const char *reason)
-{
-    og_sbuf b;
-    e->line = line;
-    e->column = col;
-    e->reason = reason;
-    og_sb_init(&b, e->detail, sizeof e->detail);
-    return b;
-}
-
-static int fail(og_gcode_error *e, int line, int col, const char *reason)
-{
-    og_sbuf b = err_at(e, line, col, reason);
-    og_sb_puts(&b, reason);
-    return OG_EINVAL;
-}
-
 /* The line starting at pos: its end (the terminator's index) and the next line's start. */
 static void line_bounds(const run *r, size_t pos, size_t *end, size_t *next)
 {
@@ -211,13 +194,13 @@ static int parse_oline(run *r, size_t pos, int line, oline *ol)
                 c++;
             }
             if (c >= end) {
-                (void)fail(r->e, line, (int)(j - pos) + 1, r_comment);
+                (void)og_gcode_fail(r->e, line, (int)(j - pos) + 1, r_comment);
                 return -1;
             }
             j = c + 1;
             continue;
         }
-        b = err_at(r->e, line, (int)(j - pos) + 1, r_syntax);
+        b = og_gcode_err_at(r->e, line, (int)(j - pos) + 1, r_syntax);
         og_sb_puts(&b, "only comments may follow a comment on an O-word line");
         return -1;
     }
@@ -235,7 +218,7 @@ static int parse_oline(run *r, size_t pos, int line, oline *ol)
             j++;
         }
         if (j >= ol->end || n == 0 || n > NAME_MAX_LEN) {
-            b = err_at(r->e, line, (int)(o - pos) + 1, r_syntax);
+            b = og_gcode_err_at(r->e, line, (int)(o - pos) + 1, r_syntax);
             og_sb_puts(&b, j >= ol->end ? "O<name: '>' missing"
                                         : (n == 0 ? "O<> has no name"
                                                   : "O<name> longer than 31 characters"));
@@ -247,7 +230,7 @@ static int parse_oline(run *r, size_t pos, int line, oline *ol)
             i++;
         }
         if (i == ol->name_off || i - ol->name_off > NAME_MAX_LEN) {
-            b = err_at(r->e, line, (int)(o - pos) + 1, r_syntax);
+            b = og_gcode_err_at(r->e, line, (int)(o - pos) + 1, r_syntax);
             og_sb_puts(&b, "O needs a number or a <name>");
             return -1;
         }
@@ -277,7 +260,7 @@ static int parse_oline(run *r, size_t pos, int line, oline *ol)
         }
     }
     if (ol->kw < 0) {
-        b = err_at(r->e, line, (int)(k0 - pos) + 1, r_syntax);
+        b = og_gcode_err_at(r->e, line, (int)(k0 - pos) + 1, r_syntax);
         if (i == k0) {
             sb_oname(&b, r, ol->name_off, ol->name_len);
             og_sb_puts(&b, ": keyword expected (sub, call, if, while...)");
@@ -299,7 +282,7 @@ static int expect_end(run *r, const oline *ol, size_t i)
         i++;
     }
     if (i < ol->end) {
-        og_sbuf b = err_at(r->e, ol->line, (int)(i - ol->start) + 1, r_syntax);
+        og_sbuf b = og_gcode_err_at(r->e, ol->line, (int)(i - ol->start) + 1, r_syntax);
         og_sb_puts(&b, "unexpected text after O-word ");
         og_sb_puts(&b, kw_names[ol->kw]);
         return OG_EINVAL;
@@ -316,7 +299,7 @@ static int keyword_value(run *r, const oline *ol, og_real *v)
         i++;
     }
     if (i >= ol->end) {
-        og_sbuf b = err_at(r->e, ol->line, (int)(i - ol->start) + 1, r_syntax);
+        og_sbuf b = og_gcode_err_at(r->e, ol->line, (int)(i - ol->start) + 1, r_syntax);
         sb_oname(&b, r, ol->name_off, ol->name_len);
         og_sb_putc(&b, ' ');
         og_sb_puts(&b, kw_names[ol->kw]);
@@ -347,7 +330,7 @@ static int find_forward(run *r, size_t pos, int line, size_t off, size_t n, unsi
                 return 1;
             }
             if (ol->kw == KW_SUB && (mask & BIT(KW_ENDSUB))) {
-                og_sbuf b = err_at(r->e, line, 1, r_nested_sub);
+                og_sbuf b = og_gcode_err_at(r->e, line, 1, r_nested_sub);
                 sb_oname(&b, r, off, n);
                 og_sb_puts(&b, " sub inside its own definition");
                 return -1;
@@ -371,7 +354,7 @@ static size_t after(const run *r, const oline *ol)
 static int push(run *r, const oline *ol, int kind, og_gflow_frame **f)
 {
     if (r->w->n >= OG_GFLOW_MAX_NEST) {
-        og_sbuf b = err_at(r->e, ol->line, 1, r_nest);
+        og_sbuf b = og_gcode_err_at(r->e, ol->line, 1, r_nest);
         og_sb_puts(&b, "O-word blocks nested deeper than 32");
         return OG_EINVAL;
     }
@@ -395,7 +378,7 @@ static int check_top(run *r, const oline *ol, int kind)
                                                   ol->name_len)) {
         return OG_OK;
     }
-    b = err_at(r->e, ol->line, 1, r_unmatched);
+    b = og_gcode_err_at(r->e, ol->line, 1, r_unmatched);
     sb_oname(&b, r, ol->name_off, ol->name_len);
     og_sb_putc(&b, ' ');
     og_sb_puts(&b, kw_names[ol->kw]);
@@ -412,7 +395,7 @@ static int check_top(run *r, const oline *ol, int kind)
 /* The missing end of an opening O-word at ol. */
 static int no_end(run *r, const oline *ol, const char *end_kw)
 {
-    og_sbuf b = err_at(r->e, ol->line, 1, r_unmatched);
+    og_sbuf b = og_gcode_err_at(r->e, ol->line, 1, r_unmatched);
     sb_oname(&b, r, ol->name_off, ol->name_len);
     og_sb_putc(&b, ' ');
     og_sb_puts(&b, kw_names[ol->kw]);
@@ -462,7 +445,7 @@ static int find_sub(run *r, const oline *ol, const og_gflow_sub **sub)
         return OG_EINVAL;
     }
     if (rc == 0) {
-        og_sbuf b = err_at(r->e, ol->line, 1, r_undefined);
+        og_sbuf b = og_gcode_err_at(r->e, ol->line, 1, r_undefined);
         sb_oname(&b, r, ol->name_off, ol->name_len);
         og_sb_puts(&b, " call: no such sub (subroutine files unsupported)");
         return OG_EINVAL;
@@ -496,12 +479,12 @@ static int do_call(run *r, const oline *ol, size_t next, size_t *pos, int *line)
             break;
         }
         if (r->t[i] != '[') {
-            b = err_at(r->e, ol->line, (int)(i - lt) + 1, r_syntax);
+            b = og_gcode_err_at(r->e, ol->line, (int)(i - lt) + 1, r_syntax);
             og_sb_puts(&b, "call arguments are bracketed: O1 call [1] [2]");
             return OG_EINVAL;
         }
         if (nargs >= OG_GFLOW_SUB_PARAMS) {
-            b = err_at(r->e, ol->line, (int)(i - lt) + 1, r_args);
+            b = og_gcode_err_at(r->e, ol->line, (int)(i - lt) + 1, r_args);
             og_sb_puts(&b, "more than 30 call arguments");
             return OG_EINVAL;
         }
@@ -515,7 +498,7 @@ static int do_call(run *r, const oline *ol, size_t next, size_t *pos, int *line)
     }
     m = r->p->n < OG_GFLOW_SUB_PARAMS ? (int)r->p->n : OG_GFLOW_SUB_PARAMS;
     if (nargs > m) {
-        b = err_at(r->e, ol->line, 1, r_args);
+        b = og_gcode_err_at(r->e, ol->line, 1, r_args);
         og_sb_puts(&b, "argument ");
         og_sb_puti(&b, nargs);
         og_sb_puts(&b, " needs #");
@@ -526,7 +509,7 @@ static int do_call(run *r, const oline *ol, size_t next, size_t *pos, int *line)
         return OG_EINVAL;
     }
     if (w->calls >= r->max_calls) {
-        b = err_at(r->e, ol->line, 1, r_calls);
+        b = og_gcode_err_at(r->e, ol->line, 1, r_calls);
         sb_oname(&b, r, ol->name_off, ol->name_len);
         og_sb_puts(&b, " call: more than ");
         og_sb_puti(&b, r->max_calls);
@@ -563,7 +546,7 @@ static int do_return(run *r, const oline *ol, size_t *pos, int *line)
         c--;
     }
     if (c < 0) {
-        b = err_at(r->e, ol->line, 1, r_unmatched);
+        b = og_gcode_err_at(r->e, ol->line, 1, r_unmatched);
         sb_oname(&b, r, ol->name_off, ol->name_len);
         og_sb_putc(&b, ' ');
         og_sb_puts(&b, kw_names[ol->kw]);
@@ -572,7 +555,7 @@ static int do_return(run *r, const oline *ol, size_t *pos, int *line)
     }
     og_gflow_frame *f = &w->stack[c];
     if (!same_name(r, f->name_off, f->name_len, ol->name_off, ol->name_len)) {
-        b = err_at(r->e, ol->line, 1, r_unmatched);
+        b = og_gcode_err_at(r->e, ol->line, 1, r_unmatched);
         sb_oname(&b, r, ol->name_off, ol->name_len);
         og_sb_putc(&b, ' ');
         og_sb_puts(&b, kw_names[ol->kw]);
@@ -584,7 +567,7 @@ static int do_return(run *r, const oline *ol, size_t *pos, int *line)
         return OG_EINVAL;
     }
     if (ol->kw == KW_ENDSUB && c != w->n - 1) {
-        b = err_at(r->e, ol->line, 1, r_unmatched);
+        b = og_gcode_err_at(r->e, ol->line, 1, r_unmatched);
         og_sb_puts(&b, "endsub before the end of ");
         sb_frame(&b, r, &w->stack[w->n - 1]);
         return OG_EINVAL;
@@ -611,7 +594,7 @@ static int do_return(run *r, const oline *ol, size_t *pos, int *line)
     w->n = c;
     if ((has_value && og_gexpr_named_set(r->p, "_value", v) != OG_OK) ||
         og_gexpr_named_set(r->p, "_value_returned", has_value ? OG_R(1) : OG_R(0)) != OG_OK) {
-        b = err_at(r->e, ol->line, 1, "named parameter table full");
+        b = og_gcode_err_at(r->e, ol->line, 1, "named parameter table full");
         og_sb_puts(&b, "no room for #<_value>: all 64 named parameters in use");
         return OG_EINVAL;
     }
@@ -671,7 +654,7 @@ static int o_word(run *r, const oline *ol, size_t *pos, int *line)
                 break;
             }
             if (++w->lines > r->max_lines) {
-                return fail(r->e, found.line, 0, r_long);
+                return og_gcode_fail(r->e, found.line, 0, r_long);
             }
             if (keyword_value(r, &found, &v) != OG_OK) {
                 return OG_EINVAL;
@@ -756,7 +739,7 @@ static int o_word(run *r, const oline *ol, size_t *pos, int *line)
             return OG_EINVAL;
         }
         if (v > OG_R(1e9)) {
-            og_sbuf b = err_at(r->e, ol->line, 1, r_long);
+            og_sbuf b = og_gcode_err_at(r->e, ol->line, 1, r_long);
             og_sb_puts(&b, "repeat count beyond 1000000000");
             return OG_EINVAL;
         }
@@ -796,7 +779,7 @@ static int o_word(run *r, const oline *ol, size_t *pos, int *line)
             return OG_EINVAL;
         }
         if (i < 0) {
-            og_sbuf b = err_at(r->e, ol->line, 1, r_unmatched);
+            og_sbuf b = og_gcode_err_at(r->e, ol->line, 1, r_unmatched);
             sb_oname(&b, r, ol->name_off, ol->name_len);
             og_sb_putc(&b, ' ');
             og_sb_puts(&b, kw_names[ol->kw]);
@@ -847,7 +830,7 @@ static int too_long(run *r, int line)
             f = &r->w->stack[i];
         }
     }
-    b = err_at(r->e, f != NULL ? f->line : line, 0, r_long);
+    b = og_gcode_err_at(r->e, f != NULL ? f->line : line, 0, r_long);
     og_sb_puts(&b, "more than ");
     og_sb_putu(&b, r->max_lines);
     og_sb_puts(&b, " lines run");
@@ -875,7 +858,7 @@ int og_gflow_run(og_gflow_work *work, const char *text, size_t len, og_gcode_par
     e->detail[0] = '\0';
     if (work == NULL || params == NULL || fn == NULL || (text == NULL && len > 0) ||
         len > OG_GCODE_MAX_TEXT) {
-        return fail(e, 0, 0, r_null);
+        return og_gcode_fail(e, 0, 0, r_null);
     }
     r.w = work;
     r.t = text;
@@ -886,7 +869,7 @@ int og_gflow_run(og_gflow_work *work, const char *text, size_t len, og_gcode_par
     r.max_lines = OG_GFLOW_DEFAULT_MAX_LINES;
     if (limits != NULL) {
         if (limits->max_call_depth < 0 || limits->max_call_depth > OG_GFLOW_MAX_CALLS) {
-            return fail(e, 0, 0, r_limits);
+            return og_gcode_fail(e, 0, 0, r_limits);
         }
         if (limits->max_call_depth > 0) {
             r.max_calls = limits->max_call_depth;
@@ -923,7 +906,7 @@ int og_gflow_run(og_gflow_work *work, const char *text, size_t len, og_gcode_par
         }
         if (rc != OG_OK) {
             if (e->reason == NULL) {
-                (void)fail(e, line, 0, r_refused);
+                (void)og_gcode_fail(e, line, 0, r_refused);
             }
             return rc < 0 ? rc : OG_EINVAL;
         }
@@ -932,7 +915,7 @@ int og_gflow_run(og_gflow_work *work, const char *text, size_t len, og_gcode_par
     }
     if (work->n > 0) {
         const og_gflow_frame *f = &work->stack[work->n - 1];
-        og_sbuf b = err_at(e, f->kind == F_CALL ? f->sub_line : f->line, 0, r_unclosed);
+        og_sbuf b = og_gcode_err_at(e, f->kind == F_CALL ? f->sub_line : f->line, 0, r_unclosed);
         if (f->kind == F_CALL) {
             sb_oname(&b, &r, f->name_off, f->name_len);
             og_sb_puts(&b, " sub has no endsub");
