@@ -18,6 +18,7 @@ typedef float og_real;
 #define OG_REAL_EPS FLT_EPSILON
 #define OG_REAL_NAME "float"
 #define og_sqrt sqrtf
+#define og_floor floorf
 #define og_fabs fabsf
 #define og_sin sinf
 #define og_cos cosf
@@ -31,6 +32,7 @@ typedef double og_real;
 #define OG_REAL_EPS DBL_EPSILON
 #define OG_REAL_NAME "double"
 #define og_sqrt sqrt
+#define og_floor floor
 #define og_fabs fabs
 #define og_sin sin
 #define og_cos cos

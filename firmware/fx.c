@@ -1,0 +1,197 @@
+/* fx.c - integer division, square root, sine/cosine and tanh of the fixed-point servo path, and
+ * the host side's conversions (fx.h). */
+#include "fx.h"
+
+#include <stddef.h>
+
+int32_t og_fx_div(int64_t num, int32_t den)
+{
+    const bool neg = (num < 0) != (den < 0);
+    const uint64_t n = num < 0 ? (uint64_t)0 - (uint64_t)num : (uint64_t)num;
+    const uint32_t d = den < 0 ? (uint32_t)0 - (uint32_t)den : (uint32_t)den;
+
+    if (d == 0) {
+        return num == 0 ? 0 : (num > 0 ? INT32_MAX : INT32_MIN);
+    }
+    /* Round half away from zero on the magnitudes; anything at or above 2^31 saturates. */
+    const uint64_t q = n / d;
+    const uint64_t r = n - q * d;
+    const uint64_t qr = q + (r >= d - r ? 1u : 0u);
+    if (neg) {
+        return qr >= (uint64_t)1 << 31 ? INT32_MIN : -(int32_t)qr;
+    }
+    return qr > INT32_MAX ? INT32_MAX : (int32_t)qr;
+}
+
+uint32_t og_fx_isqrt64(uint64_t x)
+{
+    /* Digit by digit, two bits of x per bit of the root. */
+    uint64_t rem = x, root = 0, bit = (uint64_t)1 << 62;
+
+    while (bit > rem) {
+        bit >>= 2;
+    }
+    while (bit != 0) {
+        if (rem >= root + bit) {
+            rem -= root + bit;
+            root = (root >> 1) + bit;
+        } else {
+            root >>= 1;
+        }
+        bit >>= 2;
+    }
+    return (uint32_t)root;
+}
+
+/* Q1.30 constants. */
+#define Q30(x) ((int32_t)((x)*1073741824.0 + ((x) >= 0 ? 0.5 : -0.5)))
+
+/* t = c + z t / 2^30 over the coefficients, highest first: Horner in Q1.30. */
+static int32_t horner30(int32_t z, const int32_t *c, int n)
+{
+    int32_t t = c[0];
+    for (int k = 1; k < n; k++) {
+        t = c[k] + (int32_t)og_fx_rshift64((int64_t)z * t, 30);
+    }
+    return t;
+}
+
+/* sin(theta) / theta and cos(theta) for z = theta^2 in Q1.30, |theta| <= pi / 4: Taylor series
+ * to theta^12 (remainder below 1e-11). */
+static const int32_t sin_c[] = {Q30(-1.0 / 39916800.0), Q30(1.0 / 362880.0), Q30(-1.0 / 5040.0),
+                                Q30(1.0 / 120.0),       Q30(-1.0 / 6.0),     Q30(1.0)};
+static const int32_t cos_c[] = {Q30(1.0 / 479001600.0),
+                                Q30(-1.0 / 3628800.0),
+                                Q30(1.0 / 40320.0),
+                                Q30(-1.0 / 720.0),
+                                Q30(1.0 / 24.0),
+                                Q30(-0.5),
+                                Q30(1.0)};
+
+void og_fx_sincos(og_fx_turn a, og_fx_unit *s, og_fx_unit *c)
+{
+    /* Octant reduction: a = quadrant * 1/4 turn + x, x folded into [0, 1/8] turn. */
+    const uint32_t quadrant = a >> 30;
+    uint32_t x = a & 0x3fffffffu;
+    const bool fold = x > 0x20000000u;
+    if (fold) {
+        x = 0x40000000u - x;
+    }
+    /* theta = x (pi / 2) / 2^30 in Q1.30, at most pi / 4. */
+    const int32_t half_pi_q30 = 1686629713;
+    const int32_t theta = (int32_t)og_fx_rshift64((int64_t)x * half_pi_q30, 30);
+    const int32_t z = (int32_t)og_fx_rshift64((int64_t)theta * theta, 30);
+    const int32_t sn = (int32_t)og_fx_rshift64((int64_t)theta * horner30(z, sin_c, 6), 30);
+    const int32_t cs = horner30(z, cos_c, 7);
+    /* Unfold: over [1/8, 1/4] turn sin and cos swap. */
+    const int32_t s0 = fold ? cs : sn;
+    const int32_t c0 = fold ? sn : cs;
+    switch (quadrant) {
+    case 0:
+        *s = s0;
+        *c = c0;
+        break;
+    case 1:
+        *s = c0;
+        *c = -s0;
+        break;
+    case 2:
+        *s = -s0;
+        *c = -c0;
+        break;
+    default:
+        *s = -c0;
+        *c = s0;
+        break;
+    }
+}
+
+/* exp(-u) for u = f ln 2, f in [0, 1) in Q1.30: Taylor series to u^12 (remainder 3e-11). */
+static const int32_t exp_c[] = {Q30(1.0 / 479001600.0),
+                                Q30(-1.0 / 39916800.0),
+                                Q30(1.0 / 3628800.0),
+                                Q30(-1.0 / 362880.0),
+                                Q30(1.0 / 40320.0),
+                                Q30(-1.0 / 5040.0),
+                                Q30(1.0 / 720.0),
+                                Q30(-1.0 / 120.0),
+                                Q30(1.0 / 24.0),
+                                Q30(-1.0 / 6.0),
+                                Q30(0.5),
+                                Q30(-1.0),
+                                Q30(1.0)};
+
+og_fx_unit og_fx_tanh(int32_t x, int frac)
+{
+    const bool neg = x < 0;
+    const uint32_t ax = neg ? (uint32_t)0 - (uint32_t)x : (uint32_t)x;
+
+    /* |x| / 2^frac >= 11: tanh is 1 to within 5.5e-10, below half a unit of Q1.30. */
+    if ((uint64_t)ax >= (uint64_t)11 << frac) {
+        return neg ? -OG_FX_ONE(30) : OG_FX_ONE(30);
+    }
+    /* e = exp(-2 y) = 2^-(k + f), y = |x| / 2^frac: w = 2 y log2(e) in Q(frac + 29). */
+    const uint32_t two_log2e_q29 = 1549082005u;
+    const uint64_t w = (uint64_t)ax * two_log2e_q29;
+    const int wf = frac + 29;
+    const unsigned k = (unsigned)(w >> wf);
+    const uint64_t fw = w - ((uint64_t)k << wf);
+    const int32_t f30 =
+        (int32_t)(wf >= 30 ? og_fx_rshift64((int64_t)fw, wf - 30) : (int64_t)fw << 1);
+    const int32_t ln2_q30 = 744261118;
+    const int32_t u = (int32_t)og_fx_rshift64((int64_t)f30 * ln2_q30, 30);
+    int64_t e = horner30(u, exp_c, 13);
+    e = k >= 40 ? 0 : (k == 0 ? e : og_fx_rshift64(e, (int)k));
+    /* tanh y = (1 - e) / (1 + e), the denominator halved to fit (1 + e <= 2^31). */
+    const int32_t t =
+        og_fx_div(((int64_t)OG_FX_ONE(30) - e) << 29, (int32_t)(((int64_t)OG_FX_ONE(30) + e) >> 1));
+    return neg ? -t : t;
+}
+
+int32_t og_fx_from_real(og_real x, int frac, bool *ok)
+{
+    /* A power-of-two scale is exact in either precision: only x's own rounding remains. */
+    const og_real s = x * (og_real)((int64_t)1 << frac);
+    int32_t r;
+
+    if (!(s == s)) {
+        if (ok != NULL) {
+            *ok = false;
+        }
+        return 0;
+    }
+    if (s >= OG_R(2147483647.0) || s <= OG_R(-2147483648.0)) {
+        if (ok != NULL && (s > OG_R(2147483647.0) || s < OG_R(-2147483648.0))) {
+            *ok = false;
+        }
+        return s > 0 ? INT32_MAX : INT32_MIN;
+    }
+    r = (int32_t)s;
+    const og_real rest = s - (og_real)r;
+    if (rest >= OG_R(0.5)) {
+        r++;
+    } else if (rest <= OG_R(-0.5)) {
+        r--;
+    }
+    return r;
+}
+
+og_real og_fx_to_real(int64_t raw, int frac)
+{
+    const og_real scale = (og_real)((int64_t)1 << frac);
+    if (raw >= INT32_MIN && raw <= INT32_MAX) {
+        return (og_real)(int32_t)raw / scale;
+    }
+    return (og_real)raw / scale;
+}
+
+og_fx_turn og_fx_turn_from_rad(og_real a_rad)
+{
+    og_real t = a_rad / (OG_R(2.0) * OG_PI);
+    t -= og_floor(t);
+    const og_real s = t * OG_R(4294967296.0);
+    if (!(s >= 0) || !(s < OG_R(4294967296.0))) {
+        return 0;
+    }
+    return (og_fx_turn)s;
+}
