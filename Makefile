@@ -1,11 +1,13 @@
 # Orthoglide controller: build, test, demo and benchmarks.
 #
 #   make            build the tools into $(OUT)/bin (og-kin, og-bench)
-#   make test       unit tests, double and float builds, both under ASan + UBSan
+#   make test       unit tests, double, float and fixed builds, each under ASan + UBSan
 #   make demo       the thesis program, hardware-in-the-loop on vcan0 (og-firmware + og-plant)
-#   make bench      og-bench and the Cortex-M4F figures, JSON
-#   make mcu        the Cortex-M4F image (hal/mcu); mcu-run, mcu-check, mcu-test: docs/mcu.md
+#   make bench      og-bench and the MCU figures (Cortex-M4F, Cortex-M3), JSON
+#   make mcu        the Cortex-M4F image (hal/mcu; also mcu-m3: Cortex-M3); mcu-run, mcu-check, mcu-test: docs/mcu.md
 #   make REAL=float build with og_real = float
+#   make REAL=fixed the servo path in Q-format integers (og_real = double elsewhere:
+#                   docs/fixed-point.md)
 #   make V=1        show the commands
 #
 # Dependencies (Debian packages) are installed once by tools/setup-deps.
@@ -20,8 +22,8 @@ else
 Q := @
 endif
 
-ifeq ($(filter $(REAL),double float),)
-$(error REAL must be double or float, not '$(REAL)')
+ifeq ($(filter $(REAL),double float fixed),)
+$(error REAL must be double, float or fixed, not '$(REAL)')
 endif
 
 # Build directory of this variant; the plain double build's programs go to $(OUT)/bin.
@@ -35,7 +37,7 @@ endif
 CFLAGS_WARN := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
 	-Wvla -Wpointer-arith
 CFLAGS_OPT ?= -O2 -g
-CPPFLAGS_REAL := $(if $(filter float,$(REAL)),-DOG_REAL_FLOAT)
+CPPFLAGS_REAL := $(if $(filter float,$(REAL)),-DOG_REAL_FLOAT)$(if $(filter fixed,$(REAL)),-DOG_REAL_FIXED)
 SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 # AddressSanitizer cannot run inside User-Mode Linux (no room for its shadow memory): the HIL
 # runs use SAN=ub, UndefinedBehaviorSanitizer alone.
@@ -182,6 +184,7 @@ test: $(STAMP)
 	@rm -f $(OUT)/test-results.txt
 	$(Q)$(MAKE) --no-print-directory REAL=double SAN=1 check
 	$(Q)$(MAKE) --no-print-directory REAL=float SAN=1 check
+	$(Q)$(MAKE) --no-print-directory REAL=fixed SAN=1 check
 	$(Q)$(MAKE) --no-print-directory REAL=double SAN=ub hil
 	$(Q)$(MAKE) --no-print-directory REAL=double fuzz-run
 	$(Q)$(MAKE) --no-print-directory mcu-test
@@ -222,7 +225,7 @@ demo: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
 fresh-check:
 	$(Q)tools/fresh-check $(OUT)
 
-# The host figures (og-bench) and the Cortex-M4F figures (mcu-bench) in one JSON object.
+# The host figures (og-bench) and the MCU figures (mcu-bench: M4F, m3_float) in one JSON object.
 bench: $(BIN)/og-bench
 	$(Q)$(BIN)/og-bench --config config/orthoglide.ini > $(OUT)/bench-host.json
 	$(Q)$(MAKE) --no-print-directory mcu-bench > /dev/null
@@ -258,7 +261,7 @@ fuzz-run: $(FUZZ_BIN)
 	echo "$(REAL)-fuzz fuzz_gcode $$r" >> $(OUT)/test-results.txt; \
 	grep -E '^Done|number_of_executed_units|peak_rss' $(OUT)/fuzz.log | sed 's/^/[fuzz] /'
 
-# ----- the Cortex-M4F port under QEMU (hal/mcu, tests/mcu, docs/mcu.md) -----
+# ----- the MCU ports under QEMU (Cortex-M4F, Cortex-M3) (hal/mcu, tests/mcu, docs/mcu.md) -----
 include mk/mcu.mk
 
 format:

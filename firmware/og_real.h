@@ -2,6 +2,9 @@
  *
  * og_real is double by default and float when built with -DOG_REAL_FLOAT (make REAL=float), for
  * FPU-only targets. Write literals as OG_R(0.5) so a float build never promotes to double.
+ * -DOG_REAL_FIXED (make REAL=fixed: og_real double on the host; the Cortex-M3 image adds
+ * -DOG_REAL_FLOAT) runs the servo path in the Q formats of fx.h instead (docs/fixed-point.md);
+ * og_real remains the type of everything planned before motion.
  */
 #ifndef OG_REAL_H
 #define OG_REAL_H
@@ -16,7 +19,11 @@ extern "C" {
 #ifdef OG_REAL_FLOAT
 typedef float og_real;
 #define OG_REAL_EPS FLT_EPSILON
+#ifdef OG_REAL_FIXED
+#define OG_REAL_NAME "fixed-float"
+#else
 #define OG_REAL_NAME "float"
+#endif
 #define og_sqrt sqrtf
 #define og_floor floorf
 #define og_fabs fabsf
@@ -30,7 +37,11 @@ typedef float og_real;
 #else
 typedef double og_real;
 #define OG_REAL_EPS DBL_EPSILON
+#ifdef OG_REAL_FIXED
+#define OG_REAL_NAME "fixed"
+#else
 #define OG_REAL_NAME "double"
+#endif
 #define og_sqrt sqrt
 #define og_floor floor
 #define og_fabs fabs

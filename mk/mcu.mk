@@ -1,25 +1,40 @@
-# mk/mcu.mk - the Cortex-M4F port (hal/mcu) on QEMU's mps2-an386; included by the Makefile
-# (it uses OUT, Q, CFLAGS_WARN, FIRMWARE_SRC and STAMP from there).
+# mk/mcu.mk - the MCU images (hal/mcu) under QEMU's mps2 boards; included by the Makefile (it
+# uses OUT, Q, CFLAGS_WARN, FIRMWARE_SRC and STAMP from there). docs/mcu.md.
+#
+# The image family: one image per CPU/arch + defines + QEMU machine (mcu_family below), each
+# with its build, run, check, budgets and figures:
+#   M4F       Cortex-M4F (FPv4-SP, hard float), float build, QEMU mps2-an386: $(OUT)/mcu
+#   M3_FLOAT  Cortex-M3 (no FPU, soft float), float build (og_real = float in libgcc's
+#             single-precision routines), QEMU mps2-an385: $(OUT)/mcu-m3-float
+#   M3_FIXED  Cortex-M3, the fixed-point servo path ($(MCU_M3_FIXED_DEFINES)): its rules exist
+#             (make mcu-m3-fixed, mcu-run-m3-fixed, mcu-check-m3-fixed); mcu-test and mcu-bench
+#             take it only with MCU_FIXED=1 (default off until the fixed path is wired in)
 #
 #   make mcu        $(OUT)/mcu/og-firmware.elf (and .map): firmware/*.c in the float build, the
 #                   port (hal/mcu) and the test bench (tests/mcu: three simulated drives, the
-#                   thesis path)
+#                   thesis path); make mcu-m3-float: the same for the Cortex-M3
 #   make mcu-run    run it under qemu-system-arm -icount shift=0 and print its JSON line; fails
 #                   on a fault, on not reaching the end of the path, or after MCU_TIMEOUT_S
+#                   (mcu-run-m3-float: the Cortex-M3 image on mps2-an385)
 #   make mcu-check  the linked image: no soft-double helper reachable from the servo context
-#                   (og_app_cycle, og_app_tick, og_app_rx), no heap; text/data/bss
-#   make mcu-test   mcu-run, mcu-check, that mcu-check catches a deliberate double in the cycle,
-#                   and the budgets, as "mcu NAME passed failed" lines in $(OUT)/test-results.txt
-#                   (fails when one of the first three fails; an exceeded budget is recorded)
-#   make mcu-bench  one JSON object of the figures ($(OUT)/mcu/bench.json)
+#                   (og_app_cycle, og_app_tick, og_app_rx), no heap; text/data/bss; the soft-float
+#                   helpers reachable are counted (mcu-check-m3-float: many, not refused;
+#                   mcu-check-m3-fixed: refused, check-image --no-soft-float)
+#   make mcu-test   for each image of MCU_TEST_IMAGES: the run, the check, that the check catches
+#                   the image's canary (when it has one), and the budgets, as "mcu NAME passed
+#                   failed" lines in $(OUT)/test-results.txt (fails when a run, a check or a
+#                   canary fails; an exceeded budget is recorded)
+#   make mcu-bench  one JSON object of the figures ($(OUT)/mcu/bench.json): the M4F's, and one
+#                   object per other image ("m3_float": the same figures)
 #
-# Other images, built by mcu-test and mcu-bench: $(OUT)/mcu-split (link-time wrappers split the
-# cycle's instructions by part; each costs ~20 instructions inside its figures), mcu-canary (a
-# double added inside the cycle by tests/mcu/profile.c: mcu-check must catch it) and mcu-mdi
-# (the MDI front end linked in: the size of the G-code interpreter and planner).
+# Other images of each family: $(DIR)-split (link-time wrappers split the cycle's instructions by
+# part; each costs ~20 instructions inside its figures) and $(DIR)-canary (a double, or a float
+# for the fixed image, added inside the cycle by tests/mcu/profile.c: the check must catch it);
+# the M4F also has mcu-mdi (the MDI front end linked in: the size of the G-code interpreter and
+# planner).
 #
 # MCU_OPT: -O2 plus complete peeling of small loops (the 3x3 kinematics and dynamics): 28 % fewer
-# instructions per cycle than -O2 alone (7128 against 9931 on the path) for 8 kB more text.
+# instructions per cycle than -O2 alone (7128 against 9931 on the path, M4F) for 8 kB more text.
 # MCU_OPT=-Os is the smallest (41 kB without the bench) and the slowest (10 284).
 
 MCU_CC ?= arm-none-eabi-gcc
@@ -27,25 +42,37 @@ MCU_SIZE ?= arm-none-eabi-size
 MCU_QEMU ?= qemu-system-arm
 MCU_OPT ?= -O2 -fpeel-loops
 MCU_TIMEOUT_S ?= 120
+MCU_FIXED ?= 0
+
+# Budgets (check-image --budget): an exceeded one is a failed count on its "mcu mcu-budget<TAG>"
+# line (make test's summary counts it), not a failure of mcu-test. Each image takes these unless
+# MCU_<KEY>_STACK_BUDGET_BYTES, MCU_<KEY>_INSN_BUDGET or MCU_<KEY>_TEXT_BUDGET_BYTES is set. The
+# M3-float image's instruction budget is not the servo's 10 000 (soft float costs 8.6 times the
+# M4F's instructions on the path, docs/mcu.md): it is a regression guard, 24 % over its largest
+# period when it was set (92 520, approach); its text budget has room for libgcc's and libm's
+# soft-float routines (73 088 then). The M3-fixed image (MCU_FIXED=1) has the defaults.
 MCU_STACK_BUDGET_BYTES ?= 2048
 MCU_INSN_BUDGET ?= 10000
 MCU_TEXT_BUDGET_BYTES ?= 65536
+MCU_M3_FLOAT_INSN_BUDGET ?= 115000
+MCU_M3_FLOAT_TEXT_BUDGET_BYTES ?= 81920
 
 ifeq ($(FIRMWARE_SRC),)
 $(error mk/mcu.mk: include it after FIRMWARE_SRC and CFLAGS_WARN are set)
 endif
 
-MCU_OUT := $(OUT)/mcu
-MCU_ELF := $(MCU_OUT)/og-firmware.elf
-MCU_SPLIT_ELF := $(OUT)/mcu-split/og-firmware.elf
-MCU_CANARY_ELF := $(OUT)/mcu-canary/og-firmware.elf
-MCU_MDI_ELF := $(OUT)/mcu-mdi/og-firmware.elf
-MCU_ARCH := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
-MCU_CFLAGS := $(MCU_ARCH) $(CFLAGS_WARN) -Wdouble-promotion -fno-math-errno $(MCU_OPT) -g \
-	-ffunction-sections -fdata-sections -DOG_REAL_FLOAT -MD -MP -I.
+# CPU/arch and defines of the images.
+MCU_ARCH_M4F := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+MCU_ARCH_M3 := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
+MCU_M4F_DEFINES := -DOG_REAL_FLOAT
+MCU_M3_FLOAT_DEFINES := -DOG_REAL_FLOAT
+MCU_M3_FIXED_DEFINES := -DOG_REAL_FLOAT -DOG_REAL_FIXED
+
+MCU_CFLAGS := $(CFLAGS_WARN) -Wdouble-promotion -fno-math-errno $(MCU_OPT) -g \
+	-ffunction-sections -fdata-sections -MD -MP -I.
 MCU_COMMA := ,
 # The bench runs og_app_rx, og_app_tick and og_app_cycle in the servo interrupt (tests/mcu/main.c).
-MCU_LDFLAGS := $(MCU_ARCH) -nostartfiles --specs=nano.specs -T hal/mcu/mcu.ld -Wl,--gc-sections \
+MCU_LDFLAGS := -nostartfiles --specs=nano.specs -T hal/mcu/mcu.ld -Wl,--gc-sections \
 	$(patsubst %,-Wl$(MCU_COMMA)--wrap=%,og_app_rx og_app_tick og_app_cycle)
 MCU_LIBS := -lm -lc -lgcc
 MCU_SRC := $(FIRMWARE_SRC) hal/port.c $(wildcard hal/mcu/*.c) tests/mcu/main.c tests/mcu/sim402.c
@@ -56,60 +83,124 @@ MCU_SETUP := $(if $(STAMP),| $(STAMP))
 
 .PHONY: mcu mcu-run mcu-check mcu-test mcu-bench mcu-force
 
-# $(call mcu_image,DIR,DEFINES,EXTRA_SRC,EXTRA_LDFLAGS): the rules of one image in DIR.
+# $(call mcu_image,DIR,ARCH,DEFINES,EXTRA_SRC,EXTRA_LDFLAGS): the rules of one image in DIR.
 define mcu_image
 $(1)/.flags: mcu-force
 	@mkdir -p $$(@D)
-	@echo '$$(MCU_CFLAGS) $(2) $(4)' | cmp -s - $$@ || echo '$$(MCU_CFLAGS) $(2) $(4)' > $$@
+	@echo '$$(MCU_CFLAGS) $(2) $(3) $(5)' | cmp -s - $$@ || echo '$$(MCU_CFLAGS) $(2) $(3) $(5)' > $$@
 
 $(1)/%.o: %.c $(1)/.flags $(MCU_SETUP)
 	@mkdir -p $$(@D)
 	@$$(if $$(Q),echo "  MCU CC  $$@")
-	$$(Q)$$(MCU_CC) $$(MCU_CFLAGS) $(2) -c $$< -o $$@
+	$$(Q)$$(MCU_CC) $(2) $$(MCU_CFLAGS) $(3) -c $$< -o $$@
 
-$(1)/og-firmware.elf: $$(patsubst %.c,$(1)/%.o,$$(MCU_SRC) $(3)) hal/mcu/mcu.ld $(1)/.flags
+$(1)/og-firmware.elf: $$(patsubst %.c,$(1)/%.o,$$(MCU_SRC) $(4)) hal/mcu/mcu.ld $(1)/.flags
 	@$$(if $$(Q),echo "  MCU LD  $$@")
-	$$(Q)$$(MCU_CC) $$(MCU_LDFLAGS) $(4) -Wl,-Map=$(1)/og-firmware.map \
-		$$(patsubst %.c,$(1)/%.o,$$(MCU_SRC) $(3)) $$(MCU_LIBS) -o $$@
+	$$(Q)$$(MCU_CC) $(2) $$(MCU_LDFLAGS) $(5) -Wl,-Map=$(1)/og-firmware.map \
+		$$(patsubst %.c,$(1)/%.o,$$(MCU_SRC) $(4)) $$(MCU_LIBS) -o $$@
 endef
 
-# Without MDI the HAL table has no mdi_request (tests/mcu/main.c): the G-code interpreter and
-# planner are not linked in.
-$(eval $(call mcu_image,$(MCU_OUT),,,))
-$(eval $(call mcu_image,$(OUT)/mcu-split,-DOG_MCU_SPLIT,tests/mcu/profile.c,$(MCU_WRAP)))
-$(eval $(call mcu_image,$(OUT)/mcu-canary,-DOG_MCU_SPLIT -DOG_MCU_CANARY_DOUBLE,tests/mcu/profile.c,$(MCU_WRAP)))
-$(eval $(call mcu_image,$(OUT)/mcu-mdi,-DOG_MCU_MDI,,))
+# $(call mcu_family,KEY,TAG,ARCH,DEFINES,QEMU_MACHINE QEMU_CPU,CHECK_OPTIONS,CANARY)
+#   KEY      variables MCU_<KEY>_*; the image's object in bench.json is KEY in lower case
+#   TAG      suffix of its directory $(OUT)/mcu<TAG>, its targets (mcu<TAG>, mcu-run<TAG>,
+#            mcu-check<TAG>) and its result lines (mcu-run<TAG> ...); the M4F's is empty
+#   CHECK_OPTIONS  tests/mcu/check-image's (--no-soft-float: soft-float helpers refused too)
+#   CANARY   "DEFINE FUNCTION": the canary image built with -DDEFINE, whose helper the check must
+#            find through FUNCTION; empty: no canary
+# Without the -split image's run the bench has no split of the cycle; every image has one.
+define mcu_family
+MCU_$(1)_TAG := $(2)
+MCU_$(1)_DIR := $(OUT)/mcu$(2)
+MCU_$(1)_ELF := $(OUT)/mcu$(2)/og-firmware.elf
+MCU_$(1)_SPLIT_ELF := $(OUT)/mcu$(2)-split/og-firmware.elf
+MCU_$(1)_CANARY_ELF := $(if $(7),$(OUT)/mcu$(2)-canary/og-firmware.elf)
+MCU_$(1)_CANARY_VIA := $(word 2,$(7))
+MCU_$(1)_CANARY_NAME := mcu-check-catches-$(if $(findstring DOUBLE,$(word 1,$(7))),double,float)$(2)
+MCU_$(1)_QEMU_ARGS := --machine $(word 1,$(5)) --cpu $(word 2,$(5))
+MCU_$(1)_CHECK := $(6)
+MCU_$(1)_JSON_KEY := $(call mcu_lc,$(1))
+MCU_$(1)_STACK_BUDGET_BYTES ?= $$(MCU_STACK_BUDGET_BYTES)
+MCU_$(1)_INSN_BUDGET ?= $$(MCU_INSN_BUDGET)
+MCU_$(1)_TEXT_BUDGET_BYTES ?= $$(MCU_TEXT_BUDGET_BYTES)
+MCU_FAMILIES += $(1)
 
-mcu: $(MCU_ELF)
-	$(Q)$(MCU_SIZE) $(MCU_ELF)
+$$(eval $$(call mcu_image,$(OUT)/mcu$(2),$(3),$(4),,))
+$$(eval $$(call mcu_image,$(OUT)/mcu$(2)-split,$(3),$(4) -DOG_MCU_SPLIT,tests/mcu/profile.c,$$(MCU_WRAP)))
+$(if $(7),$$(eval $$(call mcu_image,$(OUT)/mcu$(2)-canary,$(3),$(4) -DOG_MCU_SPLIT -D$(word 1,$(7)),tests/mcu/profile.c,$$(MCU_WRAP))))
 
-mcu-run: $(MCU_ELF)
-	$(Q)MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_ELF) $(MCU_TIMEOUT_S) $(MCU_OUT)/run.json
+.PHONY: mcu$(2) mcu-run$(2) mcu-check$(2)
+mcu$(2): $(OUT)/mcu$(2)/og-firmware.elf
+	$$(Q)$$(MCU_SIZE) $$<
 
-mcu-check: $(MCU_ELF)
-	$(Q)tests/mcu/check-image $(MCU_ELF)
+mcu-run$(2): $(OUT)/mcu$(2)/og-firmware.elf
+	$$(Q)MCU_QEMU=$$(MCU_QEMU) tests/mcu/run-image $$< $$(MCU_TIMEOUT_S) $(OUT)/mcu$(2)/run.json \
+		$$(MCU_$(1)_QEMU_ARGS)
 
-# Every step runs and records its line; the target fails after them when one of the first three
-# failed.
-mcu-test: $(MCU_ELF) $(MCU_CANARY_ELF)
+mcu-check$(2): $(OUT)/mcu$(2)/og-firmware.elf
+	$$(Q)tests/mcu/check-image $$< $$(MCU_$(1)_CHECK)
+endef
+
+# Lower case (the key of an image's object in bench.json).
+mcu_lc = $(shell printf '%s' '$(1)' | tr A-Z a-z)
+
+# The images: one line each. The first is the reference of mcu-bench's JSON (the others are
+# objects in it). Without MDI the HAL table has no mdi_request (tests/mcu/main.c): the G-code
+# interpreter and planner are not linked in; the M4F's mcu-mdi image links them to measure them.
+$(eval $(call mcu_family,M4F,,$(MCU_ARCH_M4F),$(MCU_M4F_DEFINES),mps2-an386 cortex-m4,,OG_MCU_CANARY_DOUBLE __wrap_og_servo_cycle))
+$(eval $(call mcu_family,M3_FLOAT,-m3-float,$(MCU_ARCH_M3),$(MCU_M3_FLOAT_DEFINES),mps2-an385 cortex-m3,,))
+$(eval $(call mcu_family,M3_FIXED,-m3-fixed,$(MCU_ARCH_M3),$(MCU_M3_FIXED_DEFINES),mps2-an385 cortex-m3,--no-soft-float,OG_MCU_CANARY_FLOAT __wrap_og_cia402_step))
+$(eval $(call mcu_image,$(OUT)/mcu-mdi,$(MCU_ARCH_M4F),$(MCU_M4F_DEFINES) -DOG_MCU_MDI,,))
+
+# What mcu-test and mcu-bench take.
+MCU_TEST_IMAGES := M4F M3_FLOAT $(if $(filter 1,$(MCU_FIXED)),M3_FIXED)
+
+# The names the Makefile and older command lines use: the M4F image.
+MCU_OUT := $(MCU_M4F_DIR)
+MCU_ELF := $(MCU_M4F_ELF)
+MCU_SPLIT_ELF := $(MCU_M4F_SPLIT_ELF)
+MCU_CANARY_ELF := $(MCU_M4F_CANARY_ELF)
+MCU_MDI_ELF := $(OUT)/mcu-mdi/og-firmware.elf
+
+# $(call mcu_test_steps,KEY): one image's run, check, canary and budgets (shell, in mcu-test).
+define mcu_test_steps
+MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_$(1)_ELF) $(MCU_TIMEOUT_S) \
+		$(MCU_$(1)_DIR)/run.json $(MCU_$(1)_QEMU_ARGS) --name mcu-run$(MCU_$(1)_TAG) \
+		--results $(MCU_RESULTS) || rc=1; \
+	tests/mcu/check-image $(MCU_$(1)_ELF) $(MCU_$(1)_CHECK) --name mcu-check$(MCU_$(1)_TAG) \
+		--results $(MCU_RESULTS) || rc=1; \
+	$(if $(MCU_$(1)_CANARY_ELF),tests/mcu/check-image $(MCU_$(1)_CANARY_ELF) $(MCU_$(1)_CHECK) \
+		--expect-via $(MCU_$(1)_CANARY_VIA) --name $(MCU_$(1)_CANARY_NAME) \
+		--results $(MCU_RESULTS) || rc=1;) \
+	if [ -s $(MCU_$(1)_DIR)/run.json ]; then \
+		tests/mcu/check-image $(MCU_$(1)_ELF) --budget $(MCU_$(1)_DIR)/run.json \
+		--stack-budget $(MCU_$(1)_STACK_BUDGET_BYTES) --insn-budget $(MCU_$(1)_INSN_BUDGET) \
+		--text-budget $(MCU_$(1)_TEXT_BUDGET_BYTES) --name mcu-budget$(MCU_$(1)_TAG) \
+		--results $(MCU_RESULTS); fi;
+endef
+
+# $(call mcu_bench_runs,KEY): its image and its split image run for the figures; their own run
+# files (mcu-bench and mcu-test may run at once, make -j).
+define mcu_bench_runs
+MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_$(1)_ELF) $(MCU_TIMEOUT_S) \
+		$(MCU_$(1)_DIR)/bench-run.json $(MCU_$(1)_QEMU_ARGS) > /dev/null; \
+	MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_$(1)_SPLIT_ELF) $(MCU_TIMEOUT_S) \
+		$(MCU_$(1)_DIR)-split/bench-run.json $(MCU_$(1)_QEMU_ARGS) > /dev/null;
+endef
+
+MCU_BENCH_FIRST := $(firstword $(MCU_TEST_IMAGES))
+MCU_BENCH_OTHERS := $(wordlist 2,$(words $(MCU_TEST_IMAGES)),$(MCU_TEST_IMAGES))
+
+# Every step runs and records its line; the target fails after them when a run, a check or a
+# canary failed.
+mcu-test: $(foreach k,$(MCU_TEST_IMAGES),$(MCU_$(k)_ELF) $(MCU_$(k)_CANARY_ELF))
 	$(Q)rc=0; \
-	MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_ELF) $(MCU_TIMEOUT_S) $(MCU_OUT)/run.json \
-		--results $(MCU_RESULTS) || rc=1; \
-	tests/mcu/check-image $(MCU_ELF) --results $(MCU_RESULTS) || rc=1; \
-	tests/mcu/check-image $(MCU_CANARY_ELF) --expect-via __wrap_og_servo_cycle \
-		--results $(MCU_RESULTS) || rc=1; \
-	if [ -s $(MCU_OUT)/run.json ]; then \
-		tests/mcu/check-image $(MCU_ELF) --budget $(MCU_OUT)/run.json \
-		--stack-budget $(MCU_STACK_BUDGET_BYTES) --insn-budget $(MCU_INSN_BUDGET) \
-		--text-budget $(MCU_TEXT_BUDGET_BYTES) --results $(MCU_RESULTS); fi; \
+	$(foreach k,$(MCU_TEST_IMAGES),$(call mcu_test_steps,$(k))) \
 	exit $$rc
 
-# Its own run files: mcu-bench and mcu-test may run at once (make -j).
-mcu-bench: $(MCU_ELF) $(MCU_SPLIT_ELF) $(MCU_MDI_ELF)
-	$(Q)MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_ELF) $(MCU_TIMEOUT_S) \
-		$(MCU_OUT)/bench-run.json > /dev/null; \
-	MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_SPLIT_ELF) $(MCU_TIMEOUT_S) \
-		$(OUT)/mcu-split/bench-run.json > /dev/null; \
-	tests/mcu/check-image $(MCU_ELF) --bench $(MCU_OUT)/bench-run.json \
-		--split-run $(OUT)/mcu-split/bench-run.json --mdi-image $(MCU_MDI_ELF) \
-		| tee $(MCU_OUT)/bench.json
+mcu-bench: $(foreach k,$(MCU_TEST_IMAGES),$(MCU_$(k)_ELF) $(MCU_$(k)_SPLIT_ELF)) $(MCU_MDI_ELF)
+	$(Q)$(foreach k,$(MCU_TEST_IMAGES),$(call mcu_bench_runs,$(k))) \
+	tests/mcu/check-image $(MCU_$(MCU_BENCH_FIRST)_ELF) --bench $(MCU_$(MCU_BENCH_FIRST)_DIR)/bench-run.json \
+		--split-run $(MCU_$(MCU_BENCH_FIRST)_DIR)-split/bench-run.json --mdi-image $(MCU_MDI_ELF) \
+		$(foreach k,$(MCU_BENCH_OTHERS),--image $(MCU_$(k)_JSON_KEY) $(MCU_$(k)_ELF) \
+		$(MCU_$(k)_DIR)/bench-run.json $(MCU_$(k)_DIR)-split/bench-run.json) \
+		| tee $(MCU_M4F_DIR)/bench.json

@@ -1,10 +1,12 @@
 /* insn.h - an instruction counter for the MCU port under QEMU: SysTick on the processor clock.
  *
  * With qemu-system-arm -icount shift=0 every instruction advances virtual time by exactly 1 ns,
- * and QEMU 7.2's mps2 boards clock SysTick's processor source from the 25 MHz SYSCLK
- * (hw/arm/mps2.c: cpuclk = SYSCLK_FRQ; the 1 MHz refclk is the other source): one SysTick count
- * is 40 instructions, so an interval is measured to within 40 instructions. The counter is free
- * running (24 bits, no interrupt): intervals up to 2^24 counts (671 million instructions).
+ * and QEMU 7.2's mps2 boards (mps2-an385, Cortex-M3, and mps2-an386, Cortex-M4F, alike) clock
+ * SysTick's processor source from the 25 MHz SYSCLK (hw/arm/mps2.c: cpuclk = SYSCLK_FRQ; the
+ * 1 MHz refclk is the other source): one SysTick count is 40 instructions, so an interval is
+ * measured to within 40 instructions. The counter is free running (24 bits, no interrupt):
+ * intervals up to 2^24 counts (671 million instructions; the longest measured, the approach's
+ * planning on the Cortex-M3 in soft float, is 223 million).
  * og_mcu_insn_calibrate_milli measures the ratio over a loop of known length, so a run without
  * -icount shift=0 is detected rather than misreported.
  */

@@ -1,6 +1,8 @@
-/* mcu.ld - memory map of QEMU 7.2's mps2-an386 (hw/arm/mps2.c, as AN385): code in ZBT SSRAM1,
- * 4 MB at 0x00000000 (the vector table at 0, VTOR's reset value), RAM in ZBT SSRAM2&3, 4 MB at
- * 0x20000000. The stacks sit at the bottom of RAM, servo stack first: an overflow of it runs
+/* mcu.ld - memory map of QEMU 7.2's mps2-an385 (Cortex-M3) and mps2-an386 (Cortex-M4F), which
+ * hw/arm/mps2.c maps alike: code in ZBT SSRAM1, 4 MB at 0x00000000 (the vector table at 0, VTOR's
+ * reset value; QEMU loads the ELF there), RAM in ZBT SSRAM2&3, 4 MB at 0x20000000 (both mirrored
+ * 4 MB higher, unused here; the 16 kB block RAM at 0x01000000 and the 16 MB PSRAM at 0x21000000
+ * are unused too). The stacks sit at the bottom of RAM, servo stack first: an overflow of it runs
  * below 0x20000000, where there is no RAM (QEMU maps a reserved region there that reads as
  * zero), an overflow of the main stack into the servo stack (its high-water mark then shows
  * it); neither reaches .data or .bss. No heap: nothing provides _sbrk, so malloc cannot link. */

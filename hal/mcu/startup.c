@@ -1,6 +1,7 @@
 /* startup.c - reset, vector table, stacks and faults of the MCU port (board.h). Reset runs on the
  * servo stack (the vector table's initial MSP): .data copied from its load address, .bss zeroed,
- * the FPU enabled, then thread mode moves to the process stack, both stacks are painted and main
+ * the FPU enabled when the image uses one (__ARM_FP: the Cortex-M4F; the Cortex-M3 has no FPU
+ * and no CPACR), then thread mode moves to the process stack, both stacks are painted and main
  * runs. A fault prints its registers over semihosting and exits with status 3. */
 #include "board.h"
 
@@ -16,6 +17,7 @@ extern uint32_t og_mcu_main_stack_bottom[], og_mcu_main_stack_top[];
 
 /* System control registers (ARMv7-M ARM, B3.2). */
 #define REG(addr) (*(volatile uint32_t *)(addr))
+#define SCB_CPUID REG(0xE000ED00u)
 #define SCB_CPACR REG(0xE000ED88u)
 #define SCB_CFSR REG(0xE000ED28u)
 #define SCB_HFSR REG(0xE000ED2Cu)
@@ -39,7 +41,8 @@ static void start(void) __attribute__((noreturn, noinline));
 #define U og_mcu_unexpected
 #define U8 U, U, U, U, U, U, U, U
 
-/* Initial MSP, reset and the 14 system exceptions, then the 32 external interrupts of AN386. */
+/* Initial MSP, reset and the 14 system exceptions, then the 32 external interrupts of AN385 and
+ * AN386. */
 /* clang-format off */
 __attribute__((section(".vectors"), used)) static const og_mcu_vector vectors[16 + 32] = {
     (og_mcu_vector)og_mcu_servo_stack_top,
@@ -68,8 +71,9 @@ static void paint(uint32_t *lo, const uint32_t *hi)
     }
 }
 
-/* Reset: memory, FPU, process stack for thread mode; never returns. No stack slot of this
- * function is used after the switch (it has no locals and ends in a call that never returns). */
+/* Reset: memory, FPU (if any), process stack for thread mode; never returns. No stack slot of
+ * this function is used after the switch (it has no locals and ends in a call that never
+ * returns). */
 void og_mcu_reset(void)
 {
     const uint32_t *src = og_mcu_data_load;
@@ -79,9 +83,12 @@ void og_mcu_reset(void)
     for (uint32_t *dst = og_mcu_bss_start; dst < og_mcu_bss_end; dst++) {
         *dst = 0;
     }
-    /* CP10 and CP11 full access: the FPU, before any floating-point instruction. */
+#ifdef __ARM_FP
+    /* CP10 and CP11 full access: the FPU, before any floating-point instruction. Without an FPU
+     * (Cortex-M3, soft float) CPACR is not there and is left alone. */
     SCB_CPACR |= 0xFu << 20;
     __asm__ volatile("dsb\n\tisb" ::: "memory");
+#endif
     /* Thread mode on the process stack (CONTROL.SPSEL = 1); handler mode keeps the MSP. */
     __asm__ volatile("msr psp, %0\n\tmsr control, %1\n\tisb"
                      :
@@ -114,6 +121,12 @@ void og_mcu_servo_run(void)
                          "an interrupt)\n");
         og_mcu_sh_exit(EXIT_UNEXPECTED);
     }
+}
+
+/* The core the image runs on: CPUID's part number (ARMv7-M ARM, B3.2.3). */
+uint32_t og_mcu_cpu_partno(void)
+{
+    return (SCB_CPUID >> 4) & 0xFFFu;
 }
 
 /* Default servo context: an application without one has an interrupt it did not expect. */

@@ -1,9 +1,10 @@
 /* main.c - the controller on the MCU port, against three simulated drives, on the thesis path:
  * boot, configure, enable, approach, path, stop. og_port_run (hal/port.c) runs the controller
  * (firmware/app.h) over the MCU port's table (hal/mcu/mcu_port.h), whose far end is og_sim402
- * (sim402.h). Prints one JSON line over semihosting: instructions per servo period, the servo
- * stack's high-water mark, the image layout, cycles, the path's following error and the fault;
- * exit status 0 only when the run reached the end of the path without a fault.
+ * (sim402.h). Prints one JSON line over semihosting: the board, core and floating point the
+ * image is built for (hal/mcu/board.h; the core is checked against CPUID), instructions per servo
+ * period, the servo stack's high-water mark, the image layout, cycles, the path's following error
+ * and the fault; exit status 0 only when the run reached the end of the path without a fault.
  *
  * The servo context: og_app_rx, og_app_tick and og_app_cycle are wrapped at link time
  * (-Wl,--wrap, mk/mcu.mk) so that each call og_port_run makes runs in the servo interrupt, in
@@ -344,7 +345,9 @@ static void report(uint32_t insn_per_tick_milli, const char *error, bool ok)
     og_sbuf b;
     og_sb_init(&b, line, sizeof(line));
     og_sb_putc(&b, '{');
-    put_s(&b, "board", "mps2-an386");
+    put_s(&b, "board", OG_MCU_BOARD_NAME);
+    put_s(&b, "cpu", OG_MCU_CPU_NAME);
+    put_s(&b, "float", OG_MCU_FLOAT_NAME);
     put_s(&b, "real", OG_REAL_NAME);
     put_u(&b, "insn_per_tick_milli", insn_per_tick_milli);
     put_u(&b, "insn_quantum", OG_MCU_INSN_PER_TICK);
@@ -433,13 +436,17 @@ static const char *setup(void)
     return "";
 }
 
-/* Check the counter, plan the path, run the controller to DONE, report. */
+/* Check the core and the counter, plan the path, run the controller to DONE, report. */
 int main(void)
 {
     og_mcu_insn_init();
     const uint32_t cal = og_mcu_insn_calibrate_milli();
     const char *error = "";
-    if (cal < OG_MCU_INSN_PER_TICK * 1000u - 100u || cal > OG_MCU_INSN_PER_TICK * 1000u + 100u) {
+    if (og_mcu_cpu_partno() != OG_MCU_CPU_PARTNO) {
+        error = "the image is built for " OG_MCU_CPU_NAME " (qemu-system-arm -M " OG_MCU_BOARD_NAME
+                ") and runs on another core";
+    } else if (cal < OG_MCU_INSN_PER_TICK * 1000u - 100u ||
+               cal > OG_MCU_INSN_PER_TICK * 1000u + 100u) {
         error = "instruction counter not at 40 instructions per SysTick count: run under "
                 "qemu-system-arm -icount shift=0";
     }

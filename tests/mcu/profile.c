@@ -16,6 +16,11 @@ static unsigned depth; /* wrapped calls in progress */
 /* A deliberate double inside the cycle (the canary image of mcu-test): mcu-check must name it. */
 volatile double og_prof_canary;
 #endif
+#ifdef OG_MCU_CANARY_FLOAT
+/* A deliberate float inside the cycle (the canary of the fixed-point image, in the CiA 402 step,
+ * which every servo path calls): check-image --no-soft-float must name it. */
+volatile float og_prof_canary_f;
+#endif
 
 /* The real functions (the linker's names for the wrapped symbols) and their wrappers. */
 int __real_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
@@ -97,6 +102,9 @@ uint16_t __wrap_og_cia402_step(const og_cia402_cfg *cfg, og_cia402 *s, uint16_t 
                                og_cia402_out *out)
 {
     const uint32_t t = enter();
+#ifdef OG_MCU_CANARY_FLOAT
+    og_prof_canary_f = og_prof_canary_f * 0.5f + (float)now_us;
+#endif
     const uint16_t r = __real_og_cia402_step(cfg, s, statusword, mode_display, req, now_us, out);
     leave(OG_PROF_CIA402, t);
     return r;
