@@ -190,7 +190,8 @@ test: $(STAMP)
 	$(Q)$(MAKE) --no-print-directory mcu-test
 	$(Q)$(VENV)/bin/ruff check --config tools/pyproject.toml tools tests/tools tests/hil
 	$(Q)$(MAKE) --no-print-directory $(PROGRAMS:%=$(BIN)/%)
-	$(Q)OG_BIN=$(BIN) tests/run-tests --pytest $(OUT)/test-results.txt python \
+	$(Q)OG_BIN=$(BIN) OG_BIN_FIXED=$(OUT)/fixed-san/bin tests/run-tests --pytest \
+		$(OUT)/test-results.txt python \
 		$(VENV)/bin/python -m pytest -q -p no:cacheprovider tests/tools
 	$(Q)OG_BIN=$(BIN) OG_VCAN_MERGE=1 tests/run-tests --pytest $(OUT)/test-results.txt \
 		hil-system tools/vcan-run $(HIL_PYTEST)

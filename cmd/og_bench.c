@@ -25,6 +25,8 @@
 
 #include "firmware/control.h"
 #include "firmware/dynamics.h"
+#include "firmware/fx_ctl.h"
+#include "firmware/fx_traj.h"
 #include "firmware/gcode.h"
 #include "firmware/kinematics.h"
 #include "firmware/mdi.h"
@@ -64,6 +66,13 @@ struct bench_data {
     og_ctl_params ctl;
     og_traj_sample s[POINTS];
     og_real force[POINTS][3];
+    /* the fixed-point servo path (docs/fixed-point.md): models, the compiled path, its samples */
+    og_fx_kin_model fx_kin;
+    og_fx_dyn_model fx_dyn;
+    og_fx_ctl_params fx_ctl;
+    og_fx_traj fx_traj;
+    og_fx_traj_knot fx_knots[4];
+    og_fx_sample fx_s[POINTS];
 };
 
 typedef double (*bench_fn)(struct bench_data *d, int k);
@@ -109,6 +118,56 @@ static double run_control_step(struct bench_data *d, int k)
         og_ctl_reset(&st);
     }
     return (double)out.force_n[0];
+}
+
+static double run_fx_mgi(struct bench_data *d, int k)
+{
+    og_fx_len q[3];
+    og_fx_kin_mgi(&d->fx_kin, d->fx_s[k].p, q);
+    return (double)q[0];
+}
+
+static double run_fx_mgd(struct bench_data *d, int k)
+{
+    og_fx_len p[3];
+    og_fx_kin_mgd(&d->fx_kin, d->fx_s[k].q, p);
+    return (double)p[0];
+}
+
+static double run_fx_inverse_dynamics(struct bench_data *d, int k)
+{
+    og_fx_force f[3];
+    og_fx_dyn_inverse(&d->fx_kin, &d->fx_dyn, d->fx_s[k].q, d->fx_s[k].qd, d->fx_s[k].qdd, f);
+    return (double)f[0];
+}
+
+/* One fixed-point trajectory sample of the thesis path (path, time law, MGI, J^-1, bias). */
+static double run_fx_traj_sample(struct bench_data *d, int k)
+{
+    og_fx_sample s;
+    og_fx_time t = (og_fx_time)k * (og_fx_time)d->fx_traj.t_f / POINTS;
+    og_fx_traj_sample(&d->fx_kin, &d->fx_traj, t, &s);
+    return (double)s.q[0];
+}
+
+/* The fixed-point law as run_control_step runs og_ctl_step: 5 um off the desired state. */
+static double run_fx_control_step(struct bench_data *d, int k)
+{
+    static og_fx_ctl_state st;
+    static int init;
+    og_fx_ctl_output out;
+    if (!init) {
+        og_fx_ctl_init(&st);
+        init = 1;
+    }
+    const og_fx_sample *des = &d->fx_s[k];
+    const og_fx_len off = (og_fx_len)(5e-6 * (double)OG_FX_ONE(OG_FX_LEN_FRAC));
+    og_fx_len q[3] = {des->q[0] + off, des->q[1] - off, des->q[2]};
+    if (og_fx_ctl_step(&d->fx_kin, &d->fx_dyn, &d->fx_ctl, &st, des->q, des->qd, des->qd,
+                       des->qdd, q, des->qd, d->fx_ctl.period_us, &out) != OG_OK) {
+        og_fx_ctl_reset(&st);
+    }
+    return (double)out.force[0];
 }
 
 static og_mot bench_mot;
@@ -745,6 +804,27 @@ int main(int argc, char **argv)
         fprintf(stderr, "og-bench: the thesis path cannot be planned\n");
         return 1;
     }
+    /* The fixed-point servo path on the same points. */
+    if (og_fx_kin_model_init(&cfg.machine, &d.fx_kin) != OG_OK ||
+        og_fx_dyn_model_init(&cfg.machine, &d.fx_dyn) != OG_OK ||
+        og_fx_ctl_params_init(&cfg.machine, &d.ctl, cfg.machine.servo_period_s, &d.fx_ctl) !=
+            OG_OK ||
+        og_fx_traj_compile(&traj, &d.fx_traj, d.fx_knots, 4) != OG_OK) {
+        fprintf(stderr, "og-bench: the fixed-point models do not fit this machine\n");
+        return 1;
+    }
+    for (int k = 0; k < POINTS; k++) {
+        og_fx_time t = (og_fx_time)k * (og_fx_time)d.fx_traj.t_f / POINTS;
+        if (og_fx_traj_sample(&d.fx_kin, &d.fx_traj, t, &d.fx_s[k]) != OG_OK) {
+            fprintf(stderr, "og-bench: the fixed-point sample failed at point %d\n", k);
+            return 1;
+        }
+    }
+    double fx_mgi = median_ns(&d, run_fx_mgi);
+    double fx_mgd = median_ns(&d, run_fx_mgd);
+    double fx_dyn = median_ns(&d, run_fx_inverse_dynamics);
+    double fx_ctl = median_ns(&d, run_fx_control_step);
+    double fx_sample = median_ns(&d, run_fx_traj_sample);
     double mot = median_ns(&d, run_motion_step);
     double mot_lead = median_ns(&d, run_motion_step_lead);
     double mdi = mdi_request_us(&cfg.machine);
@@ -788,6 +868,9 @@ int main(int argc, char **argv)
            "\"check_blocks_per_s\": %.0f, \"check_moves\": %d, ",
            OG_REAL_NAME, BATCHES, CALLS, mgi, mgd, dyn, ctl, period_ns, ctl / period_ns, sim_rt,
            SIM_DURATION_S, sim_err, mot, mot_lead, mdi, check_bps, CAM_MOVES);
+    printf("\"fx_mgi_ns\": %.1f, \"fx_mgd_ns\": %.1f, \"fx_inverse_dynamics_ns\": %.1f, "
+           "\"fx_control_step_ns\": %.1f, \"fx_traj_sample_ns\": %.1f, ",
+           fx_mgi, fx_mgd, fx_dyn, fx_ctl, fx_sample);
     printf("\"blend_circle_s\": %.4f, \"exact_circle_s\": %.4f, \"blend_circle_speedup\": %.2f, "
            "\"blend_efficiency_circle\": %.4f, \"blend_efficiency_spiral\": %.4f, "
            "\"blend_efficiency_sine\": %.4f, \"blend_program_circle_s\": %.4f, "

@@ -23,22 +23,63 @@ int32_t og_fx_div(int64_t num, int32_t den)
     return qr > INT32_MAX ? INT32_MAX : (int32_t)qr;
 }
 
+/* Leading zero bits of x != 0. */
+static int clz64(uint64_t x)
+{
+#if defined(__GNUC__)
+    return __builtin_clzll(x);
+#else
+    int n = 0;
+    while (!(x & ((uint64_t)1 << 63))) {
+        x <<= 1;
+        n++;
+    }
+    return n;
+#endif
+}
+
+/* 1 / sqrt(u) in Q2.30 at the centres of the 24 intervals [i/32, (i+1)/32), i = 8..31. */
+static const uint32_t rsqrt_seed[24] = {
+    2083365155u, 1970666148u, 1874477404u, 1791125178u, 1717986918u, 1653133683u,
+    1595110809u, 1542797797u, 1495315679u, 1451963954u, 1412176548u, 1375490368u,
+    1341522400u, 1309952745u, 1280511845u, 1252970736u, 1227133513u, 1202831433u,
+    1179918260u, 1158266544u, 1137764631u, 1118314230u, 1099828424u, 1082230034u};
+
 uint32_t og_fx_isqrt64(uint64_t x)
 {
-    /* Digit by digit, two bits of x per bit of the root. */
-    uint64_t rem = x, root = 0, bit = (uint64_t)1 << 62;
-
-    while (bit > rem) {
-        bit >>= 2;
+    if (x == 0) {
+        return 0;
     }
-    while (bit != 0) {
-        if (rem >= root + bit) {
-            rem -= root + bit;
-            root = (root >> 1) + bit;
-        } else {
-            root >>= 1;
-        }
-        bit >>= 2;
+    /* Normalise by an even shift: y = x 2^e in [2^62, 2^64), u its top 32 bits. */
+    const int e = clz64(x) & ~1;
+    const uint64_t y = x << e;
+    const uint32_t u = (uint32_t)(y >> 32);
+    /* r = 1 / sqrt(u / 2^32) in Q2.30 by Newton r (3 - u r^2) / 2 from a 3 % seed: multiplies
+     * only (UMULL), 1e-9 after three steps. */
+    uint32_t r = rsqrt_seed[(u >> 27) - 8];
+    for (int k = 0; k < 3; k++) {
+        const uint32_t r2 = (uint32_t)(((uint64_t)r * r) >> 31); /* Q29 */
+        const uint32_t t = (uint32_t)(((uint64_t)u * r2) >> 32); /* u r^2, Q29 */
+        r = (uint32_t)(((uint64_t)r * ((3u << 29) - t)) >> 30);  /* Q30 */
+    }
+    /* g = u r / 2^30 ~ sqrt(y) within some 30 units; one correction by the residual
+     * d = y - g^2 (g + d / (2 g), 1 / (2 g) = r / 2^63) leaves it within one. */
+    uint64_t g = ((uint64_t)u * r) >> 30;
+    if (g > UINT32_MAX) {
+        g = UINT32_MAX;
+    }
+    const int64_t d = (int64_t)(y - g * g);
+    g = (uint64_t)((int64_t)g + (((d >> 8) * (int64_t)r) >> 55));
+    /* Back to x's scale, then exact: the floor of the root. */
+    uint64_t root = g >> (e / 2);
+    if (root > UINT32_MAX) {
+        root = UINT32_MAX;
+    }
+    while (root * root > x) {
+        root--;
+    }
+    while (root < UINT32_MAX && (root + 1) * (root + 1) <= x) {
+        root++;
     }
     return (uint32_t)root;
 }

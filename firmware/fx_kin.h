@@ -19,11 +19,16 @@ extern "C" {
 
 /* The constant geometry in Q formats, built once from an og_machine. */
 typedef struct og_fx_kin_model {
-    og_fx_len leg_length;  /* L */
-    int64_t leg_length_sq; /* L^2 in Q4.58 (a product of two og_fx_len) */
+    og_fx_len leg_length;       /* L */
+    int64_t leg_length_sq;      /* L^2 in Q4.58 (a product of two og_fx_len) */
+    og_fx_ratio inv_leg_length; /* 1/L (m^-1): the MGD's closed form works in units of L */
+    int64_t residual_tol;       /* MGD: largest | |p - q_i e_i|^2 - L^2 | accepted after the
+                                 * Newton step, Q4.58 m^2 (L 2^-25 m: about 0.06 encoder
+                                 * increment of position in the cube) */
 } og_fx_kin_model;
 
-/* Host side: k from m. Returns OG_OK, OG_EINVAL (a value not finite or outside its format). */
+/* Host side: k from m. Returns OG_OK, OG_EINVAL (a value not finite or outside its format; the
+ * formats hold for L in (1/8, 2) m). */
 int og_fx_kin_model_init(const og_machine *m, og_fx_kin_model *k);
 
 /* Inverse geometric model q_i = p_i + sqrt(L^2 - p_j^2 - p_k^2).
@@ -31,24 +36,27 @@ int og_fx_kin_model_init(const og_machine *m, og_fx_kin_model *k);
 int og_fx_kin_mgi(const og_fx_kin_model *k, const og_fx_len p[3], og_fx_len q[3]);
 
 /* Direct geometric model, working branch (as og_kin_mgd).
- * Returns OG_OK, OG_EINVAL (q_i <= 0), OG_EUNREACHABLE, OG_ESINGULAR. */
+ * Returns OG_OK, OG_EINVAL (q_i <= 0, or q_i < L/8: below the fixed formats' domain, 0.2 m under
+ * the joint range), OG_EUNREACHABLE, OG_ESINGULAR (also: the Newton-corrected point still misses
+ * a constraint by more than residual_tol). */
 int og_fx_kin_mgd(const og_fx_kin_model *k, const og_fx_len q[3], og_fx_len p[3]);
 
 /* J^-1 = dq/dp at a consistent (p, q): row i = (p - q_i e_i)^T / (p_i - q_i).
- * Returns OG_OK, OG_ESINGULAR (p_i = q_i). */
+ * Returns OG_OK, OG_ESINGULAR (p_i = q_i, or an entry past Q3.28: |p_k| >= 8 |p_i - q_i|). */
 int og_fx_kin_jac_inv(const og_fx_len p[3], const og_fx_len q[3], og_fx_ratio jinv[3][3]);
 
 /* J = dp/dq at a consistent (p, q), the inverse of J^-1.
- * Returns OG_OK, OG_ESINGULAR (p_i = q_i, or det J^-1 = 0). */
+ * Returns OG_OK, OG_ESINGULAR (p_i = q_i, det J^-1 = 0, or an entry of magnitude 8 or more). */
 int og_fx_kin_jac(const og_fx_len p[3], const og_fx_len q[3], og_fx_ratio j[3][3]);
 
-/* c_i = |pd - qd_i e_i|^2 / (q_i - p_i): qdd = J^-1 pdd - c, Jdot qd = J c.
- * Returns OG_OK, OG_ESINGULAR (p_i = q_i). */
+/* c_i = |pd - qd_i e_i|^2 / (q_i - p_i): qdd = J^-1 pdd - c, Jdot qd = J c (saturated at
+ * +-2048 m/s^2). Returns OG_OK, OG_ESINGULAR (p_i = q_i). */
 int og_fx_kin_accel_bias(const og_fx_len p[3], const og_fx_len q[3], const og_fx_vel pd[3],
                          const og_fx_vel qd[3], og_fx_acc c[3]);
 
 /* Cartesian to joint motion: q = MGI(p), qd = J^-1 pd, qdd = J^-1 pdd - c. pdd and qdd may
- * both be NULL. Returns OG_OK, OG_EUNREACHABLE, OG_ESINGULAR. */
+ * both be NULL; qd and qdd saturate at their formats' ends (qdd then follows the saturated qd).
+ * Returns OG_OK, OG_EUNREACHABLE, OG_ESINGULAR (where og_fx_kin_jac_inv would at (p, q)). */
 int og_fx_kin_cart_to_joint(const og_fx_kin_model *k, const og_fx_len p[3], const og_fx_vel pd[3],
                             const og_fx_acc pdd[3], og_fx_len q[3], og_fx_vel qd[3],
                             og_fx_acc qdd[3]);

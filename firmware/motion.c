@@ -2,6 +2,9 @@
 #include "motion.h"
 
 #include "kinematics.h"
+#ifdef OG_REAL_FIXED
+#include "fx_traj.h"
+#endif
 
 #include <stdbool.h>
 #include <string.h>
@@ -19,13 +22,79 @@ static void clock_add(og_mot *mo, og_real dt)
     mo->tau_s = t;
 }
 
+#ifdef OG_REAL_FIXED
+/* The fixed-point sample fs as og_traj_sample: exact in double, rounded in float. */
+static void sample_of_fx(const og_fx_sample *fs, og_traj_sample *s)
+{
+    for (int i = 0; i < 3; i++) {
+        s->p_m[i] = og_fx_to_real(fs->p[i], OG_FX_LEN_FRAC);
+        s->pd_m_s[i] = og_fx_to_real(fs->pd[i], OG_FX_VEL_FRAC);
+        s->pdd_m_s2[i] = og_fx_to_real(fs->pdd[i], OG_FX_ACC_FRAC);
+        s->q_m[i] = og_fx_to_real(fs->q[i], OG_FX_LEN_FRAC);
+        s->qd_m_s[i] = og_fx_to_real(fs->qd[i], OG_FX_VEL_FRAC);
+        s->qdd_m_s2[i] = og_fx_to_real(fs->qdd[i], OG_FX_ACC_FRAC);
+    }
+}
+
+/* A motion's desired state at t_s through the fixed-point trajectory (fx_traj.h): t compiled to
+ * Q formats, sampled in integer arithmetic. */
+static int sample_motion(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s)
+{
+    og_fx_kin_model k;
+    og_fx_traj f;
+    og_fx_traj_knot knots[OG_BLEND_KNOTS + 1];
+    og_fx_time tt;
+    og_fx_sample fs;
+    if (og_fx_kin_model_init(m, &k) != OG_OK ||
+        og_fx_traj_compile(t, &f, knots, sizeof knots / sizeof knots[0]) != OG_OK ||
+        og_fx_traj_time_from_s(t_s, &tt) != OG_OK) {
+        return OG_EINVAL;
+    }
+    const int err = og_fx_traj_sample(&k, &f, tt, &fs);
+    if (err == OG_OK) {
+        sample_of_fx(&fs, s);
+    }
+    return err;
+}
+
+/* At rest at p_m: q from the fixed-point inverse model. */
+static int rest_sample(const og_machine *m, const og_real p_m[3], og_traj_sample *s)
+{
+    og_fx_kin_model k;
+    og_fx_sample fs;
+    bool ok = true;
+    memset(&fs, 0, sizeof fs);
+    for (int i = 0; i < 3; i++) {
+        fs.p[i] = og_fx_from_real(p_m[i], OG_FX_LEN_FRAC, &ok);
+    }
+    if (!ok || og_fx_kin_model_init(m, &k) != OG_OK) {
+        return OG_EINVAL;
+    }
+    const int err = og_fx_kin_mgi(&k, fs.p, fs.q);
+    if (err == OG_OK) {
+        sample_of_fx(&fs, s);
+    }
+    return err;
+}
+#else
+static int sample_motion(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s)
+{
+    return og_traj_sample_at(m, t, t_s, s);
+}
+
+static int rest_sample(const og_machine *m, const og_real p_m[3], og_traj_sample *s)
+{
+    return og_plan_rest_sample(m, p_m, s);
+}
+#endif
+
 /* The plan's own state (derivatives with respect to program time) at t_s into entry e. */
 static int sample_entry(const og_machine *m, const og_plan_entry *e, og_real t_s, og_traj_sample *s)
 {
     if (e->kind == OG_PLAN_MOTION) {
-        return og_traj_sample_at(m, &e->traj, t_s, s);
+        return sample_motion(m, &e->traj, t_s, s);
     }
-    return og_plan_rest_sample(m, e->hold_m, s);
+    return rest_sample(m, e->hold_m, s);
 }
 
 /* Go idle holding the pose of s (at rest). */
@@ -140,7 +209,7 @@ static void idle_at_entry(og_mot *mo, const og_machine *m, const og_plan_entry *
                           enum og_mot_end how)
 {
     og_traj_sample s;
-    if (og_plan_rest_sample(m, e->hold_m, &s) != OG_OK) {
+    if (rest_sample(m, e->hold_m, &s) != OG_OK) {
         s = mo->last;
     }
     go_idle(mo, &s, how);
@@ -237,7 +306,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     if (mo->state == OG_MOT_IDLE) {
         hold_sample(mo, d);
     } else if (mo->state == OG_MOT_PAUSED) {
-        err = og_plan_rest_sample(m, mo->plan->entries[mo->entry].hold_m, d);
+        err = rest_sample(m, mo->plan->entries[mo->entry].hold_m, d);
     } else {
         err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
         if (err == OG_OK) {
@@ -311,8 +380,8 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
         if (e->kind == OG_PLAN_PAUSE || e->kind == OG_PLAN_END || k + 1 >= mo->plan->count ||
             (e->kind == OG_PLAN_MOTION && over && stopping && !e->flows)) {
             og_traj_sample s;
-            int err = e->kind == OG_PLAN_MOTION ? og_traj_sample_at(m, &e->traj, e->duration_s, &s)
-                                                : og_plan_rest_sample(m, e->hold_m, &s);
+            int err = e->kind == OG_PLAN_MOTION ? sample_motion(m, &e->traj, e->duration_s, &s)
+                                                : rest_sample(m, e->hold_m, &s);
             if (err != OG_OK) {
                 return err;
             }

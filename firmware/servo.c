@@ -17,6 +17,39 @@ void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real 
         c->stop_force_max_n[i] = m->rated_force_n * OG_R(0.4);
         c->stop_zero[i] = false;
     }
+#ifdef OG_REAL_FIXED
+    c->fx.ready = false;
+#endif
+    og_servo_config_prepare(m, c);
+}
+
+int og_servo_config_prepare(const og_machine *m, og_servo_config *c)
+{
+#ifdef OG_REAL_FIXED
+    og_servo_fx *f = &c->fx;
+    bool ok = true;
+    f->ready = false;
+    if (og_fx_kin_model_init(m, &f->kin) != OG_OK || og_fx_dyn_model_init(m, &f->dyn) != OG_OK ||
+        og_fx_ctl_params_init(m, &c->ctl, m->servo_period_s, &f->ctl) != OG_OK) {
+        return OG_EINVAL;
+    }
+    f->following_error_max = og_fx_from_real(c->following_error_max_m, OG_FX_LEN_FRAC, &ok);
+    for (int i = 0; i < 3; i++) {
+        f->stop_force_max[i] = og_fx_from_real(c->stop_force_max_n[i], OG_FX_FORCE_FRAC, &ok);
+    }
+    const og_real gain = OG_R(2.0) * c->ctl.hold_omega_rad_s * OG_R(65536.0);
+    const og_real period_q32 = (og_real)f->ctl.period_us * OG_R(4294.967296);
+    if (!ok || !(gain >= 0) || !(gain < OG_R(4294967295.0)) || !(period_q32 < OG_R(4294967295.0))) {
+        return OG_EINVAL;
+    }
+    f->stop_damping_gain_q16 = (uint32_t)(gain + OG_R(0.5));
+    f->period_q32_s = (uint32_t)(period_q32 + OG_R(0.5));
+    f->ready = true;
+#else
+    (void)m;
+    (void)c;
+#endif
+    return OG_OK;
 }
 
 void og_servo_init(og_servo_state *s)
@@ -42,10 +75,15 @@ void og_servo_init(og_servo_state *s)
         s->last_torque_permille[i] = 0;
         s->last_force_n[i] = 0;
     }
+#ifdef OG_REAL_FIXED
+    og_fx_ctl_init(&s->fx_ctl);
+    for (int i = 0; i < 3; i++) {
+        s->stop_gravity_fx[i] = s->stop_damping_fx[i] = s->last_force_fx[i] = 0;
+    }
+#endif
 }
 
-void og_servo_raise(og_servo_state *s, enum og_servo_fault f, int axis, og_real value,
-                    og_real t_s)
+void og_servo_raise(og_servo_state *s, enum og_servo_fault f, int axis, og_real value, og_real t_s)
 {
     if (s->faulted || f == OG_SERVO_OK) {
         return;
@@ -56,6 +94,9 @@ void og_servo_raise(og_servo_state *s, enum og_servo_fault f, int axis, og_real 
     s->fault_value = value;
     s->fault_time_s = t_s;
     og_ctl_fault(&s->ctl, OG_EFAULT);
+#ifdef OG_REAL_FIXED
+    og_fx_ctl_fault(&s->fx_ctl, OG_EFAULT);
+#endif
 }
 
 void og_servo_reset(og_servo_state *s)
@@ -69,6 +110,9 @@ void og_servo_reset(og_servo_state *s)
     }
     s->stop_ready = false;
     og_ctl_reset(&s->ctl);
+#ifdef OG_REAL_FIXED
+    og_fx_ctl_reset(&s->fx_ctl);
+#endif
 }
 
 /* The safe stop's gravity and damping, once, at the pose of the last fresh feedback. */
@@ -112,15 +156,96 @@ static void safe_stop(const og_machine *m, const og_servo_config *c, og_servo_st
     }
 }
 
+#ifdef OG_REAL_FIXED
+/* The safe stop's gravity and damping in fixed point, once, at the pose of the last fresh
+ * feedback (the og_real ones are kept for the record). */
+static void stop_prepare_fx(const og_servo_config *c, og_servo_state *s)
+{
+    const og_fx_vel zero[3] = {0, 0, 0};
+    og_fx_len q_hold[3];
+    og_fx_dyn_terms t;
+    for (int i = 0; i < 3; i++) {
+        q_hold[i] = og_fx_drive_inc_to_len(&c->fx.ctl.drive, s->last_position_inc[i]);
+    }
+    const bool ok = og_fx_dyn_terms_eval(&c->fx.kin, &c->fx.dyn, q_hold, zero, &t) == OG_OK;
+    for (int i = 0; i < 3; i++) {
+        /* A_ii (Q22 kg) 2 omega_h (Q16 1/s) -> N s/m in Q16. */
+        const int64_t damp = ok ? ((int64_t)t.a[i][i] * c->fx.stop_damping_gain_q16) >> 22 : 0;
+        s->stop_gravity_fx[i] = ok ? t.gravity[i] : 0;
+        s->stop_damping_fx[i] = og_fx_sat32(damp);
+        s->stop_gravity_n[i] = og_fx_to_real(s->stop_gravity_fx[i], OG_FX_FORCE_FRAC);
+        s->stop_damping_n_s_m[i] = og_fx_to_real(s->stop_damping_fx[i], OG_FX_FORCE_FRAC);
+    }
+    s->stop_ready = true;
+}
+
+/* The safe-stop command of the cycle in fixed point (law in servo.h); qd the measured
+ * velocities (og_fx_vel). */
+static void safe_stop_fx(const og_servo_config *c, og_servo_state *s, const og_servo_feedback *fb,
+                         const og_fx_vel qd[3], og_servo_command *cmd)
+{
+    if (!s->stop_ready) {
+        stop_prepare_fx(c, s);
+    }
+    for (int i = 0; i < 3; i++) {
+        const int64_t v = fb->fresh[i] ? qd[i] : 0;
+        const int64_t raw = c->stop_zero[i] ? 0
+                                            : (int64_t)s->stop_gravity_fx[i] -
+                                                  og_fx_rshift64((int64_t)s->stop_damping_fx[i] * v,
+                                                                 OG_FX_VEL_FRAC);
+        const og_fx_force lim = c->fx.stop_force_max[i];
+        const og_fx_force f = og_fx_clamp(og_fx_sat32(raw), lim);
+        cmd->ctl.force_raw_n[i] = og_fx_to_real(og_fx_sat32(raw), OG_FX_FORCE_FRAC);
+        cmd->ctl.saturated[i] = raw > lim || raw < -lim;
+        cmd->ctl.force_n[i] = og_fx_to_real(f, OG_FX_FORCE_FRAC);
+        cmd->ctl.error_m[i] = 0;
+        cmd->torque_permille[i] = og_fx_drive_force_to_permille(&c->fx.ctl.drive, f, NULL);
+        s->last_force_fx[i] = f;
+    }
+}
+
+/* The desired states d (reference) and ff (feedforward) in the servo path's formats; false when
+ * a value does not fit (not finite, beyond the format). A sample that came from the fixed-point
+ * trajectory (motion.c) converts exactly. */
+static bool desired_fx(const og_traj_sample *d, const og_traj_sample *ff, og_fx_len q_d[3],
+                       og_fx_vel qd_d[3], og_fx_vel qd_ff[3], og_fx_acc qdd_ff[3])
+{
+    bool ok = true;
+    for (int i = 0; i < 3; i++) {
+        q_d[i] = og_fx_from_real(d->q_m[i], OG_FX_LEN_FRAC, &ok);
+        qd_d[i] = og_fx_from_real(d->qd_m_s[i], OG_FX_VEL_FRAC, &ok);
+        qd_ff[i] = og_fx_from_real(ff->qd_m_s[i], OG_FX_VEL_FRAC, &ok);
+        qdd_ff[i] = og_fx_from_real(ff->qdd_m_s2[i], OG_FX_ACC_FRAC, &ok);
+    }
+    return ok;
+}
+
+/* The period dt_s in whole microseconds, 0 when it is not one the law can run at. */
+static uint32_t period_us_of(og_real dt_s)
+{
+    const og_real us = dt_s * OG_R(1e6) + OG_R(0.5);
+    return us >= 1 && us < OG_R(4294967295.0) ? (uint32_t)us : 0;
+}
+#endif
+
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
-                   const og_traj_sample *d, const og_traj_sample *ff,
-                   const og_servo_feedback *fb, og_real t_s, og_real dt_s,
-                   og_servo_command *cmd)
+                   const og_traj_sample *d, const og_traj_sample *ff, const og_servo_feedback *fb,
+                   og_real t_s, og_real dt_s, og_servo_command *cmd)
 {
     s->cycles++;
     if (ff == NULL) {
         ff = d;
     }
+#ifdef OG_REAL_FIXED
+    /* The fixed-point path: measured and desired states in Q formats (fx.h). */
+    og_fx_len fq[3], q_d[3];
+    og_fx_vel fqd[3], qd_d[3], qd_ff[3];
+    og_fx_acc qdd_ff[3];
+    const bool fx_ready = c->fx.ready;
+    if (!fx_ready) {
+        og_servo_raise(s, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_s);
+    }
+#endif
 
     /* Feedback: a missing TPDO reuses the last values and counts toward the fault. */
     for (int i = 0; i < 3; i++) {
@@ -136,6 +261,17 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
                 og_servo_raise(s, OG_SERVO_TPDO_MISSING, i, (og_real)s->tpdo_missing[i], t_s);
             }
         }
+#ifdef OG_REAL_FIXED
+        fq[i] = og_fx_drive_inc_to_len(&c->fx.ctl.drive, s->last_position_inc[i]);
+        fqd[i] = og_fx_drive_inc_s_to_vel(&c->fx.ctl.drive, s->last_velocity_inc_s[i]);
+        if (!fb->fresh[i]) {
+            /* Dead reckoning: qd (Q26) T (Q0.32 s) is Q29 per period, times the periods. */
+            const int64_t per = og_fx_rshift64((int64_t)fqd[i] * c->fx.period_q32_s, 29);
+            fq[i] = og_fx_sat32((int64_t)fq[i] + per * (int64_t)s->tpdo_missing[i]);
+        }
+        cmd->q_m[i] = og_fx_to_real(fq[i], OG_FX_LEN_FRAC);
+        cmd->qd_m_s[i] = og_fx_to_real(fqd[i], OG_FX_VEL_FRAC);
+#else
         cmd->q_m[i] = og_drive_inc_to_m(m, s->last_position_inc[i]);
         cmd->qd_m_s[i] = og_drive_inc_s_to_m_s(m, s->last_velocity_inc_s[i]);
         /* Missing feedback: dead-reckon from the last velocity rather than use a stale position
@@ -143,16 +279,31 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
         if (!fb->fresh[i]) {
             cmd->q_m[i] += cmd->qd_m_s[i] * (og_real)s->tpdo_missing[i] * dt_s;
         }
+#endif
     }
+
+#ifdef OG_REAL_FIXED
+    if (!desired_fx(d, ff, q_d, qd_d, qd_ff, qdd_ff)) {
+        og_servo_raise(s, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_s);
+    }
+#endif
 
     /* Following error, before the law so that a runaway cannot push on. */
     if (!s->faulted) {
         for (int i = 0; i < 3; i++) {
+#ifdef OG_REAL_FIXED
+            const int64_t ed = (int64_t)q_d[i] - fq[i];
+            const int64_t ea = ed < 0 ? -ed : ed;
+            og_real e = og_fx_to_real(ea, OG_FX_LEN_FRAC);
+            const bool over = ea > c->fx.following_error_max;
+#else
             og_real e = og_fabs(d->q_m[i] - cmd->q_m[i]);
+            const bool over = e > c->following_error_max_m;
+#endif
             if (e > s->max_following_error_m) {
                 s->max_following_error_m = e;
             }
-            if (e > c->following_error_max_m) {
+            if (over) {
                 og_servo_raise(s, OG_SERVO_FOLLOWING_ERROR, i, e, t_s);
                 break;
             }
@@ -169,14 +320,30 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     }
     const bool fresh = missing == 0 || missing > OG_SERVO_HOLD_MISSING;
     if (!s->faulted && fresh) {
+#ifdef OG_REAL_FIXED
+        og_fx_ctl_output fo;
+        const int rc = og_fx_ctl_step(&c->fx.kin, &c->fx.dyn, &c->fx.ctl, &s->fx_ctl, q_d, qd_d,
+                                      qd_ff, qdd_ff, fq, fqd, period_us_of(dt_s), &fo);
+        for (int i = 0; i < 3; i++) {
+            cmd->ctl.force_n[i] = og_fx_to_real(fo.force[i], OG_FX_FORCE_FRAC);
+            cmd->ctl.force_raw_n[i] = og_fx_to_real(fo.force_raw[i], OG_FX_FORCE_FRAC);
+            cmd->ctl.error_m[i] = og_fx_to_real(fo.error[i], OG_FX_LEN_FRAC);
+            cmd->ctl.saturated[i] = fo.saturated[i];
+            cmd->torque_permille[i] = fo.torque_permille[i];
+            s->last_force_fx[i] = fo.force[i];
+        }
+        const int fault_code = s->fx_ctl.fault_code;
+#else
         int rc = og_ctl_step(m, &c->ctl, &s->ctl, d->q_m, d->qd_m_s, ff->qd_m_s, ff->qdd_m_s2,
                              cmd->q_m, cmd->qd_m_s, dt_s, &cmd->ctl);
-        if (rc != OG_OK && !s->faulted) {
-            og_servo_raise(s, s->ctl.fault_code == OG_EFORCE ? OG_SERVO_FORCE : OG_SERVO_CONTROL,
-                           -1, (og_real)s->ctl.fault_code, t_s);
-        }
         for (int i = 0; i < 3; i++) {
             cmd->torque_permille[i] = og_drive_force_to_permille(m, cmd->ctl.force_n[i], NULL);
+        }
+        const int fault_code = s->ctl.fault_code;
+#endif
+        if (rc != OG_OK && !s->faulted) {
+            og_servo_raise(s, fault_code == OG_EFORCE ? OG_SERVO_FORCE : OG_SERVO_CONTROL, -1,
+                           (og_real)fault_code, t_s);
         }
     } else if (!s->faulted) {
         for (int i = 0; i < 3; i++) {
@@ -185,7 +352,15 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
         }
     }
     if (s->faulted) {
+#ifdef OG_REAL_FIXED
+        if (fx_ready) {
+            safe_stop_fx(c, s, fb, fqd, cmd);
+        } else {
+            safe_stop(m, c, s, fb, cmd);
+        }
+#else
         safe_stop(m, c, s, fb, cmd);
+#endif
     }
     for (int i = 0; i < 3; i++) {
         s->last_torque_permille[i] = cmd->torque_permille[i];

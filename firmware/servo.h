@@ -29,6 +29,9 @@
 #include "control.h"
 #include "machine.h"
 #include "trajectory.h"
+#ifdef OG_REAL_FIXED
+#include "fx_ctl.h"
+#endif
 
 #ifdef __cplusplus
 extern "C" {
@@ -52,6 +55,21 @@ enum og_servo_fault {
     OG_SERVO_STOP_REQUEST,    /* SIGINT/SIGTERM or an operator stop (raised by the caller) */
 };
 
+#ifdef OG_REAL_FIXED
+/* The fixed-point servo path's constants (make REAL=fixed, docs/fixed-point.md), built from the
+ * og_real fields by og_servo_config_prepare. */
+typedef struct og_servo_fx {
+    bool ready;                     /* prepared since the last change */
+    og_fx_kin_model kin;            /* geometry */
+    og_fx_dyn_model dyn;            /* dynamics */
+    og_fx_ctl_params ctl;           /* the law for the machine's period, the drive conversions */
+    og_fx_len following_error_max;  /* following_error_max_m */
+    og_fx_force stop_force_max[3];  /* stop_force_max_n */
+    uint32_t stop_damping_gain_q16; /* 2 hold_omega (1/s) in Q16 */
+    uint32_t period_q32_s;          /* the period in seconds, Q0.32 (dead reckoning) */
+} og_servo_fx;
+#endif
+
 /* Constant supervision and control parameters. */
 typedef struct og_servo_config {
     og_ctl_params ctl;
@@ -63,6 +81,9 @@ typedef struct og_servo_config {
     unsigned tpdo_missing_max;     /* consecutive cycles without feedback before a fault */
     og_real stop_force_max_n[3];   /* safe stop: bound of each axis's command (N) */
     bool stop_zero[3];             /* safe stop: zero torque on this axis (its drive brakes) */
+#ifdef OG_REAL_FIXED
+    og_servo_fx fx;                /* og_servo_config_prepare */
+#endif
 } og_servo_config;
 
 /* Feedback of one cycle, in drive units. fresh[i] is false when drive i's TPDO1 did not arrive
@@ -104,6 +125,12 @@ typedef struct og_servo_state {
     /* the last command sent, held while feedback is missing */
     int16_t last_torque_permille[3];
     og_real last_force_n[3];
+#ifdef OG_REAL_FIXED
+    og_fx_ctl_state fx_ctl;          /* the fixed-point law's state (replaces ctl's role) */
+    og_fx_force stop_gravity_fx[3];  /* the safe stop's gravity and damping, fixed point */
+    og_fx_force stop_damping_fx[3];  /* N s/m, Q16 */
+    og_fx_force last_force_fx[3];
+#endif
 } og_servo_state;
 
 /* Defaults: control gains from omega_rad_s and m's drive limit, saturation budget sat_budget_s,
@@ -111,6 +138,12 @@ typedef struct og_servo_state {
  * of the rated force (600 N with the default drive: the gravity hold of z is 420-530 N). */
 void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
                               og_servo_config *c);
+/* Derive what the cycle needs from c's fields for machine m: call after the last change of c
+ * (og_servo_config_defaults and og_config_servo call it). In the fixed build it builds c->fx,
+ * and a cycle with c not prepared latches OG_SERVO_CONTROL; elsewhere it only checks.
+ * Returns OG_OK, OG_EINVAL (a value outside its fixed-point format, a period that is not a
+ * whole number of microseconds up to 4294 s). */
+int og_servo_config_prepare(const og_machine *m, og_servo_config *c);
 
 /* Reset s: no fault, no feedback yet, zero integral. */
 void og_servo_init(og_servo_state *s);

@@ -17,8 +17,11 @@
 extern "C" {
 #endif
 
-/* Tolerance for the double build d, for the float build f. */
-#ifdef OG_REAL_FLOAT
+/* Tolerance for the double build d, for the float build f. The fixed build (og_real double, the
+ * servo path in Q formats: positions to 1.9 nm, velocities 15 nm/s, accelerations 1 um/s^2,
+ * forces 15 uN) takes the float one: every quantity of the fixed servo path is at least as fine
+ * as float's there; its own accuracy is what tests/firmware/test_fx*.c measure. */
+#if defined(OG_REAL_FLOAT) || defined(OG_REAL_FIXED)
 #define OG_TOL(d, f) (f)
 #else
 #define OG_TOL(d, f) (d)

@@ -493,4 +493,5 @@ void og_config_servo(const og_config *c, og_servo_config *s)
             c->machine.rated_force_n * c->stop_force_max_permille[i] / (og_real)1000;
         s->stop_zero[i] = c->stop_zero_torque[i] != 0;
     }
+    og_servo_config_prepare(&c->machine, s);
 }

@@ -427,7 +427,8 @@ test_the_joint_approach_takes_slowdown_times_its_minimum_and_ends_at_the_target(
     assert_int_equal(slow.entries[1].kind, OG_PLAN_END);
     og_mot mo;
     assert_int_equal(og_mot_init(&mo, &m, q0), OG_OK);
-    assert_int_equal(og_mot_start(&mo, &m, &slow, 1e-9), OG_OK);
+    /* The start is the MGD of q0 in both (the fixed build's own MGD: within 0.1 increment). */
+    assert_int_equal(og_mot_start(&mo, &m, &slow, OG_TOL(1e-9, 1e-6)), OG_OK);
     og_traj_sample d;
     double qdd_peak = 0;
     int guard = 0;
