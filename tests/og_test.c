@@ -1,6 +1,8 @@
 /* og_test.c - shared helpers of the cmocka tests. */
 #include "og_test.h"
 
+#include "firmware/dynamics.h"
+
 #include <math.h>
 #include <stdio.h>
 
@@ -44,5 +46,45 @@ void og_test_random_pose(og_rng *r, const og_machine *m, double margin_m, og_rea
     for (int i = 0; i < 3; i++) {
         p_m[i] = (og_real)og_rng_uniform(r, (double)m->workspace_min_m[i] + margin_m,
                                          (double)m->workspace_max_m[i] - margin_m);
+    }
+}
+
+/* dx/dt of the plant state x under the forces f. */
+static void plant_rhs(const og_machine *m, const double x[6], const og_real f[3], double dx[6])
+{
+    og_real q[3], qd[3], qdd[3];
+    for (int i = 0; i < 3; i++) {
+        q[i] = (og_real)x[i];
+        qd[i] = (og_real)x[3 + i];
+    }
+    assert_int_equal(og_dyn_direct(m, q, qd, f, qdd), OG_OK);
+    for (int i = 0; i < 3; i++) {
+        dx[i] = x[3 + i];
+        dx[3 + i] = (double)qdd[i];
+    }
+}
+
+void og_test_plant_advance(const og_machine *m, double x[6], const og_real f_n[3], double dt_s,
+                           int substeps)
+{
+    const double h = dt_s / substeps;
+    double k1[6], k2[6], k3[6], k4[6], y[6];
+    for (int n = 0; n < substeps; n++) {
+        plant_rhs(m, x, f_n, k1);
+        for (int i = 0; i < 6; i++) {
+            y[i] = x[i] + 0.5 * h * k1[i];
+        }
+        plant_rhs(m, y, f_n, k2);
+        for (int i = 0; i < 6; i++) {
+            y[i] = x[i] + 0.5 * h * k2[i];
+        }
+        plant_rhs(m, y, f_n, k3);
+        for (int i = 0; i < 6; i++) {
+            y[i] = x[i] + h * k3[i];
+        }
+        plant_rhs(m, y, f_n, k4);
+        for (int i = 0; i < 6; i++) {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
     }
 }

@@ -49,6 +49,12 @@ typedef struct og_rng {
 void og_rng_seed(og_rng *r, uint64_t seed);
 double og_rng_uniform(og_rng *r, double lo, double hi);
 
+/* The rigid-body plant equal to m's model: advance x = (q (m), qd (m/s)) by dt_s under the
+ * constant joint forces f_n (N), substeps RK4 steps of og_dyn_direct (fails the test when the
+ * model refuses the state). */
+void og_test_plant_advance(const og_machine *m, double x[6], const og_real f_n[3], double dt_s,
+                           int substeps);
+
 /* A point uniformly drawn in the workspace cube of m, shrunk by margin_m on every side. */
 void og_test_random_pose(og_rng *r, const og_machine *m, double margin_m, og_real p_m[3]);
 

@@ -57,48 +57,14 @@ typedef struct plant {
     double x[6]; /* q (m) then qd (m/s) */
 } plant;
 
-static void plant_rhs(const og_machine *m, const double x[6], const og_real f[3], double dx[6])
-{
-    og_real q[3], qd[3], qdd[3];
-    for (int i = 0; i < 3; i++) {
-        q[i] = (og_real)x[i];
-        qd[i] = (og_real)x[3 + i];
-    }
-    assert_int_equal(og_dyn_direct(m, q, qd, f, qdd), OG_OK);
-    for (int i = 0; i < 3; i++) {
-        dx[i] = x[3 + i];
-        dx[3 + i] = (double)qdd[i];
-    }
-}
-
 /* Advance the plant by one servo period under the constant force f_raw (og_fx_force). */
 static void plant_advance(const og_machine *m, plant *pl, const og_fx_force f_raw[3])
 {
-    const double h = (double)DT / SUBSTEPS;
-    double k1[6], k2[6], k3[6], k4[6], y[6];
-    double *x = pl->x;
     og_real f[3];
     for (int i = 0; i < 3; i++) {
         f[i] = rfx(f_raw[i], OG_FX_FORCE_FRAC);
     }
-    for (int n = 0; n < SUBSTEPS; n++) {
-        plant_rhs(m, x, f, k1);
-        for (int i = 0; i < 6; i++) {
-            y[i] = x[i] + 0.5 * h * k1[i];
-        }
-        plant_rhs(m, y, f, k2);
-        for (int i = 0; i < 6; i++) {
-            y[i] = x[i] + 0.5 * h * k2[i];
-        }
-        plant_rhs(m, y, f, k3);
-        for (int i = 0; i < 6; i++) {
-            y[i] = x[i] + h * k3[i];
-        }
-        plant_rhs(m, y, f, k4);
-        for (int i = 0; i < 6; i++) {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-    }
+    og_test_plant_advance(m, pl->x, f, (double)DT, SUBSTEPS);
 }
 
 static void plant_at_rest(plant *pl, const double q[3])

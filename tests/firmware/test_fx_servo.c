@@ -96,21 +96,6 @@ test_fx_thesis_path_joints_within_an_increment_and_forces_within_a_permille(void
     assert_true(worst_f <= OG_TOL(FORCE_TOL_N, 2 * FORCE_TOL_N));
 }
 
-/* One axis-coupled plant = the model, advanced over a period by 10 semi-implicit Euler steps of
- * og_dyn_direct. */
-static void plant_advance(const og_machine *m, og_real q[3], og_real qd[3], const og_real f[3])
-{
-    const og_real h = m->servo_period_s / OG_R(10.0);
-    for (int s = 0; s < 10; s++) {
-        og_real qdd[3];
-        assert_int_equal(og_dyn_direct(m, q, qd, f, qdd), OG_OK);
-        for (int i = 0; i < 3; i++) {
-            qd[i] += qdd[i] * h;
-            q[i] += qd[i] * h;
-        }
-    }
-}
-
 /* 2. Closed loop on the thesis path, the plant driven by og_ctl_step: at every period both laws
  * get the same desired state (the og_real one, converted) and the same encoder feedback
  * (increments, increments/s); the fixed force is within 1.5 N of og_ctl_step's, and its torque
@@ -136,9 +121,9 @@ test_fx_law_in_closed_loop_on_the_thesis_path_is_within_a_permille_of_og_ctl_ste
     og_fx_ctl_init(&fs);
     og_traj_sample d0;
     assert_int_equal(og_traj_sample_at(&m, &t, 0, &d0), OG_OK);
-    og_real q[3], qd[3] = {0, 0, 0};
+    double x[6] = {0, 0, 0, 0, 0, 0}; /* the plant's q, qd */
     for (int i = 0; i < 3; i++) {
-        q[i] = d0.q_m[i] + OG_R(3e-6); /* start off the path: the integral has work to do */
+        x[i] = (double)d0.q_m[i] + 3e-6; /* start off the path: the integral has work to do */
     }
     double worst_f = 0, worst_e = 0;
     int worst_t = 0;
@@ -155,8 +140,8 @@ test_fx_law_in_closed_loop_on_the_thesis_path_is_within_a_permille_of_og_ctl_ste
         og_fx_acc qdd_d[3];
         bool ok = true;
         for (int i = 0; i < 3; i++) {
-            const int32_t inc = og_drive_m_to_inc(&m, q[i], NULL);
-            const int32_t inc_s = og_drive_m_s_to_inc_s(&m, qd[i], NULL);
+            const int32_t inc = og_drive_m_to_inc(&m, (og_real)x[i], NULL);
+            const int32_t inc_s = og_drive_m_s_to_inc_s(&m, (og_real)x[3 + i], NULL);
             q_meas[i] = og_drive_inc_to_m(&m, inc);
             qd_meas[i] = og_drive_inc_s_to_m_s(&m, inc_s);
             fq[i] = og_fx_drive_inc_to_len(&f.ctl.drive, inc);
@@ -184,7 +169,7 @@ test_fx_law_in_closed_loop_on_the_thesis_path_is_within_a_permille_of_og_ctl_ste
             const int16_t tq = og_drive_force_to_permille(&m, out.force_n[i], NULL);
             assert_true(abs(fo.torque_permille[i] - tq) <= 1);
         }
-        plant_advance(&m, q, qd, out.force_n);
+        og_test_plant_advance(&m, x, out.force_n, (double)m.servo_period_s, 10);
     }
     print_message("closed loop, %ld periods (tracking error up to %.2f um): fixed force within "
                   "%.4f N of og_ctl_step (worst at period %d)\n",
