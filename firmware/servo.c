@@ -20,36 +20,55 @@ void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real 
 #ifdef OG_REAL_FIXED
     c->fx.ready = false;
 #endif
-    og_servo_config_prepare(m, c);
+    og_servo_config_prepare(m, c, NULL);
 }
 
-int og_servo_config_prepare(const og_machine *m, og_servo_config *c)
+int og_servo_config_prepare(const og_machine *m, og_servo_config *c, const char **what)
 {
+    const char *bad = NULL;
 #ifdef OG_REAL_FIXED
     og_servo_fx *f = &c->fx;
     bool ok = true;
     f->ready = false;
-    if (og_fx_kin_model_init(m, &f->kin) != OG_OK || og_fx_dyn_model_init(m, &f->dyn) != OG_OK ||
-        og_fx_ctl_params_init(m, &c->ctl, m->servo_period_s, &f->ctl) != OG_OK) {
-        return OG_EINVAL;
+    if (og_fx_kin_model_init(m, &f->kin) != OG_OK) {
+        bad = "the geometry (leg length in (L/8, 2) m)";
+    } else if (og_fx_dyn_model_init(m, &f->dyn) != OG_OK) {
+        bad = "the dynamic model (masses within 512 kg, forces within 32768 N)";
+    } else if (og_fx_ctl_params_init(m, &c->ctl, m->servo_period_s, &f->ctl) != OG_OK) {
+        bad = "the control law (gains below 2^30, force limits below 32768 N, a period of whole "
+              "microseconds)";
     }
     f->following_error_max = og_fx_from_real(c->following_error_max_m, OG_FX_LEN_FRAC, &ok);
+    if (bad == NULL && !ok) {
+        bad = "following_error_max_m (within 4 m)";
+    }
     for (int i = 0; i < 3; i++) {
         f->stop_force_max[i] = og_fx_from_real(c->stop_force_max_n[i], OG_FX_FORCE_FRAC, &ok);
     }
+    if (bad == NULL && !ok) {
+        bad = "the safe stop's force limit (within 32768 N)";
+    }
     const og_real gain = OG_R(2.0) * c->ctl.hold_omega_rad_s * OG_R(65536.0);
     const og_real period_q32 = (og_real)f->ctl.period_us * OG_R(4294.967296);
-    if (!ok || !(gain >= 0) || !(gain < OG_R(4294967295.0)) || !(period_q32 < OG_R(4294967295.0))) {
-        return OG_EINVAL;
+    if (bad == NULL && (!(gain >= 0) || !(gain < OG_R(4294967295.0)))) {
+        bad = "the safe stop's hold bandwidth (2 omega below 65536 1/s)";
     }
-    f->stop_damping_gain_q16 = (uint32_t)(gain + OG_R(0.5));
-    f->period_q32_s = (uint32_t)(period_q32 + OG_R(0.5));
-    f->ready = true;
+    if (bad == NULL && !(period_q32 < OG_R(4294967295.0))) {
+        bad = "the servo period (below 1 s)";
+    }
+    if (bad == NULL) {
+        f->stop_damping_gain_q16 = (uint32_t)(gain + OG_R(0.5));
+        f->period_q32_s = (uint32_t)(period_q32 + OG_R(0.5));
+        f->ready = true;
+    }
 #else
     (void)m;
     (void)c;
 #endif
-    return OG_OK;
+    if (what != NULL) {
+        *what = bad;
+    }
+    return bad == NULL ? OG_OK : OG_EINVAL;
 }
 
 void og_servo_init(og_servo_state *s)

@@ -140,10 +140,12 @@ void og_servo_config_defaults(const og_machine *m, og_real omega_rad_s, og_real 
                               og_servo_config *c);
 /* Derive what the cycle needs from c's fields for machine m: call after the last change of c
  * (og_servo_config_defaults and og_config_servo call it). In the fixed build it builds c->fx,
- * and a cycle with c not prepared latches OG_SERVO_CONTROL; elsewhere it only checks.
- * Returns OG_OK, OG_EINVAL (a value outside its fixed-point format, a period that is not a
- * whole number of microseconds up to 4294 s). */
-int og_servo_config_prepare(const og_machine *m, og_servo_config *c);
+ * and a cycle with c not prepared latches OG_SERVO_CONTROL; elsewhere it only checks. *what
+ * (may be NULL) names what does not fit, or is set to NULL.
+ * Returns OG_OK, OG_EINVAL (a value outside its fixed-point format, docs/fixed-point.md: the
+ * geometry, the dynamic model, the law's gains, force limits or period, the following error or
+ * stop force limits). */
+int og_servo_config_prepare(const og_machine *m, og_servo_config *c, const char **what);
 
 /* Reset s: no fault, no feedback yet, zero integral. */
 void og_servo_init(og_servo_state *s);

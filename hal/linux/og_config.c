@@ -346,6 +346,17 @@ int og_config_load(const char *path, og_config *c, char *err, size_t err_len)
         }
     }
     if (rc == 0) {
+        /* The servo path's own constants (the fixed-point build's formats). */
+        og_servo_config sc;
+        const char *what = NULL;
+        og_config_servo(&ps->cfg, &sc);
+        if (og_servo_config_prepare(&ps->cfg.machine, &sc, &what) != OG_OK) {
+            snprintf(err, err_len, "%s: %s does not fit the fixed-point servo path "
+                     "(docs/fixed-point.md)", path, what);
+            rc = -EINVAL;
+        }
+    }
+    if (rc == 0) {
         *c = ps->cfg;
     }
     return rc;
@@ -493,5 +504,5 @@ void og_config_servo(const og_config *c, og_servo_config *s)
             c->machine.rated_force_n * c->stop_force_max_permille[i] / (og_real)1000;
         s->stop_zero[i] = c->stop_zero_torque[i] != 0;
     }
-    og_servo_config_prepare(&c->machine, s);
+    og_servo_config_prepare(&c->machine, s, NULL);
 }

@@ -163,7 +163,7 @@ static void test_saturation_beyond_its_budget_latches_a_force_fault(void **state
         tight.ctl.force_limit_n[i] = 100; /* below the weight on z */
     }
     tight.ctl.sat_budget_s = OG_R(0.005);
-    assert_int_equal(og_servo_config_prepare(&m, &tight), OG_OK);
+    assert_int_equal(og_servo_config_prepare(&m, &tight, NULL), OG_OK);
     og_servo_state s;
     og_servo_command cmd;
     og_servo_init(&s);

@@ -212,6 +212,26 @@ static void test_inconsistent_machine_is_refused_naming_the_field(void **state)
                    (const char *const[]){"[path.thesis_circle]", "outside the workspace", NULL});
 }
 
+/* What the fixed-point servo path cannot hold is refused in the fixed build, named, the config
+ * unchanged; the other builds take it. */
+static void test_values_beyond_the_fixed_point_formats_are_refused_in_the_fixed_build(void **state)
+{
+    (void)state;
+    const char *text = "[drive]\nrated_force_n = 15000\n"; /* a 45 000 N drive limit */
+#ifdef OG_REAL_FIXED
+    expect_refused(text, (const char *const[]){"the control law", "32768 N", "fixed-point", NULL});
+#else
+    og_config c;
+    char err[512] = "";
+    og_config_defaults(&c);
+    const char *p = write_ini(text);
+    const int rc = og_config_load(p, &c, err, sizeof(err));
+    unlink(p);
+    assert_int_equal(rc, 0);
+    assert_near(c.machine.rated_force_n, 15000, 0);
+#endif
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -226,6 +246,7 @@ int main(void)
         cmocka_unit_test(test_wrong_count_and_duplicate_keys_are_refused),
         cmocka_unit_test(test_syntax_error_is_refused_with_its_line),
         cmocka_unit_test(test_inconsistent_machine_is_refused_naming_the_field),
+        cmocka_unit_test(test_values_beyond_the_fixed_point_formats_are_refused_in_the_fixed_build),
     };
     return cmocka_run_group_tests_name("config", tests, NULL, NULL);
 }
