@@ -240,6 +240,24 @@ int og_fx_traj_path_at(const og_fx_traj *f, og_fx_time t, og_fx_len x[3], og_fx_
     }
 }
 
+/* Inside a motion (0 < t < t_f) a joint that moves has rates that are not zero, however small,
+ * as og_traj_sample_at gives them: the controller keys its integral across rests on that
+ * (control.h: a plan's rest samples are exactly zero). Rates below the formats' resolution,
+ * where a motion starts or ends, would round to zero: such a joint keeps one unit of
+ * acceleration (9.5e-7 m/s^2) instead. A JOINT motion's axis with x0 = x1 does not move. */
+static void keep_moving(const og_fx_traj *f, og_fx_time t, og_fx_sample *s)
+{
+    if (!(t > 0 && t < f->t_f)) {
+        return;
+    }
+    for (int i = 0; i < 3; i++) {
+        const bool moves = f->kind != OG_TRAJ_JOINT || f->x0[i] != f->x1[i];
+        if (moves && s->qd[i] == 0 && s->qdd[i] == 0) {
+            s->qdd[i] = 1;
+        }
+    }
+}
+
 int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time t, og_fx_sample *s)
 {
     int err;
@@ -248,7 +266,11 @@ int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time 
         if ((err = og_fx_traj_path_at(f, t, s->p, s->pd, s->pdd)) != OG_OK) {
             return err;
         }
-        return og_fx_kin_cart_to_joint(k, s->p, s->pd, s->pdd, s->q, s->qd, s->qdd);
+        err = og_fx_kin_cart_to_joint(k, s->p, s->pd, s->pdd, s->q, s->qd, s->qdd);
+        if (err == OG_OK) {
+            keep_moving(f, t, s);
+        }
+        return err;
     }
     /* Joint space: p by the MGD, pd = J qd, pdd = J (qdd + c) as trajectory.c's joint_state. */
     og_fx_ratio j[3][3];
@@ -272,6 +294,7 @@ int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time 
     for (int i = 0; i < 3; i++) {
         s->pdd[i] = og_fx_dot3(j[i], w, OG_FX_RATIO_FRAC);
     }
+    keep_moving(f, t, s);
     return OG_OK;
 }
 

@@ -152,8 +152,10 @@ int og_fx_traj_path_at(const og_fx_traj *f, og_fx_time t, og_fx_len x[3], og_fx_
 
 /* Desired state at time t (as og_fx_traj_path_at) as og_traj_sample_at has it: LINE, ARC: the
  * path, then q, qd, qdd by og_fx_kin_cart_to_joint; JOINT: q, qd, qdd directly, p by
- * og_fx_kin_mgd, pd = J qd, pdd = J (qdd + c) (og_fx_kin_jac, og_fx_kin_accel_bias). Integer
- * only. Returns OG_OK, OG_EINVAL (unknown kind), or the kinematic code (OG_EUNREACHABLE,
+ * og_fx_kin_mgd, pd = J qd, pdd = J (qdd + c) (og_fx_kin_jac, og_fx_kin_accel_bias). Strictly
+ * inside the motion a joint that moves never has qd and qdd both zero (one unit of qdd where
+ * they would round to zero), as og_traj_sample_at's are not: the integral restore keys on it.
+ * Integer only. Returns OG_OK, OG_EINVAL (unknown kind), or the kinematic code (OG_EUNREACHABLE,
  * OG_ESINGULAR, OG_EINVAL from og_fx_kin_mgd; cannot happen for a motion the planner accepted). */
 int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time t, og_fx_sample *s);
 

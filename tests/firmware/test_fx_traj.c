@@ -299,6 +299,47 @@ static void test_fx_sample_of_a_joint_move_is_within_the_targets(void **state)
     report("joint move", &w);
 }
 
+/* Moving or not, as og_traj_sample_at has it: 15 ps into a line and a joint move (rates far
+ * below the formats' resolution) every moving joint has a non-zero qd or qdd, the joint a
+ * JOINT move keeps fixed has none, and at 0 and t_f (rest) all are zero. */
+static void test_fx_sample_a_hair_into_a_motion_is_moving_where_the_og_real_one_is(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    og_fx_kin_model k = kin_model(&m);
+    og_fx_traj_knot knots[4];
+    og_violation v;
+    og_traj line, joint;
+    const og_real p0[3] = {0.02, -0.03, 0.01}, p1[3] = {0.08, -0.06, -0.05};
+    assert_int_equal(og_traj_line_init(&m, p0, p1, 0, &line, &v), OG_OK);
+    og_real q0[3], q1[3];
+    assert_int_equal(og_kin_mgi(&m, p0, q0), OG_OK);
+    for (int i = 0; i < 3; i++) {
+        q1[i] = q0[i];
+    }
+    q1[0] += OG_R(0.05); /* y and z stay */
+    assert_int_equal(og_traj_joint_init(&m, q0, q1, 0, &joint, &v), OG_OK);
+    const og_traj *motions[2] = {&line, &joint};
+    for (int n = 0; n < 2; n++) {
+        og_fx_traj f;
+        og_fx_sample s;
+        og_traj_sample ref;
+        assert_int_equal(og_fx_traj_compile(motions[n], &f, knots, 4), OG_OK);
+        const og_fx_time at[3] = {1, f.t_f - 1, 0};
+        for (int a = 0; a < 3; a++) {
+            assert_int_equal(og_fx_traj_sample(&k, &f, at[a], &s), OG_OK);
+            const og_real t_s = (og_real)((double)at[a] / 65536.0 * 1e-6);
+            assert_int_equal(og_traj_sample_at(&m, motions[n], a == 2 ? 0 : t_s, &ref), OG_OK);
+            for (int i = 0; i < 3; i++) {
+                const bool ref_moving = ref.qd_m_s[i] != 0 || ref.qdd_m_s2[i] != 0;
+                const bool fx_moving = s.qd[i] != 0 || s.qdd[i] != 0;
+                assert_true(fx_moving == ref_moving);
+                assert_true(fx_moving == (a < 2 && (n == 0 || i == 0)));
+            }
+        }
+    }
+}
+
 static void test_fx_sample_of_lines_across_the_cube_is_within_the_targets(void **state)
 {
     (void)state;
@@ -550,6 +591,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_fx_path_of_every_kind_is_within_the_targets_of_og_traj),
         cmocka_unit_test(test_fx_sample_of_a_joint_move_is_within_the_targets),
+        cmocka_unit_test(test_fx_sample_a_hair_into_a_motion_is_moving_where_the_og_real_one_is),
         cmocka_unit_test(test_fx_sample_of_lines_across_the_cube_is_within_the_targets),
         cmocka_unit_test(test_fx_sample_of_the_thesis_circle_is_within_the_targets),
         cmocka_unit_test(test_fx_sample_of_a_helix_of_3_turns_is_within_the_targets),

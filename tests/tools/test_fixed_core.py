@@ -2,11 +2,10 @@
 config, same plant, same programs: the fixed core tracks within 1.2 times the double core's
 errors (issue 17), line by line.
 
-Not among them: tests/gcode/pcb2gcode_drill.ngc, whose G81 cycles track at 38.8 um against
-20.7 um on two lines: there the integral restored across rests (control.h) starts on z one
-period later in the fixed core (the lead sample lands a hair into the next motion, where the
-og_real rates are tiny but not zero and the fixed ones round to zero), and that period's 28 N
-leaves an axis one encoder increment elsewhere in its stick-slip (docs/fixed-point.md)."""
+Among them tests/gcode/pcb2gcode_drill.ngc (G81 cycles): its stick-slip is sensitive to the
+period in which the integral restored across rests (control.h) starts, which keys on non-zero
+desired rates; a fixed sample a hair into a motion keeps its rates non-zero (fx_traj.h) as the
+og_real one does, without which two of its lines tracked at 38.8 um against 20.7 um."""
 
 from __future__ import annotations
 
@@ -46,8 +45,9 @@ def og_sim(dirs: list[Path], *args: str) -> dict[str, object]:
 
 def figures(s: dict[str, object]) -> dict[str, float]:
     """The tracking figures of a summary: overall and per line (m)."""
-    out = {k: float(s[k]) for k in ("max_joint_error_m", "rms_joint_error_m",
-                                     "max_cartesian_error_m")}
+    out = {
+        k: float(s[k]) for k in ("max_joint_error_m", "rms_joint_error_m", "max_cartesian_error_m")
+    }
     lines = s["by_line"]
     assert isinstance(lines, list)
     for e in lines:
@@ -64,8 +64,9 @@ def figures(s: dict[str, object]) -> dict[str, float]:
         ("--program", str(REPO / "examples" / "square_dwell.ngc")),
         ("--program", str(REPO / "tests" / "gcode" / "grbl_style_engrave.ngc")),
         ("--program", str(REPO / "tests" / "gcode" / "helical_bore_inch.ngc")),
+        ("--program", str(REPO / "tests" / "gcode" / "pcb2gcode_drill.ngc")),
     ],
-    ids=["thesis-path", "thesis-program", "planes-arcs", "square-dwell", "grbl", "helix"],
+    ids=["thesis-path", "thesis-program", "planes-arcs", "square-dwell", "grbl", "helix", "g81"],
 )
 def test_fixed_core_tracks_within_1_2_times_the_double_core(args: tuple[str, str]) -> None:
     d = og_sim(DOUBLE, *args)
