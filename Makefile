@@ -177,6 +177,10 @@ hil: $(HIL_TESTS) $(PROGRAMS:%=$(BIN)/%)
 # period on any host; the few tests of real-time behaviour at 4 ms assert only what holds on a
 # loaded host (docs/hil.md). No test is ever rerun.
 HIL_PYTEST = $(VENV)/bin/python -m pytest -q -p no:cacheprovider -s tests/hil
+# The fixed-point build's og-firmware on vcan0 (docs/fixed-point.md): the lockstep tests, each
+# og-firmware against the fixed build's og-sim command for command.
+HIL_FIXED_PYTEST = $(VENV)/bin/python -m pytest -q -p no:cacheprovider -s tests/hil/test_hil.py \
+	tests/hil/test_program_mdi.py -k lockstep
 hil-system: $(PROGRAMS:%=$(BIN)/%) | $(STAMP)
 	$(Q)OG_BIN=$(BIN) tools/vcan-run $(HIL_PYTEST)
 
@@ -195,6 +199,9 @@ test: $(STAMP)
 		$(VENV)/bin/python -m pytest -q -p no:cacheprovider tests/tools
 	$(Q)OG_BIN=$(BIN) OG_VCAN_MERGE=1 tests/run-tests --pytest $(OUT)/test-results.txt \
 		hil-system tools/vcan-run $(HIL_PYTEST)
+	$(Q)$(MAKE) --no-print-directory REAL=fixed SAN=ub $(PROGRAMS:%=$(OUT)/fixed-ubsan/bin/%)
+	$(Q)OG_BIN=$(OUT)/fixed-ubsan/bin OG_VCAN_MERGE=1 tests/run-tests --pytest \
+		$(OUT)/test-results.txt hil-fixed tools/vcan-run $(HIL_FIXED_PYTEST)
 	$(Q)tests/run-tests --summary $(OUT)/test-results.txt
 
 # The demo: the thesis program checked, then run hardware-in-the-loop (og-firmware + og-plant on
