@@ -4,6 +4,59 @@
 
 #include <stddef.h>
 
+/* Leading zero bits of x != 0 (32 bits). */
+static int clz32(uint32_t x)
+{
+#if defined(__GNUC__)
+    return __builtin_clz(x);
+#else
+    int n = 0;
+    while (!(x & 0x80000000u)) {
+        x <<= 1;
+        n++;
+    }
+    return n;
+#endif
+}
+
+/* (u1 2^32 + u0) / v and its remainder for u1 < v (the quotient fits 32 bits), by two 16-bit
+ * quotient digits on the normalised divisor (Knuth's algorithm D, as Hacker's Delight's divlu):
+ * 32-bit divisions only, one UDIV each on a Cortex-M3, where a 64-bit one is a library call. */
+static uint32_t div64_32(uint32_t u1, uint32_t u0, uint32_t v, uint32_t *rem)
+{
+    const uint32_t b = 65536u;
+    const int s = clz32(v);
+    v <<= s;
+    const uint32_t vn1 = v >> 16, vn0 = v & 0xffffu;
+    const uint32_t un32 = (u1 << s) | (s != 0 ? u0 >> (32 - s) : 0);
+    const uint32_t un10 = u0 << s;
+    const uint32_t un1 = un10 >> 16, un0 = un10 & 0xffffu;
+
+    /* First digit: estimate from the top two digits, then at most two corrections. */
+    uint32_t q1 = un32 / vn1;
+    uint32_t rhat = un32 - q1 * vn1;
+    while (q1 >= b || q1 * vn0 > b * rhat + un1) {
+        q1--;
+        rhat += vn1;
+        if (rhat >= b) {
+            break;
+        }
+    }
+    const uint32_t un21 = un32 * b + un1 - q1 * v;
+    /* Second digit, likewise. */
+    uint32_t q0 = un21 / vn1;
+    rhat = un21 - q0 * vn1;
+    while (q0 >= b || q0 * vn0 > b * rhat + un0) {
+        q0--;
+        rhat += vn1;
+        if (rhat >= b) {
+            break;
+        }
+    }
+    *rem = (un21 * b + un0 - q0 * v) >> s;
+    return q1 * b + q0;
+}
+
 int32_t og_fx_div(int64_t num, int32_t den)
 {
     const bool neg = (num < 0) != (den < 0);
@@ -13,10 +66,15 @@ int32_t og_fx_div(int64_t num, int32_t den)
     if (d == 0) {
         return num == 0 ? 0 : (num > 0 ? INT32_MAX : INT32_MIN);
     }
+    /* A quotient of 2^32 or more saturates; below, it fits the 64 / 32-bit division. */
+    const uint32_t u1 = (uint32_t)(n >> 32);
+    if (u1 >= d) {
+        return neg ? INT32_MIN : INT32_MAX;
+    }
+    uint32_t r;
+    const uint32_t q = div64_32(u1, (uint32_t)n, d, &r);
     /* Round half away from zero on the magnitudes; anything at or above 2^31 saturates. */
-    const uint64_t q = n / d;
-    const uint64_t r = n - q * d;
-    const uint64_t qr = q + (r >= d - r ? 1u : 0u);
+    const uint64_t qr = (uint64_t)q + (r >= d - r ? 1u : 0u);
     if (neg) {
         return qr >= (uint64_t)1 << 31 ? INT32_MIN : -(int32_t)qr;
     }

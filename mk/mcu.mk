@@ -23,9 +23,13 @@
 #   make mcu-test   for each image of MCU_TEST_IMAGES: the run, the check, that the check catches
 #                   the image's canary (when it has one), and the budgets, as "mcu NAME passed
 #                   failed" lines in $(OUT)/test-results.txt (fails when a run, a check or a
-#                   canary fails; an exceeded budget is recorded)
+#                   canary fails; an exceeded budget is recorded); the same check of the fixed
+#                   servo path's bench (tests/mcu/fx_bench.c, timed after the run: "mcu
+#                   mcu-check-fx-path<TAG>", its canary) and, on the Cortex-M3 images, its largest
+#                   period against MCU_FX_PATH_INSN_BUDGET ("mcu mcu-budget-fx-path<TAG>")
 #   make mcu-bench  one JSON object of the figures ($(OUT)/mcu/bench.json): the M4F's, and one
-#                   object per other image ("m3_float": the same figures)
+#                   object per other image ("m3_float": the same figures); "fx_servo_path" in each
+#                   (the fixed servo path alone: mean, max, split; docs/mcu.md)
 #
 # Other images of each family: $(DIR)-split (link-time wrappers split the cycle's instructions by
 # part; each costs ~20 instructions inside its figures) and $(DIR)-canary (a double, or a float
@@ -56,6 +60,12 @@ MCU_INSN_BUDGET ?= 10000
 MCU_TEXT_BUDGET_BYTES ?= 65536
 MCU_M3_FLOAT_INSN_BUDGET ?= 115000
 MCU_M3_FLOAT_TEXT_BUDGET_BYTES ?= 81920
+# The fixed-point servo path on its own (tests/mcu/fx_bench.c: two trajectory samples, the
+# feedback's conversions, og_fx_ctl_step), its largest period on the thesis path: the issue's
+# target for the Cortex-M3 (controller + motion + servo within 12 000 instructions), recorded on
+# the "mcu mcu-budget-fx-path<TAG>" line of each Cortex-M3 image (MCU_<KEY>_FX_PATH_INSN_BUDGET;
+# the M4F has none unless MCU_M4F_FX_PATH_INSN_BUDGET is set), as the budgets above.
+MCU_FX_PATH_INSN_BUDGET ?= 12000
 
 ifeq ($(FIRMWARE_SRC),)
 $(error mk/mcu.mk: include it after FIRMWARE_SRC and CFLAGS_WARN are set)
@@ -71,11 +81,16 @@ MCU_M3_FIXED_DEFINES := -DOG_REAL_FLOAT -DOG_REAL_FIXED
 MCU_CFLAGS := $(CFLAGS_WARN) -Wdouble-promotion -fno-math-errno $(MCU_OPT) -g \
 	-ffunction-sections -fdata-sections -MD -MP -I.
 MCU_COMMA := ,
-# The bench runs og_app_rx, og_app_tick and og_app_cycle in the servo interrupt (tests/mcu/main.c).
+# The bench runs og_app_rx, og_app_tick and og_app_cycle in the servo interrupt (tests/mcu/main.c);
+# then the fixed-point servo path on its own (tests/mcu/fx_bench.c), whose timed function and
+# finer split are checked apart (MCU_FX_CHECK: no soft-float or soft-double helper, no libm).
 MCU_LDFLAGS := -nostartfiles --specs=nano.specs -T hal/mcu/mcu.ld -Wl,--gc-sections \
 	$(patsubst %,-Wl$(MCU_COMMA)--wrap=%,og_app_rx og_app_tick og_app_cycle)
 MCU_LIBS := -lm -lc -lgcc
-MCU_SRC := $(FIRMWARE_SRC) hal/port.c $(wildcard hal/mcu/*.c) tests/mcu/main.c tests/mcu/sim402.c
+MCU_SRC := $(FIRMWARE_SRC) hal/port.c $(wildcard hal/mcu/*.c) tests/mcu/main.c tests/mcu/sim402.c \
+	tests/mcu/fx_bench.c
+MCU_FX_CHECK := --no-soft-float --entry og_mcu_fx_bench_period --entry og_mcu_fx_bench_parts \
+	--context "the fixed servo path's bench"
 MCU_WRAP := $(patsubst %,-Wl$(MCU_COMMA)--wrap=%,og_mot_step og_servo_cycle og_cia402_step \
 	og_co_send_rpdos og_kin_mgd)
 MCU_RESULTS := $(OUT)/test-results.txt
@@ -122,6 +137,7 @@ MCU_$(1)_JSON_KEY := $(call mcu_lc,$(1))
 MCU_$(1)_STACK_BUDGET_BYTES ?= $$(MCU_STACK_BUDGET_BYTES)
 MCU_$(1)_INSN_BUDGET ?= $$(MCU_INSN_BUDGET)
 MCU_$(1)_TEXT_BUDGET_BYTES ?= $$(MCU_TEXT_BUDGET_BYTES)
+MCU_$(1)_FX_PATH_INSN_BUDGET ?= $(if $(filter cortex-m3,$(word 2,$(5))),$$(MCU_FX_PATH_INSN_BUDGET))
 MCU_FAMILIES += $(1)
 
 $$(eval $$(call mcu_image,$(OUT)/mcu$(2),$(3),$(4),,))
@@ -161,7 +177,10 @@ MCU_SPLIT_ELF := $(MCU_M4F_SPLIT_ELF)
 MCU_CANARY_ELF := $(MCU_M4F_CANARY_ELF)
 MCU_MDI_ELF := $(OUT)/mcu-mdi/og-firmware.elf
 
-# $(call mcu_test_steps,KEY): one image's run, check, canary and budgets (shell, in mcu-test).
+# $(call mcu_test_steps,KEY): one image's run, check, canary and budgets (shell, in mcu-test);
+# the fixed servo path's bench checked too ("mcu mcu-check-fx-path<TAG>"; with the canary image,
+# whose timed function holds the canary's double or float too, "mcu-check-fx-path-catches-...")
+# and, on a Cortex-M3 image, its largest period against MCU_<KEY>_FX_PATH_INSN_BUDGET.
 define mcu_test_steps
 MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_$(1)_ELF) $(MCU_TIMEOUT_S) \
 		$(MCU_$(1)_DIR)/run.json $(MCU_$(1)_QEMU_ARGS) --name mcu-run$(MCU_$(1)_TAG) \
@@ -171,11 +190,20 @@ MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_$(1)_ELF) $(MCU_TIMEOUT_S) \
 	$(if $(MCU_$(1)_CANARY_ELF),tests/mcu/check-image $(MCU_$(1)_CANARY_ELF) $(MCU_$(1)_CHECK) \
 		--expect-via $(MCU_$(1)_CANARY_VIA) --name $(MCU_$(1)_CANARY_NAME) \
 		--results $(MCU_RESULTS) || rc=1;) \
+	tests/mcu/check-image $(MCU_$(1)_ELF) $(MCU_FX_CHECK) --name mcu-check-fx-path$(MCU_$(1)_TAG) \
+		--results $(MCU_RESULTS) || rc=1; \
+	$(if $(MCU_$(1)_CANARY_ELF),tests/mcu/check-image $(MCU_$(1)_CANARY_ELF) $(MCU_FX_CHECK) \
+		--expect-via og_mcu_fx_bench_period \
+		--name $(subst mcu-check-,mcu-check-fx-path-,$(MCU_$(1)_CANARY_NAME)) \
+		--results $(MCU_RESULTS) || rc=1;) \
 	if [ -s $(MCU_$(1)_DIR)/run.json ]; then \
 		tests/mcu/check-image $(MCU_$(1)_ELF) --budget $(MCU_$(1)_DIR)/run.json \
 		--stack-budget $(MCU_$(1)_STACK_BUDGET_BYTES) --insn-budget $(MCU_$(1)_INSN_BUDGET) \
 		--text-budget $(MCU_$(1)_TEXT_BUDGET_BYTES) --name mcu-budget$(MCU_$(1)_TAG) \
-		--results $(MCU_RESULTS); fi;
+		--results $(MCU_RESULTS); \
+		$(if $(MCU_$(1)_FX_PATH_INSN_BUDGET),tests/mcu/check-image $(MCU_$(1)_ELF) \
+		--fx-path-budget $(MCU_$(1)_DIR)/run.json --insn-budget $(MCU_$(1)_FX_PATH_INSN_BUDGET) \
+		--name mcu-budget-fx-path$(MCU_$(1)_TAG) --results $(MCU_RESULTS);) fi;
 endef
 
 # $(call mcu_bench_runs,KEY): its image and its split image run for the figures; their own run

@@ -4,7 +4,9 @@
  * (sim402.h). Prints one JSON line over semihosting: the board, core and floating point the
  * image is built for (hal/mcu/board.h; the core is checked against CPUID), instructions per servo
  * period, the servo stack's high-water mark, the image layout, cycles, the path's following error
- * and the fault; exit status 0 only when the run reached the end of the path without a fault.
+ * and the fault, then the figures of the fixed-point servo path timed on its own after the run
+ * ("fx_servo_path", fx_bench.h); exit status 0 only when the run reached the end of the path
+ * without a fault and the fixed path's bench ran.
  *
  * The servo context: og_app_rx, og_app_tick and og_app_cycle are wrapped at link time
  * (-Wl,--wrap, mk/mcu.mk) so that each call og_port_run makes runs in the servo interrupt, in
@@ -25,6 +27,7 @@
 #include "hal/mcu/insn.h"
 #include "hal/mcu/mcu_port.h"
 #include "hal/mcu/semihost.h"
+#include "tests/mcu/fx_bench.h"
 #include "tests/mcu/sim402.h"
 #ifdef OG_MCU_SPLIT
 #include "tests/mcu/profile.h"
@@ -341,7 +344,7 @@ static void report(uint32_t insn_per_tick_milli, const char *error, bool ok)
 {
     extern uint32_t og_mcu_text_end[], og_mcu_data_start[], og_mcu_data_end[];
     extern uint32_t og_mcu_bss_start[], og_mcu_bss_end[], og_mcu_servo_stack_bottom[];
-    static char line[2048];
+    static char line[3072];
     og_sbuf b;
     og_sb_init(&b, line, sizeof(line));
     og_sb_putc(&b, '{');
@@ -407,6 +410,8 @@ static void report(uint32_t insn_per_tick_milli, const char *error, bool ok)
     put_s(&b, "fault", app.ss.faulted ? og_servo_fault_name(app.ss.fault) : "");
     put_s(&b, "error", error[0] ? error : app.error);
     put_u(&b, "sdo_aborts", drives.sdo_aborts);
+    put_key(&b, "fx_servo_path");
+    og_mcu_fx_bench_json(&b);
 #ifdef OG_MCU_MDI
     put_s(&b, "mdi_reply", mdi_reply);
 #endif
@@ -464,12 +469,21 @@ int main(void)
     hal.mdi_reply = mdi_reply_line;
     hal.mdi_status = mdi_status;
 #endif
-    if (error[0] == '\0') {
+    const bool can_run = error[0] == '\0';
+    if (can_run) {
         const int rc = og_port_run(&hal, &mach, &prm, &app, NULL);
         if (rc < 0) {
             error = "og_app_start refused the parameters";
         } else if (app.stop_requested) {
             error = "stopped: the run did not end within 60 s of simulated time";
+        }
+    }
+    /* The fixed-point servo path on its own (fx_bench.h), after the controller (whose figures
+     * it then cannot move, not even by the counter's phase): its own state, in thread mode. */
+    if (can_run) {
+        const char *fx_error = og_mcu_fx_bench_run(&mach, &prm.servo);
+        if (error[0] == '\0') {
+            error = fx_error;
         }
     }
     const bool ok = error[0] == '\0' && app.exit_code == 0 && !app.ss.faulted && path_end_reached;
