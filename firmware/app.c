@@ -665,7 +665,14 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
     if (p->mdi) {
         mdi_answers(p, a);
     }
-    og_kin_mgd(m, a->cmd.q_m, a->p_m);
+    /* The measured pose: the law's own MGD of it when it ran this cycle. */
+    if (a->cmd.ctl.pose_ok) {
+        for (int i = 0; i < OG_APP_AXES; i++) {
+            a->p_m[i] = a->cmd.ctl.p_m[i];
+        }
+    } else {
+        og_kin_mgd(m, a->cmd.q_m, a->p_m);
+    }
     a->cycles++;
     a->run_cycles += a->phase == OG_APP_RUN;
     sequence(m, p, a, t_s, now_us, tx);

@@ -183,6 +183,10 @@ int og_ctl_step(const og_machine *m, const og_ctl_params *p, og_ctl_state *s,
     og_real jac[3][3];
     bool q_ok = og_all_finite(q_m, 3) && (err = og_kin_mgd(m, q_m, p_m)) == OG_OK &&
                 (err = og_kin_jac(m, p_m, q_m, jac)) == OG_OK;
+    out->pose_ok = q_ok;
+    for (int i = 0; i < 3; i++) {
+        out->p_m[i] = q_ok ? p_m[i] : 0;
+    }
     if (q_ok) {
         for (int i = 0; i < 3; i++) {
             s->last_q_m[i] = q_m[i];

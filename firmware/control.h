@@ -64,6 +64,8 @@ typedef struct og_ctl_output {
     og_real force_raw_n[3];  /* before saturation */
     og_real error_m[3];      /* q_d - q; in the fault state hold_q - q (0 without a usable q) */
     bool saturated[3];
+    og_real p_m[3];          /* the measured q's MGD, the platform point (0 unless pose_ok) */
+    bool pose_ok;            /* the measured q was finite and had an MGD and J this step */
 } og_ctl_output;
 
 /* Parameters from the triple-pole bandwidth omega_rad_s, the drive limit of m

@@ -251,6 +251,10 @@ int og_fx_ctl_step(const og_fx_kin_model *kin, const og_fx_dyn_model *dyn,
      * safe stop alike. */
     const bool q_ok =
         (err = og_fx_kin_mgd(kin, q, pose)) == OG_OK && (err = og_fx_kin_jac(pose, q, j)) == OG_OK;
+    out->pose_ok = q_ok;
+    for (int i = 0; i < 3; i++) {
+        out->pose[i] = q_ok ? pose[i] : 0;
+    }
     if (q_ok) {
         terms_err = og_fx_dyn_terms_from_jac(dyn, q, pose, qd, j, &t);
         for (int i = 0; i < 3; i++) {

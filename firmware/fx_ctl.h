@@ -91,6 +91,8 @@ typedef struct og_fx_ctl_output {
     bool saturated[3];          /* |raw force| above the axis's limit */
     int16_t torque_permille[3]; /* force as the drives' target torque (0x6071) */
     bool torque_saturated[3];   /* the torque conversion clamped at the drive limit */
+    og_fx_len pose[3];          /* the measured q's MGD, the platform point (0 unless pose_ok) */
+    bool pose_ok;               /* the measured q had an MGD and J this step */
 } og_fx_ctl_output;
 
 /* Host side: fp from the og_ctl_params p, the drive of m and the servo period period_s (rounded

@@ -255,6 +255,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     if (ff == NULL) {
         ff = d;
     }
+    cmd->ctl.pose_ok = false; /* set when the law computes the measured pose */
 #ifdef OG_REAL_FIXED
     /* The fixed-point path: measured and desired states in Q formats (fx.h). */
     og_fx_len fq[3], q_d[3];
@@ -349,8 +350,10 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
             cmd->ctl.error_m[i] = og_fx_to_real(fo.error[i], OG_FX_LEN_FRAC);
             cmd->ctl.saturated[i] = fo.saturated[i];
             cmd->torque_permille[i] = fo.torque_permille[i];
+            cmd->ctl.p_m[i] = og_fx_to_real(fo.pose[i], OG_FX_LEN_FRAC);
             s->last_force_fx[i] = fo.force[i];
         }
+        cmd->ctl.pose_ok = fo.pose_ok;
         const int fault_code = s->fx_ctl.fault_code;
 #else
         int rc = og_ctl_step(m, &c->ctl, &s->ctl, d->q_m, d->qd_m_s, ff->qd_m_s, ff->qdd_m_s2,

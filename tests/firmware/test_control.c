@@ -143,6 +143,11 @@ static void test_force_is_computed_torque_with_the_feedforward_and_its_coulomb(v
         og_ctl_init(&s);
         assert_int_equal(og_ctl_step(&m, &p, &s, q_d, qd_d, qd_ff, qdd_ff, q, qd, DT, &out), OG_OK);
         assert_int_equal(og_dyn_terms_eval(&m, q, qd, &t), OG_OK);
+        /* The measured pose it reports is the MGD of q. */
+        assert_true(out.pose_ok);
+        for (int i = 0; i < 3; i++) {
+            assert_near(out.p_m[i], t.p_m[i], 0);
+        }
 
         double w[3], f[3], scale = 1.0;
         for (int i = 0; i < 3; i++) {

@@ -288,6 +288,13 @@ static void test_fx_force_is_og_ctl_step_computed_torque_within_1_5_n(void **sta
         }
         pair_step(&pr, q_d, qd_d, qd_ff, qdd_ff, q, qd);
         assert_int_equal(pr.frc, OG_OK);
+        /* The measured pose both report: the reference's MGD, the fixed one within 0.01
+         * increment of it (fx_kin's MGD). */
+        assert_true(pr.out.pose_ok && pr.fout.pose_ok);
+        for (int i = 0; i < 3; i++) {
+            assert_near(rfx(pr.fout.pose[i], OG_FX_LEN_FRAC), pr.out.p_m[i],
+                        OG_TOL(0.01 / 960000.0, 2e-7));
+        }
         for (int i = 0; i < 3; i++) {
             assert_true(pr.fs.integral[i] == (int64_t)qfx(q_d[i], 29) - qfx(q[i], 29));
             assert_false(pr.fout.saturated[i]);
