@@ -632,6 +632,9 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
         for (int i = 0; i < OG_APP_AXES; i++) {
             a->d.qd_m_s[i] = a->d.qdd_m_s2[i] = 0;
             a->d.pd_m_s[i] = a->d.pdd_m_s2[i] = 0;
+#ifdef OG_REAL_FIXED
+            a->d.fx.qd[i] = a->d.fx.qdd[i] = a->d.fx.pd[i] = a->d.fx.pdd[i] = 0;
+#endif
         }
         a->ff = a->d;
     } else if (a->have_hold) {
@@ -645,8 +648,15 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
     /* The servo cycle. Its torque goes out from the start: a drive applies it only in
      * Operation enabled, so the z axis is held from the moment its brake opens. */
     if (a->have_hold) {
+#ifdef OG_REAL_FIXED
+        /* The motion supervisor's fixed-point samples as they are (motion.h). */
+        og_servo_cycle_fx(m, &p->servo, &a->ss, &a->d, &a->ff, a->d.fx_ok ? &a->d.fx : NULL,
+                          a->ff.fx_ok ? &a->ff.fx : NULL, &a->fb, t_s, m->servo_period_s,
+                          &a->cmd);
+#else
         og_servo_cycle(m, &p->servo, &a->ss, &a->d, &a->ff, &a->fb, t_s, m->servo_period_s,
                        &a->cmd);
+#endif
     }
     /* A fault latched in this cycle after the drives stepped (a drive's own state change, the
      * servo's following error, missing feedback, saturation): every drive is stepped again

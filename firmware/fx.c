@@ -205,20 +205,13 @@ void og_fx_sincos(og_fx_turn a, og_fx_unit *s, og_fx_unit *c)
     }
 }
 
-/* exp(-u) for u = f ln 2, f in [0, 1) in Q1.30: Taylor series to u^12 (remainder 3e-11). */
-static const int32_t exp_c[] = {Q30(1.0 / 479001600.0),
-                                Q30(-1.0 / 39916800.0),
-                                Q30(1.0 / 3628800.0),
-                                Q30(-1.0 / 362880.0),
-                                Q30(1.0 / 40320.0),
-                                Q30(-1.0 / 5040.0),
-                                Q30(1.0 / 720.0),
-                                Q30(-1.0 / 120.0),
-                                Q30(1.0 / 24.0),
-                                Q30(-1.0 / 6.0),
-                                Q30(0.5),
-                                Q30(-1.0),
-                                Q30(1.0)};
+/* exp(-u) for u = f ln 2, f in [0, 1/16) in Q1.30 (u < 0.0434): Taylor series to u^5 (remainder
+ * 9e-12); the rest of f, in sixteenths, from the table 2^(-j/16) in Q1.30. */
+static const int32_t exp_c[] = {Q30(-1.0 / 120.0), Q30(1.0 / 24.0), Q30(-1.0 / 6.0),
+                                Q30(0.5),          Q30(-1.0),       Q30(1.0)};
+static const int32_t exp2_sixteenths[16] = {
+    1073741824, 1028218693, 984625594, 942880699, 902905651, 864625413, 827968132, 792865000,
+    759250125,  727060411,  696235434, 666717336, 638450708, 611382493, 585461881, 560640218};
 
 og_fx_unit og_fx_tanh(int32_t x, int frac)
 {
@@ -238,8 +231,8 @@ og_fx_unit og_fx_tanh(int32_t x, int frac)
     const int32_t f30 =
         (int32_t)(wf >= 30 ? og_fx_rshift64((int64_t)fw, wf - 30) : (int64_t)fw << 1);
     const int32_t ln2_q30 = 744261118;
-    const int32_t u = (int32_t)og_fx_rshift64((int64_t)f30 * ln2_q30, 30);
-    int64_t e = horner30(u, exp_c, 13);
+    const int32_t u = (int32_t)og_fx_rshift64((int64_t)(f30 & ((1 << 26) - 1)) * ln2_q30, 30);
+    int64_t e = og_fx_rshift64((int64_t)exp2_sixteenths[f30 >> 26] * horner30(u, exp_c, 6), 30);
     e = k >= 40 ? 0 : (k == 0 ? e : og_fx_rshift64(e, (int)k));
     /* tanh y = (1 - e) / (1 + e), the denominator halved to fit (1 + e <= 2^31). */
     const int32_t t =

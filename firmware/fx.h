@@ -48,6 +48,17 @@ typedef uint32_t og_fx_turn; /* angle, 2^32 = one turn (wraps like the angle) */
 
 #define OG_FX_ONE(frac) ((int32_t)1 << (frac))
 
+/* Desired state at one instant, Cartesian and joint (og_fx_traj_sample; carried in
+ * og_traj_sample by the fixed build). */
+typedef struct og_fx_sample {
+    og_fx_len p[3];
+    og_fx_vel pd[3];
+    og_fx_acc pdd[3];
+    og_fx_len q[3];
+    og_fx_vel qd[3];
+    og_fx_acc qdd[3];
+} og_fx_sample;
+
 /* Narrow x to int32_t, saturating at INT32_MIN / INT32_MAX. */
 static inline int32_t og_fx_sat32(int64_t x)
 {

@@ -120,16 +120,6 @@ typedef struct og_fx_traj {
     og_fx_traj_coef curvature;  /* profile: radius sweep^2 / length^2, v^2 (Q52) -> og_fx_acc */
 } og_fx_traj;
 
-/* Desired state at one instant, Cartesian and joint. */
-typedef struct og_fx_sample {
-    og_fx_len p[3];
-    og_fx_vel pd[3];
-    og_fx_acc pdd[3];
-    og_fx_len q[3];
-    og_fx_vel qd[3];
-    og_fx_acc qdd[3];
-} og_fx_sample;
-
 /* Host side: t_s (s) as og_fx_time (Q47.16 us), exact to the nearest unit (split so a float
  * og_real does not round the product). Returns OG_OK, OG_EINVAL (not finite, |t_s| >= 1.4e8 s). */
 int og_fx_traj_time_from_s(og_real t_s, og_fx_time *t);

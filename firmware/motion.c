@@ -23,9 +23,12 @@ static void clock_add(og_mot *mo, og_real dt)
 }
 
 #ifdef OG_REAL_FIXED
-/* The fixed-point sample fs as og_traj_sample: exact in double, rounded in float. */
+/* The fixed-point sample fs as og_traj_sample: carried as it is (fx), and in og_real, exact in
+ * double, rounded in float. */
 static void sample_of_fx(const og_fx_sample *fs, og_traj_sample *s)
 {
+    s->fx = *fs;
+    s->fx_ok = true;
     for (int i = 0; i < 3; i++) {
         s->p_m[i] = og_fx_to_real(fs->p[i], OG_FX_LEN_FRAC);
         s->pd_m_s[i] = og_fx_to_real(fs->pd[i], OG_FX_VEL_FRAC);
@@ -37,7 +40,7 @@ static void sample_of_fx(const og_fx_sample *fs, og_traj_sample *s)
 }
 
 /* A motion's desired state at t_s through the fixed-point trajectory (fx_traj.h): t compiled to
- * Q formats, sampled in integer arithmetic. */
+ * Q formats, sampled in integer arithmetic (an entry without its compiled form). */
 static int sample_motion(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s)
 {
     og_fx_kin_model k;
@@ -76,25 +79,88 @@ static int rest_sample(const og_machine *m, const og_real p_m[3], og_traj_sample
     }
     return err;
 }
-#else
-static int sample_motion(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s)
+
+/* At rest where entry e holds: its compiled pose and joints. */
+static int entry_rest(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
+                      og_traj_sample *s)
 {
-    return og_traj_sample_at(m, t, t_s, s);
+    (void)mo;
+    if (!e->fx_ok) {
+        return rest_sample(m, e->hold_m, s);
+    }
+    og_fx_sample fs;
+    memset(&fs, 0, sizeof fs);
+    for (int i = 0; i < 3; i++) {
+        fs.p[i] = e->fx_hold_p[i];
+        fs.q[i] = e->fx_hold_q[i];
+    }
+    sample_of_fx(&fs, s);
+    return OG_OK;
 }
 
-static int rest_sample(const og_machine *m, const og_real p_m[3], og_traj_sample *s)
+/* Entry e's motion at t_s from its form compiled at plan time, with the supervisor's model. */
+static int entry_motion(const og_mot *mo, const og_machine *m, const og_plan_entry *e, og_real t_s,
+                        og_traj_sample *s)
 {
-    return og_plan_rest_sample(m, p_m, s);
+    if (!e->fx_ok || !mo->fx_kin_ok) {
+        return sample_motion(m, &e->traj, t_s, s);
+    }
+    og_fx_time tt;
+    og_fx_sample fs;
+    if (og_fx_traj_time_from_s(t_s, &tt) != OG_OK) {
+        return OG_EINVAL;
+    }
+    const int err = og_fx_traj_sample(&mo->fx_kin, &e->fx, tt, &fs);
+    if (err == OG_OK) {
+        sample_of_fx(&fs, s);
+    }
+    return err;
+}
+#else
+static int entry_rest(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
+                      og_traj_sample *s)
+{
+    (void)mo;
+    return og_plan_rest_sample(m, e->hold_m, s);
+}
+
+static int entry_motion(const og_mot *mo, const og_machine *m, const og_plan_entry *e, og_real t_s,
+                        og_traj_sample *s)
+{
+    (void)mo;
+    return og_traj_sample_at(m, &e->traj, t_s, s);
 }
 #endif
 
 /* The plan's own state (derivatives with respect to program time) at t_s into entry e. */
-static int sample_entry(const og_machine *m, const og_plan_entry *e, og_real t_s, og_traj_sample *s)
+static int sample_entry(const og_mot *mo, const og_machine *m, const og_plan_entry *e, og_real t_s,
+                        og_traj_sample *s)
 {
     if (e->kind == OG_PLAN_MOTION) {
-        return sample_motion(m, &e->traj, t_s, s);
+        return entry_motion(mo, m, e, t_s, s);
     }
-    return rest_sample(m, e->hold_m, s);
+    return entry_rest(mo, m, e, s);
+}
+
+/* The plan's state s at a clock running at rate r, changing at rd (1/s), into d:
+ *   qd = q' r,  qdd = q'' r^2 + q' rd  (likewise p). At r = 1, rd = 0 it is s itself. */
+static void scale_sample(const og_traj_sample *s, og_real r, og_real rd, og_traj_sample *d)
+{
+    if (r == 1 && rd == 0) {
+        *d = *s;
+        return;
+    }
+    for (int i = 0; i < 3; i++) {
+        d->p_m[i] = s->p_m[i];
+        d->pd_m_s[i] = s->pd_m_s[i] * r;
+        d->pdd_m_s2[i] = s->pdd_m_s2[i] * r * r + s->pd_m_s[i] * rd;
+        d->q_m[i] = s->q_m[i];
+        d->qd_m_s[i] = s->qd_m_s[i] * r;
+        d->qdd_m_s2[i] = s->qdd_m_s2[i] * r * r + s->qd_m_s[i] * rd;
+    }
+#ifdef OG_REAL_FIXED
+    d->fx_ok = false; /* the scaled rates are og_real's */
+#endif
 }
 
 /* Go idle holding the pose of s (at rest). */
@@ -104,6 +170,13 @@ static void go_idle(og_mot *mo, const og_traj_sample *s, enum og_mot_end how)
         mo->hold_p_m[i] = s->p_m[i];
         mo->hold_q_m[i] = s->q_m[i];
     }
+#ifdef OG_REAL_FIXED
+    mo->hold_fx_ok = s->fx_ok;
+    for (int i = 0; i < 3; i++) {
+        mo->hold_fx_p[i] = s->fx.p[i];
+        mo->hold_fx_q[i] = s->fx.q[i];
+    }
+#endif
     mo->state = OG_MOT_IDLE;
     mo->plan = NULL;
     mo->entry = 0;
@@ -121,6 +194,13 @@ static void hold_sample(const og_mot *mo, og_traj_sample *d)
         d->p_m[i] = mo->hold_p_m[i];
         d->q_m[i] = mo->hold_q_m[i];
     }
+#ifdef OG_REAL_FIXED
+    d->fx_ok = mo->hold_fx_ok;
+    for (int i = 0; i < 3; i++) {
+        d->fx.p[i] = mo->hold_fx_p[i];
+        d->fx.q[i] = mo->hold_fx_q[i];
+    }
+#endif
 }
 
 int og_mot_init(og_mot *mo, const og_machine *m, const og_real q_m[3])
@@ -145,6 +225,15 @@ int og_mot_init(og_mot *mo, const og_machine *m, const og_real q_m[3])
             mo->hold_p_m[i] = 0;
         }
     }
+#ifdef OG_REAL_FIXED
+    /* The held pose in the fixed formats: q as given, p by the fixed MGD. */
+    mo->fx_kin_ok = og_fx_kin_model_init(m, &mo->fx_kin) == OG_OK;
+    bool ok = mo->fx_kin_ok && err == OG_OK;
+    for (int i = 0; i < 3; i++) {
+        mo->hold_fx_q[i] = og_fx_from_real(q_m[i], OG_FX_LEN_FRAC, &ok);
+    }
+    mo->hold_fx_ok = ok && og_fx_kin_mgd(&mo->fx_kin, mo->hold_fx_q, mo->hold_fx_p) == OG_OK;
+#endif
     hold_sample(mo, &mo->last);
     return err;
 }
@@ -160,7 +249,7 @@ int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real s
     }
     /* The first entry's start must be the pose held. */
     og_traj_sample s0;
-    if (sample_entry(m, &plan->entries[0], 0, &s0) != OG_OK) {
+    if (sample_entry(mo, m, &plan->entries[0], 0, &s0) != OG_OK) {
         return OG_EINVAL;
     }
     og_real d2 = 0;
@@ -209,7 +298,7 @@ static void idle_at_entry(og_mot *mo, const og_machine *m, const og_plan_entry *
                           enum og_mot_end how)
 {
     og_traj_sample s;
-    if (rest_sample(m, e->hold_m, &s) != OG_OK) {
+    if (entry_rest(mo, m, e, &s) != OG_OK) {
         s = mo->last;
     }
     go_idle(mo, &s, how);
@@ -288,7 +377,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     if (mo->state == OG_MOT_RUNNING || mo->state == OG_MOT_STOPPING) {
         if (mo->state == OG_MOT_STOPPING && mo->rate <= 0) {
             /* The stop is complete: hold the pose reached. */
-            err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
+            err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
             go_idle(mo, err == OG_OK ? &s : &mo->last, OG_MOT_END_STOPPED);
         } else {
             resolve_entries(mo, m);
@@ -296,7 +385,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     }
     if (mo->state == OG_MOT_STOPPING && mo->plan->entries[mo->entry].kind != OG_PLAN_MOTION) {
         /* Stopping during a dwell: already at rest. */
-        if ((err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s)) != OG_OK) {
+        if ((err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau_s, &s)) != OG_OK) {
             s = mo->last;
         }
         go_idle(mo, &s, OG_MOT_END_STOPPED);
@@ -306,9 +395,9 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     if (mo->state == OG_MOT_IDLE) {
         hold_sample(mo, d);
     } else if (mo->state == OG_MOT_PAUSED) {
-        err = rest_sample(m, mo->plan->entries[mo->entry].hold_m, d);
+        err = entry_rest(mo, m, &mo->plan->entries[mo->entry], d);
     } else {
-        err = sample_entry(m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
+        err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
         if (err == OG_OK) {
             const og_real r = mo->rate;
             const og_real r_next =
@@ -319,15 +408,8 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
             mo->last_tau_s = mo->tau_s;
             mo->last_rate = r;
             mo->last_rate_dot_1_s = rd;
-            /* The plan's state at the scaled clock. */
-            for (int i = 0; i < 3; i++) {
-                d->p_m[i] = s.p_m[i];
-                d->pd_m_s[i] = s.pd_m_s[i] * r;
-                d->pdd_m_s2[i] = s.pdd_m_s2[i] * r * r + s.pd_m_s[i] * rd;
-                d->q_m[i] = s.q_m[i];
-                d->qd_m_s[i] = s.qd_m_s[i] * r;
-                d->qdd_m_s2[i] = s.qdd_m_s2[i] * r * r + s.qd_m_s[i] * rd;
-            }
+            /* The plan's state at the scaled clock (at rate 1, the plan's own). */
+            scale_sample(&s, r, rd, d);
             clock_add(mo, dt_s * (r + r_next) / 2);
             mo->rate = r_next;
         }
@@ -380,8 +462,8 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
         if (e->kind == OG_PLAN_PAUSE || e->kind == OG_PLAN_END || k + 1 >= mo->plan->count ||
             (e->kind == OG_PLAN_MOTION && over && stopping && !e->flows)) {
             og_traj_sample s;
-            int err = e->kind == OG_PLAN_MOTION ? sample_motion(m, &e->traj, e->duration_s, &s)
-                                                : rest_sample(m, e->hold_m, &s);
+            int err = e->kind == OG_PLAN_MOTION ? entry_motion(mo, m, e, e->duration_s, &s)
+                                                : entry_rest(mo, m, e, &s);
             if (err != OG_OK) {
                 return err;
             }
@@ -389,6 +471,9 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
                 /* A motion ends at rest: only its end pose. */
                 for (int i = 0; i < 3; i++) {
                     s.pd_m_s[i] = s.pdd_m_s2[i] = s.qd_m_s[i] = s.qdd_m_s2[i] = 0;
+#ifdef OG_REAL_FIXED
+                    s.fx.pd[i] = s.fx.pdd[i] = s.fx.qd[i] = s.fx.qdd[i] = 0;
+#endif
                 }
             }
             *ff = s;
@@ -402,7 +487,7 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
     }
     const og_plan_entry *e = &mo->plan->entries[k];
     og_traj_sample s;
-    int err = sample_entry(m, e, tau, &s);
+    int err = sample_entry(mo, m, e, tau, &s);
     if (err != OG_OK) {
         return err;
     }
@@ -410,14 +495,7 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
         *ff = s;
         return OG_OK;
     }
-    for (int i = 0; i < 3; i++) {
-        ff->p_m[i] = s.p_m[i];
-        ff->pd_m_s[i] = s.pd_m_s[i] * r1;
-        ff->pdd_m_s2[i] = s.pdd_m_s2[i] * r1 * r1 + s.pd_m_s[i] * rd;
-        ff->q_m[i] = s.q_m[i];
-        ff->qd_m_s[i] = s.qd_m_s[i] * r1;
-        ff->qdd_m_s2[i] = s.qdd_m_s2[i] * r1 * r1 + s.qd_m_s[i] * rd;
-    }
+    scale_sample(&s, r1, rd, ff);
     return OG_OK;
 }
 
@@ -478,6 +556,13 @@ int og_mot_plan_single(const og_machine *m, const og_traj *traj, og_plan *plan,
     plan->count = 2;
     plan->duration_s = e->duration_s;
     plan->err = OG_OK;
+#ifdef OG_REAL_FIXED
+    og_fx_kin_model k;
+    if (og_fx_kin_model_init(m, &k) == OG_OK) {
+        og_plan_compile_fx(&k, plan, e);
+        og_plan_compile_fx(&k, plan, end);
+    }
+#endif
     return OG_OK;
 }
 

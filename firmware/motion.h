@@ -73,6 +73,13 @@ typedef struct og_mot {
     enum og_mot_end last_end;
     int err;        /* OG_MOT_END_ERROR: the sampling code */
     unsigned ended; /* plans ended so far (a caller waiting for the end compares it) */
+#ifdef OG_REAL_FIXED
+    og_fx_kin_model fx_kin; /* the fixed samples' geometry (og_mot_init) */
+    bool fx_kin_ok;
+    bool hold_fx_ok;         /* the held pose in the fixed formats too: */
+    og_fx_len hold_fx_p[3];  /* hold_p_m */
+    og_fx_len hold_fx_q[3];  /* hold_q_m */
+#endif
 } og_mot;
 
 /* Idle, holding the joint position q_m (m, 3). Returns OG_OK, OG_EINVAL (NULL argument, q_m not
@@ -93,7 +100,9 @@ int og_mot_stop(og_mot *mo);
  * OG_EFAULT when not paused. */
 int og_mot_resume(og_mot *mo);
 
-/* Advance the clock by dt_s (s, > 0) and write the desired state to d. Entries ended during the
+/* Advance the clock by dt_s (s, > 0) and write the desired state to d (in the fixed build with
+ * d->fx, d->fx_ok, the state as the fixed-point trajectory gave it, where it did: not while
+ * a stop scales the clock). Entries ended during the
  * period are passed (a MOTION that ends gives way to the next entry, at its start); when the
  * plan reaches END or a stop ends, the supervisor goes idle at that pose and ended counts up.
  * A sampling failure (impossible for a plan built without error) ends the plan with
@@ -102,7 +111,8 @@ int og_mot_resume(og_mot *mo);
  * code as above (d then holds the last pose at rest). */
 int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
 
-/* The desired state lead_s seconds (>= 0) after the last one og_mot_step gave, into ff: the
+/* The desired state lead_s seconds (>= 0) after the last one og_mot_step gave, into ff (with
+ * ff->fx, ff->fx_ok as og_mot_step): the
  * inverse-dynamics feedforward of a command that acts later than it is computed (the actuation
  * delay, docs/controller.md). It looks ahead across the plan's entries (a motion ending into a
  * dwell, the END or the next motion, a pause at rest), during a controlled stop with the clock

@@ -120,6 +120,67 @@ void og_plan_set_blend(og_plan *plan, og_traj_knot *knots, size_t knots_cap,
     }
 }
 
+#ifdef OG_REAL_FIXED
+void og_plan_set_fx_knots(og_plan *plan, og_fx_traj_knot *knots, size_t knots_cap)
+{
+    if (plan == NULL) {
+        return;
+    }
+    plan->fx_knots = knots;
+    plan->fx_knots_cap = knots != NULL ? knots_cap : 0;
+}
+
+int og_plan_compile_fx(const og_fx_kin_model *k, const og_plan *plan, og_plan_entry *e)
+{
+    if (k == NULL || plan == NULL || e == NULL) {
+        return OG_EINVAL;
+    }
+    e->fx_ok = false;
+    bool ok = e->err == OG_OK;
+    for (int i = 0; i < 3; i++) {
+        e->fx_hold_p[i] = og_fx_from_real(e->hold_m[i], OG_FX_LEN_FRAC, &ok);
+    }
+    if (!ok || og_fx_traj_time_from_s(e->duration_s, &e->fx_duration) != OG_OK ||
+        og_fx_kin_mgi(k, e->fx_hold_p, e->fx_hold_q) != OG_OK) {
+        return OG_EINVAL;
+    }
+    if (e->kind == OG_PLAN_MOTION) {
+        /* A profile's knots are compiled at the same index in the plan's fixed-point pool. */
+        og_fx_traj_knot *fk = NULL;
+        size_t cap = 0;
+        if (e->traj.knots != NULL) {
+            const uintptr_t at = (uintptr_t)e->traj.knots, base = (uintptr_t)plan->knots;
+            const size_t idx = (size_t)(at - base) / sizeof(og_traj_knot);
+            if (plan->knots == NULL || plan->fx_knots == NULL || at < base ||
+                idx + (size_t)e->traj.n_knots > plan->n_knots ||
+                idx + (size_t)e->traj.n_knots > plan->fx_knots_cap) {
+                return OG_EINVAL;
+            }
+            fk = plan->fx_knots + idx;
+            cap = plan->fx_knots_cap - idx;
+        }
+        if (og_fx_traj_compile(&e->traj, &e->fx, fk, cap) != OG_OK) {
+            return OG_EINVAL;
+        }
+    }
+    e->fx_ok = true;
+    return OG_OK;
+}
+
+/* Every entry of plan in its fixed-point form. */
+static void plan_compile_fx(const og_machine *m, og_plan *plan)
+{
+    og_fx_kin_model k;
+    const bool have_model = og_fx_kin_model_init(m, &k) == OG_OK;
+    for (size_t j = 0; j < plan->count; j++) {
+        plan->entries[j].fx_ok = false;
+        if (have_model) {
+            og_plan_compile_fx(&k, plan, &plan->entries[j]);
+        }
+    }
+}
+#endif
+
 /* A block a G64 run may hold: a feed move under G64. */
 static int blendable(const og_gcode_block *b)
 {
@@ -406,6 +467,9 @@ static int plan_build(const og_machine *m, const og_gcode_block *blocks, size_t 
         }
     }
     plan->duration_s = t;
+#ifdef OG_REAL_FIXED
+    plan_compile_fx(m, plan);
+#endif
     return plan->err;
 }
 
@@ -442,6 +506,9 @@ int og_plan_entry_at(const og_plan *plan, og_real t_s, size_t *index)
 int og_plan_rest_sample(const og_machine *m, const og_real p[3], og_traj_sample *s)
 {
     const og_real zero[3] = {0, 0, 0};
+#ifdef OG_REAL_FIXED
+    og_traj_sample_clear_fx(s); /* og_real only */
+#endif
     for (int i = 0; i < 3; i++) {
         s->p_m[i] = p[i];
         s->pd_m_s[i] = 0;

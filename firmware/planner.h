@@ -25,7 +25,11 @@
 #include "machine.h"
 #include "og_error.h"
 #include "trajectory.h"
+#ifdef OG_REAL_FIXED
+#include "fx_traj.h"
+#endif
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #ifdef __cplusplus
@@ -82,6 +86,17 @@ typedef struct og_plan_entry {
     /* OG_OK, or the og_traj_*_init code: this segment could not be planned (then duration 0,
      * traj unusable). */
     int err;
+#ifdef OG_REAL_FIXED
+    /* The fixed servo path's form of the entry (docs/fixed-point.md), compiled once when the
+     * plan is built so that the servo cycle samples it with integers only. fx_ok is false when
+     * it could not be (a profile without og_plan_set_fx_knots storage, a value outside its
+     * format): the motion supervisor then compiles traj at each sample. */
+    bool fx_ok;
+    og_fx_traj fx;          /* MOTION: traj compiled (og_fx_traj_compile) */
+    og_fx_time fx_duration; /* duration_s */
+    og_fx_len fx_hold_p[3]; /* hold_m */
+    og_fx_len fx_hold_q[3]; /* its joints (og_fx_kin_mgi) */
+#endif
 } og_plan_entry;
 
 typedef struct og_plan {
@@ -96,6 +111,10 @@ typedef struct og_plan {
     og_blend_piece *pieces;
     size_t pieces_cap;
     og_blend_work blend_work;
+#ifdef OG_REAL_FIXED
+    og_fx_traj_knot *fx_knots; /* the profiles' knots compiled (og_plan_set_fx_knots) */
+    size_t fx_knots_cap;
+#endif
 } og_plan;
 
 /* Progress of og_program_check (the core has no clock: the caller times and prints): phase 0
@@ -178,6 +197,17 @@ void og_plan_init(og_plan *plan, og_plan_entry *storage, size_t capacity);
  * (each stopping). NULL knots: no blending. */
 void og_plan_set_blend(og_plan *plan, og_traj_knot *knots, size_t knots_cap,
                        const og_blend_work *work, og_blend_piece *pieces, size_t pieces_cap);
+
+#ifdef OG_REAL_FIXED
+/* Fixed build: storage for the compiled knots of blended runs, knots_cap >= og_plan_set_blend's
+ * (the same indexing); without it a blended motion is compiled at each sample instead. */
+void og_plan_set_fx_knots(og_plan *plan, og_fx_traj_knot *knots, size_t knots_cap);
+
+/* Fixed build: compile entry e of plan (its motion, duration, held pose and joints) into its
+ * fx fields with the model k, setting e->fx_ok (og_plan_build and og_mot_plan_single call it
+ * for every entry). Returns OG_OK, OG_EINVAL (a value outside its format; e->fx_ok false). */
+int og_plan_compile_fx(const og_fx_kin_model *k, const og_plan *plan, og_plan_entry *e);
+#endif
 
 /* Plan n_blocks blocks (from og_gcode_parse) into plan, replacing its contents; an END entry is
  * appended when the blocks do not end with one, so capacity must be >= n_blocks + 1. Blocks after

@@ -226,15 +226,26 @@ static void safe_stop_fx(const og_servo_config *c, og_servo_state *s, const og_s
 /* The desired states d (reference) and ff (feedforward) in the servo path's formats; false when
  * a value does not fit (not finite, beyond the format). A sample that came from the fixed-point
  * trajectory (motion.c) converts exactly. */
-static bool desired_fx(const og_traj_sample *d, const og_traj_sample *ff, og_fx_len q_d[3],
-                       og_fx_vel qd_d[3], og_fx_vel qd_ff[3], og_fx_acc qdd_ff[3])
+static bool desired_fx(const og_traj_sample *d, const og_traj_sample *ff, const og_fx_sample *d_fx,
+                       const og_fx_sample *ff_fx, og_fx_len q_d[3], og_fx_vel qd_d[3],
+                       og_fx_vel qd_ff[3], og_fx_acc qdd_ff[3])
 {
     bool ok = true;
     for (int i = 0; i < 3; i++) {
-        q_d[i] = og_fx_from_real(d->q_m[i], OG_FX_LEN_FRAC, &ok);
-        qd_d[i] = og_fx_from_real(d->qd_m_s[i], OG_FX_VEL_FRAC, &ok);
-        qd_ff[i] = og_fx_from_real(ff->qd_m_s[i], OG_FX_VEL_FRAC, &ok);
-        qdd_ff[i] = og_fx_from_real(ff->qdd_m_s2[i], OG_FX_ACC_FRAC, &ok);
+        if (d_fx != NULL) {
+            q_d[i] = d_fx->q[i];
+            qd_d[i] = d_fx->qd[i];
+        } else {
+            q_d[i] = og_fx_from_real(d->q_m[i], OG_FX_LEN_FRAC, &ok);
+            qd_d[i] = og_fx_from_real(d->qd_m_s[i], OG_FX_VEL_FRAC, &ok);
+        }
+        if (ff_fx != NULL) {
+            qd_ff[i] = ff_fx->qd[i];
+            qdd_ff[i] = ff_fx->qdd[i];
+        } else {
+            qd_ff[i] = og_fx_from_real(ff->qd_m_s[i], OG_FX_VEL_FRAC, &ok);
+            qdd_ff[i] = og_fx_from_real(ff->qdd_m_s2[i], OG_FX_ACC_FRAC, &ok);
+        }
     }
     return ok;
 }
@@ -247,13 +258,30 @@ static uint32_t period_us_of(og_real dt_s)
 }
 #endif
 
+#ifdef OG_REAL_FIXED
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                    const og_traj_sample *d, const og_traj_sample *ff, const og_servo_feedback *fb,
                    og_real t_s, og_real dt_s, og_servo_command *cmd)
 {
+    return og_servo_cycle_fx(m, c, s, d, ff, NULL, NULL, fb, t_s, dt_s, cmd);
+}
+
+int og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
+                      const og_traj_sample *d, const og_traj_sample *ff, const og_fx_sample *d_fx,
+                      const og_fx_sample *ff_fx, const og_servo_feedback *fb, og_real t_s,
+                      og_real dt_s, og_servo_command *cmd)
+#else
+int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
+                   const og_traj_sample *d, const og_traj_sample *ff, const og_servo_feedback *fb,
+                   og_real t_s, og_real dt_s, og_servo_command *cmd)
+#endif
+{
     s->cycles++;
     if (ff == NULL) {
         ff = d;
+#ifdef OG_REAL_FIXED
+        ff_fx = d_fx;
+#endif
     }
     cmd->ctl.pose_ok = false; /* set when the law computes the measured pose */
 #ifdef OG_REAL_FIXED
@@ -303,7 +331,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     }
 
 #ifdef OG_REAL_FIXED
-    if (!desired_fx(d, ff, q_d, qd_d, qd_ff, qdd_ff)) {
+    if (!desired_fx(d, ff, d_fx, ff_fx, q_d, qd_d, qd_ff, qdd_ff)) {
         og_servo_raise(s, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_s);
     }
 #endif

@@ -159,6 +159,17 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
                    const og_servo_feedback *fb, og_real t_s, og_real dt_s,
                    og_servo_command *cmd);
 
+#ifdef OG_REAL_FIXED
+/* og_servo_cycle with the desired states also in the fixed formats, taken as they are instead
+ * of converted from d and ff's og_real fields (exact in double, rounded in float): d_fx for d,
+ * ff_fx for ff (og_mot_step's and og_mot_lead's og_traj_sample.fx where fx_ok); either may be
+ * NULL (then converted; ff NULL: d_fx for both). Returns as og_servo_cycle. */
+int og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
+                      const og_traj_sample *d, const og_traj_sample *ff, const og_fx_sample *d_fx,
+                      const og_fx_sample *ff_fx, const og_servo_feedback *fb, og_real t_s,
+                      og_real dt_s, og_servo_command *cmd);
+#endif
+
 /* Latch fault f (axis 0..2 or -1, value for the record) found outside the cycle at t_s. The
  * first fault is kept; later ones are ignored. */
 void og_servo_raise(og_servo_state *s, enum og_servo_fault f, int axis, og_real value,

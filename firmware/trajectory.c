@@ -1094,6 +1094,11 @@ int og_traj_helix_shape(const og_real centre_m[3], const og_real u[3], const og_
 int og_traj_sample_at(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s)
 {
     og_real tau = 1;
+#ifdef OG_REAL_FIXED
+    if (s != NULL) {
+        og_traj_sample_clear_fx(s); /* og_real only */
+    }
+#endif
 
     if (!isfinite(t_s)) {
         return OG_EINVAL;

@@ -16,6 +16,12 @@
 
 #include "machine.h"
 #include "og_error.h"
+#ifdef OG_REAL_FIXED
+#include "fx.h"
+#include <stdbool.h>
+#include <stddef.h>
+#include <string.h>
+#endif
 
 #ifdef __cplusplus
 extern "C" {
@@ -32,7 +38,24 @@ typedef struct og_traj_sample {
     og_real q_m[3];
     og_real qd_m_s[3];
     og_real qdd_m_s2[3];
+#ifdef OG_REAL_FIXED
+    /* The fixed build: the same state as the fixed-point trajectory gave it, valid when fx_ok,
+     * for og_servo_cycle_fx to take as is. og_mot_step and og_mot_lead set both,
+     * og_traj_sample_at and og_plan_rest_sample clear fx_ok; whoever changes a field above
+     * clears it. */
+    bool fx_ok;
+    og_fx_sample fx;
+#endif
 } og_traj_sample;
+
+#ifdef OG_REAL_FIXED
+/* Fixed build: s without its fixed-point state (fx_ok false, fx and its padding zero, so that
+ * samples of the same og_real values compare equal byte for byte). */
+static inline void og_traj_sample_clear_fx(og_traj_sample *s)
+{
+    memset(&s->fx_ok, 0, sizeof(*s) - offsetof(og_traj_sample, fx_ok));
+}
+#endif
 
 enum og_traj_kind {
     OG_TRAJ_JOINT = 1, /* straight line in joint space */

@@ -180,6 +180,14 @@ int og_program_load_progress(og_program *p, const char *path, const og_machine *
         }
         og_blend_work w = {p->qp, p->qpp, p->vlim, nk};
         og_plan_set_blend(&p->plan, p->knots, nk, &w, p->pieces, 2 * longest + 2);
+#ifdef OG_REAL_FIXED
+        p->fx_knots = calloc(nk, sizeof(*p->fx_knots));
+        if (p->fx_knots == NULL) {
+            snprintf(err, n, "%s: out of memory (blending %zu moves)", path, n_blend);
+            return -ENOMEM;
+        }
+        og_plan_set_fx_knots(&p->plan, p->fx_knots, nk);
+#endif
     }
     og_check_options opt;
     og_check_options_defaults(&opt);
@@ -316,5 +324,9 @@ void og_program_free(og_program *p)
     p->pieces = NULL;
     p->qp = p->qpp = NULL;
     p->vlim = NULL;
+#ifdef OG_REAL_FIXED
+    free(p->fx_knots);
+    p->fx_knots = NULL;
+#endif
     p->n_blocks = 0;
 }

@@ -26,6 +26,9 @@ typedef struct og_program {
     size_t n_blocks;
     og_plan_entry *entries;   /* the plan's storage, heap */
     og_traj_knot *knots;      /* blending's (G64): the profiles, heap; NULL without G64 */
+#ifdef OG_REAL_FIXED
+    og_fx_traj_knot *fx_knots; /* knots compiled for the fixed servo path, heap */
+#endif
     og_blend_piece *pieces;
     og_real (*qp)[3], (*qpp)[3], *vlim;
     og_plan plan;

@@ -299,8 +299,9 @@ static void test_fx_sample_of_a_joint_move_is_within_the_targets(void **state)
     report("joint move", &w);
 }
 
-/* Moving or not, as og_traj_sample_at has it: 15 ps into a line and a joint move (rates far
- * below the formats' resolution) every moving joint has a non-zero qd or qdd, the joint a
+/* Moving or not, as og_traj_sample_at has it: 15 ps into a line and a joint move, and as little
+ * before their end as og_real tells apart (rates far below the formats' resolution), every
+ * moving joint has a non-zero qd or qdd, the joint a
  * JOINT move keeps fixed has none, and at 0 and t_f (rest) all are zero. */
 static void test_fx_sample_a_hair_into_a_motion_is_moving_where_the_og_real_one_is(void **state)
 {
@@ -325,7 +326,16 @@ static void test_fx_sample_a_hair_into_a_motion_is_moving_where_the_og_real_one_
         og_fx_sample s;
         og_traj_sample ref;
         assert_int_equal(og_fx_traj_compile(motions[n], &f, knots, 4), OG_OK);
-        const og_fx_time at[3] = {1, f.t_f - 1, 0};
+        /* Just before the end: one unit, or the og_real time just below t_f where og_real cannot
+         * tell t_f - 1 unit from t_f (float: its ulp at 0.1 s is 7 ns). */
+#ifdef OG_REAL_FLOAT
+        const og_real below_s = nextafterf(motions[n]->t_f_s, 0.0f);
+#else
+        const og_real below_s = nextafter(motions[n]->t_f_s, 0.0);
+#endif
+        og_fx_time below;
+        assert_int_equal(og_fx_traj_time_from_s(below_s, &below), OG_OK);
+        const og_fx_time at[3] = {1, below < f.t_f - 1 ? below : f.t_f - 1, 0};
         for (int a = 0; a < 3; a++) {
             assert_int_equal(og_fx_traj_sample(&k, &f, at[a], &s), OG_OK);
             const og_real t_s = (og_real)((double)at[a] / 65536.0 * 1e-6);
@@ -465,6 +475,10 @@ typedef struct prog {
     og_real qp[MAXK][3], qpp[MAXK][3], vlim[MAXK];
     og_blend_piece pieces[2 * MAXB + 2];
     og_check_report rep;
+#ifdef OG_REAL_FIXED
+    og_fx_traj_knot fx_knots[MAXK];
+    bool with_fx_knots; /* plan_blended gives the plan fx_knots */
+#endif
 } prog;
 
 static void plan_blended(const og_machine *m, prog *p, const char *text)
@@ -477,6 +491,11 @@ static void plan_blended(const og_machine *m, prog *p, const char *text)
     og_plan_init(&p->plan, p->e, 2 * MAXB + 1);
     og_blend_work w = {p->qp, p->qpp, p->vlim, MAXK};
     og_plan_set_blend(&p->plan, p->knots, MAXK, &w, p->pieces, 2 * MAXB + 2);
+#ifdef OG_REAL_FIXED
+    if (p->with_fx_knots) {
+        og_plan_set_fx_knots(&p->plan, p->fx_knots, MAXK);
+    }
+#endif
     og_check_report_init(&p->rep);
     assert_int_equal(og_plan_build(m, p->b, p->n, &p->plan, &p->rep), OG_OK);
 }
@@ -518,6 +537,70 @@ static void test_fx_sample_of_blended_g64_runs_is_within_the_targets(void **stat
     assert_true(profiled_arcs >= 4); /* corner blends, the tangent arc, the helix */
     report("blended G64 runs", &w);
 }
+
+#ifdef OG_REAL_FIXED
+/* The entries' fixed forms compiled by og_plan_build sample bit for bit as the og_traj compiled
+ * at each sample (the supervisor's fallback), and the held poses are the fixed MGI's. */
+static void check_plan_fx(const og_fx_kin_model *k, const prog *p, bool profiles_compiled)
+{
+    static og_fx_traj_knot knots[MAXK];
+    int profiles = 0;
+    for (size_t j = 0; j < p->plan.count; j++) {
+        const og_plan_entry *e = &p->plan.entries[j];
+        const bool profile = e->kind == OG_PLAN_MOTION && e->traj.knots != NULL;
+        profiles += profile;
+        if (profile && !profiles_compiled) {
+            assert_false(e->fx_ok);
+            continue;
+        }
+        assert_true(e->fx_ok);
+        og_fx_time d;
+        assert_int_equal(og_fx_traj_time_from_s(e->duration_s, &d), OG_OK);
+        assert_true(e->fx_duration == d);
+        og_fx_len q[3];
+        bool ok = true;
+        og_fx_len hp[3];
+        for (int i = 0; i < 3; i++) {
+            hp[i] = og_fx_from_real(e->hold_m[i], OG_FX_LEN_FRAC, &ok);
+        }
+        assert_true(ok);
+        assert_int_equal(og_fx_kin_mgi(k, hp, q), OG_OK);
+        assert_memory_equal(e->fx_hold_p, hp, sizeof hp);
+        assert_memory_equal(e->fx_hold_q, q, sizeof q);
+        if (e->kind != OG_PLAN_MOTION) {
+            continue;
+        }
+        og_fx_traj f;
+        assert_int_equal(og_fx_traj_compile(&e->traj, &f, knots, MAXK), OG_OK);
+        for (int n = 0; n <= 8; n++) {
+            og_fx_sample a, b;
+            const og_fx_time t = d / 8 * n + (n == 8 ? d % 8 : 0);
+            assert_int_equal(og_fx_traj_sample(k, &e->fx, t, &a), OG_OK);
+            assert_int_equal(og_fx_traj_sample(k, &f, t, &b), OG_OK);
+            assert_memory_equal(&a, &b, sizeof a);
+        }
+    }
+    assert_true(profiles >= 8);
+}
+
+static void test_fx_plan_build_compiles_every_entry_as_sampling_compiles_its_traj(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    og_fx_kin_model k = kin_model(&m);
+    static prog p;
+    const char *text = "G21 G90 G64 P0.02\nG1 F3000\nG1 X10\nX20 Y10\nX20 Y20\n"
+                       "G2 X30 Y30 I10 J0\nG1 X40 Y30\nG4 P0.5\nG3 X40 Y50 Z10 I0 J10 P3\n"
+                       "M0\nG1 X0 Y0 Z0\nX-20 Y5 Z-20\nX-40 Y-30\nG0 X0 Y0 Z0\nM2\n";
+    p.with_fx_knots = true;
+    plan_blended(&m, &p, text);
+    check_plan_fx(&k, &p, true);
+    /* Without fixed-point knot storage the profiles are left to the per-sample compile. */
+    p.with_fx_knots = false;
+    plan_blended(&m, &p, text);
+    check_plan_fx(&k, &p, false);
+}
+#endif
 
 /* ----- compilation ----- */
 
@@ -601,6 +684,9 @@ int main(void)
         cmocka_unit_test(test_fx_sample_of_blended_g64_runs_is_within_the_targets),
         cmocka_unit_test(
             test_fx_compile_refuses_unknown_kinds_values_outside_formats_and_small_storage),
+#ifdef OG_REAL_FIXED
+        cmocka_unit_test(test_fx_plan_build_compiles_every_entry_as_sampling_compiles_its_traj),
+#endif
         cmocka_unit_test(test_fx_time_from_s_is_exact_to_the_unit_and_refuses_what_does_not_fit),
     };
     return cmocka_run_group_tests_name("fx_traj", tests, NULL, NULL);

@@ -5,6 +5,7 @@
  * plan; bad calls refused. */
 #include "og_test.h"
 
+#include "firmware/fx_traj.h"
 #include "firmware/gcode.h"
 #include "firmware/kinematics.h"
 #include "firmware/motion.h"
@@ -490,6 +491,71 @@ static void test_bad_calls_are_refused_and_change_nothing(void **st)
     assert_string_equal(og_mot_state_name(OG_MOT_STOPPING), "stopping");
 }
 
+#ifdef OG_REAL_FIXED
+/* The og_real fields of a carried sample are its fx values, converted. */
+static void assert_real_is_fx(const og_traj_sample *d)
+{
+    for (int i = 0; i < 3; i++) {
+        assert_true(d->q_m[i] == og_fx_to_real(d->fx.q[i], OG_FX_LEN_FRAC));
+        assert_true(d->qd_m_s[i] == og_fx_to_real(d->fx.qd[i], OG_FX_VEL_FRAC));
+        assert_true(d->qdd_m_s2[i] == og_fx_to_real(d->fx.qdd[i], OG_FX_ACC_FRAC));
+        assert_true(d->p_m[i] == og_fx_to_real(d->fx.p[i], OG_FX_LEN_FRAC));
+    }
+}
+
+/* Fixed build: the supervisor's samples carry the fixed-point trajectory's own values (the
+ * entry compiled at plan time, sampled at the clock), the lead's too; at rest the held pose;
+ * while a stop scales the clock only the og_real fields hold. */
+static void test_fx_samples_are_carried_as_the_compiled_entry_gives_them(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    static program p;
+    plan_text(&m, &p, thesis_program);
+    og_fx_kin_model k;
+    assert_int_equal(og_fx_kin_model_init(&m, &k), OG_OK);
+    og_mot mo;
+    idle_at_iso(&m, &mo);
+    og_traj_sample d, ff;
+    assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    assert_true(d.fx_ok);
+    assert_true(d.fx.q[0] == og_fx_from_real(mo.hold_q_m[0], OG_FX_LEN_FRAC, NULL));
+    assert_true(d.fx.qd[0] == 0 && d.fx.qdd[2] == 0);
+    assert_int_equal(og_mot_start(&mo, &m, &p.plan, 1e-6), OG_OK);
+    int carried = 0;
+    for (int n = 0; n < 400; n++) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        assert_int_equal(og_mot_lead(&mo, &m, 1.5 * DT, &ff), OG_OK);
+        assert_true(d.fx_ok && ff.fx_ok);
+        assert_real_is_fx(&d);
+        assert_real_is_fx(&ff);
+        const og_plan_entry *e = &p.plan.entries[mo.last_entry];
+        assert_true(e->fx_ok);
+        og_fx_time t;
+        og_fx_sample ref;
+        assert_int_equal(og_fx_traj_time_from_s(mo.last_tau_s, &t), OG_OK);
+        assert_int_equal(og_fx_traj_sample(&k, &e->fx, t, &ref), OG_OK);
+        assert_memory_equal(&d.fx, &ref, sizeof ref);
+        carried++;
+    }
+    /* A controlled stop: the scaled rates are og_real only. */
+    assert_int_equal(og_mot_stop(&mo), OG_OK);
+    assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    assert_int_equal(mo.state, OG_MOT_STOPPING);
+    assert_false(d.fx_ok);
+    int guard = 0;
+    while (mo.state != OG_MOT_IDLE && guard++ < 100000) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    }
+    /* Idle again: the pose reached, carried. */
+    assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+    assert_true(d.fx_ok);
+    assert_real_is_fx(&d);
+    assert_int_equal(carried, 400);
+}
+#endif
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -505,6 +571,9 @@ int main(void)
         cmocka_unit_test(
             test_the_joint_approach_takes_slowdown_times_its_minimum_and_ends_at_the_target),
         cmocka_unit_test(test_bad_calls_are_refused_and_change_nothing),
+#ifdef OG_REAL_FIXED
+        cmocka_unit_test(test_fx_samples_are_carried_as_the_compiled_entry_gives_them),
+#endif
     };
     return cmocka_run_group_tests_name("motion", tests, NULL, NULL);
 }

@@ -6,6 +6,8 @@
 #include "firmware/kinematics.h"
 #include "firmware/servo.h"
 
+#include <string.h>
+
 static og_machine m;
 static og_servo_config cfg;
 
@@ -304,6 +306,61 @@ static void test_safe_stop_zero_torque_axis_commands_zero(void **state)
     assert_true(cmd.quick_stop);
 }
 
+#ifdef OG_REAL_FIXED
+/* Fixed build: og_servo_cycle_fx takes the fixed-point samples as they are: equal to the
+ * og_real ones converted, the same command; a reference that differs from d's og_real fields
+ * is the one the law follows (its error), and ff_fx is the feedforward taken. */
+static void test_cycle_fx_takes_the_fixed_samples_as_they_are(void **state)
+{
+    (void)state;
+    setup_machine();
+    og_traj_sample d = rest();
+    d.qd_m_s[0] = OG_R(0.05);
+    d.qdd_m_s2[1] = OG_R(2.0);
+    og_fx_sample fx;
+    memset(&fx, 0, sizeof fx);
+    for (int i = 0; i < 3; i++) {
+        fx.q[i] = og_fx_from_real(d.q_m[i], OG_FX_LEN_FRAC, NULL);
+        fx.qd[i] = og_fx_from_real(d.qd_m_s[i], OG_FX_VEL_FRAC, NULL);
+        fx.qdd[i] = og_fx_from_real(d.qdd_m_s2[i], OG_FX_ACC_FRAC, NULL);
+    }
+    og_real q_fb[3] = {d.q_m[0] + OG_R(2e-6), d.q_m[1], d.q_m[2] - OG_R(1e-6)};
+    og_servo_feedback fb = feedback(q_fb);
+    og_servo_state s1, s2;
+    og_servo_command c1, c2;
+    og_servo_init(&s1);
+    og_servo_init(&s2);
+    assert_int_equal(og_servo_cycle(&m, &cfg, &s1, &d, NULL, &fb, 0, m.servo_period_s, &c1), OG_OK);
+    assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s2, &d, &d, &fx, &fx, &fb, 0, m.servo_period_s,
+                                       &c2),
+                     OG_OK);
+    for (int i = 0; i < 3; i++) {
+        assert_int_equal(c1.torque_permille[i], c2.torque_permille[i]);
+        assert_true(c1.ctl.force_n[i] == c2.ctl.force_n[i]);
+        assert_true(c1.ctl.error_m[i] == c2.ctl.error_m[i]);
+    }
+    /* 10 um more on x in the fixed reference only: the law's error is 10 um larger there; a
+     * feedforward of 5 m/s^2 on x in ff_fx only pushes x harder. */
+    og_fx_sample moved = fx, pushed = fx;
+    moved.q[0] += og_fx_from_real(OG_R(10e-6), OG_FX_LEN_FRAC, NULL);
+    pushed.qdd[0] = og_fx_from_real(OG_R(5.0), OG_FX_ACC_FRAC, NULL);
+    og_servo_state s3, s4;
+    og_servo_command c3, c4;
+    og_servo_init(&s3);
+    og_servo_init(&s4);
+    assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s3, &d, &d, &moved, &fx, &fb, 0,
+                                       m.servo_period_s, &c3),
+                     OG_OK);
+    assert_near(c3.ctl.error_m[0] - c1.ctl.error_m[0], 10e-6, 1e-8);
+    assert_true(c3.ctl.error_m[1] == c1.ctl.error_m[1]);
+    assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s4, &d, &d, &fx, &pushed, &fb, 0,
+                                       m.servo_period_s, &c4),
+                     OG_OK);
+    assert_true(c4.ctl.force_n[0] > c1.ctl.force_n[0] + OG_R(50.0));
+    assert_true(c4.ctl.error_m[0] == c1.ctl.error_m[0]);
+}
+#endif
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -317,6 +374,9 @@ int main(void)
         cmocka_unit_test(test_safe_stop_does_not_grow_when_the_feedback_is_dead),
         cmocka_unit_test(test_safe_stop_damps_the_measured_velocity_within_its_bound),
         cmocka_unit_test(test_safe_stop_zero_torque_axis_commands_zero),
+#ifdef OG_REAL_FIXED
+        cmocka_unit_test(test_cycle_fx_takes_the_fixed_samples_as_they_are),
+#endif
     };
     return cmocka_run_group_tests_name("servo", tests, NULL, NULL);
 }

@@ -96,6 +96,26 @@ int __wrap_og_servo_cycle(const og_machine *m, const og_servo_config *c, og_serv
     return r;
 }
 
+#ifdef OG_REAL_FIXED
+/* The fixed build's servo cycle, which the controller calls with its fixed-point samples. */
+int __real_og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
+                             const og_traj_sample *d, const og_traj_sample *ff,
+                             const og_fx_sample *d_fx, const og_fx_sample *ff_fx,
+                             const og_servo_feedback *fb, og_real t_s, og_real dt_s,
+                             og_servo_command *cmd);
+int __wrap_og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
+                             const og_traj_sample *d, const og_traj_sample *ff,
+                             const og_fx_sample *d_fx, const og_fx_sample *ff_fx,
+                             const og_servo_feedback *fb, og_real t_s, og_real dt_s,
+                             og_servo_command *cmd)
+{
+    const uint32_t t = enter();
+    const int r = __real_og_servo_cycle_fx(m, c, s, d, ff, d_fx, ff_fx, fb, t_s, dt_s, cmd);
+    leave(OG_PROF_SERVO, t);
+    return r;
+}
+#endif
+
 /* One drive's CiA 402 step. */
 uint16_t __wrap_og_cia402_step(const og_cia402_cfg *cfg, og_cia402 *s, uint16_t statusword,
                                int8_t mode_display, enum og_cia402_request req, uint32_t now_us,
