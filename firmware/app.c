@@ -170,6 +170,16 @@ int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_
     if (a->tpdo1_slot < 0) {
         return OG_EINVAL;
     }
+#ifdef OG_REAL_FIXED
+    /* The supervisor's integer clock (motion.h): the period and the lead in og_fx_time. */
+    if (og_fx_traj_time_from_s(m->servo_period_s, &a->period_fx) != OG_OK ||
+        og_fx_traj_time_from_s(p->servo.feedforward_lead_periods * m->servo_period_s,
+                               &a->lead_fx) != OG_OK ||
+        a->period_fx <= 0 || a->period_fx > INT32_MAX || a->lead_fx < 0 ||
+        a->lead_fx > INT32_MAX) {
+        return OG_EINVAL;
+    }
+#endif
     og_servo_init(&a->ss);
     for (int i = 0; i < OG_APP_AXES; i++) {
         og_cia402_init(&a->c4[i], now_us);
@@ -638,8 +648,13 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
         }
         a->ff = a->d;
     } else if (a->have_hold) {
+#ifdef OG_REAL_FIXED
+        og_mot_step_fx(&a->mo, a->period_fx, &a->d);
+        og_mot_lead_fx(&a->mo, a->lead_fx, &a->ff);
+#else
         og_mot_step(&a->mo, m, m->servo_period_s, &a->d);
         og_mot_lead(&a->mo, m, p->servo.feedforward_lead_periods * m->servo_period_s, &a->ff);
+#endif
         if (a->mo.state != OG_MOT_IDLE && a->mo.plan != NULL) {
             a->aux = a->mo.plan->entries[a->mo.entry].aux;
         }

@@ -131,6 +131,10 @@ typedef struct og_app {
     og_servo_feedback fb;
     og_traj_sample d;              /* desired state */
     og_traj_sample ff;             /* ... feedforward_lead_periods later (og_mot_lead) */
+#ifdef OG_REAL_FIXED
+    og_fx_time period_fx;          /* the servo period and the feedforward's lead for the */
+    og_fx_time lead_fx;            /* ... supervisor's integer clock (og_mot_step_fx) */
+#endif
     og_gcode_aux aux;              /* spindle, coolant, tool of what runs (or ran last) */
     og_servo_command cmd;          /* measured state, forces, torque */
     og_real p_m[3];                /* MGD of the measured joints */

@@ -1,4 +1,9 @@
-/* motion.c - the motion supervisor: one plan at a time, pauses, controlled stops, the held pose. */
+/* motion.c - the motion supervisor: one plan at a time, pauses, controlled stops, the held pose.
+ *
+ * One supervisor for every build, on a clock of its own types (motion.h): og_real seconds and
+ * rates, or in the fixed build integers (og_fx_time, rate in Q1.30, its change in Q16.16 1/s)
+ * with the plan's entries compiled at plan time (og_plan_compile_fx), so that the fixed build's
+ * step and lead sample, scale and walk the plan without float. */
 #include "motion.h"
 
 #include "kinematics.h"
@@ -9,20 +14,64 @@
 #include <stdbool.h>
 #include <string.h>
 
-/* Joint speeds below this (m/s) do not bound the stop's deceleration. */
-#define STOP_SPEED_FLOOR_M_S 1e-9
+#ifdef OG_REAL_FIXED
+/* ----- the fixed build's clock: og_fx_time, rate Q1.30, rate change Q16.16 1/s ----- */
 
-/* Add dt to the clock (tau_s + tau_lo_s), compensated (Kahan): in a long entry (a dwell of
- * hours) a float tau_s alone would stop moving once the period is below half its ulp. */
-static void clock_add(og_mot *mo, og_real dt)
+#define RATE_ONE OG_FX_ONE(30)
+#define RATE_DOT_FRAC 16
+/* og_fx_time units per second over 2^14: a rate change (Q16 1/s) times a time (Q16 us) is a
+ * rate (Q30) once divided by this; a rate over a time, times it, is a rate change. */
+#define RATE_TIME_DIV 4000000
+/* 2^52 / RATE_TIME_DIV rounded: x / RATE_TIME_DIV = (x / 2^22) (this / 2^30), within 1.4e-10. */
+#define RATE_TIME_RECIP 1125899907
+/* Times beyond this (og_fx_time, 16.8 s) bring any stop's rate to 0: products are bounded so. */
+#define FX_TIME_BOUND ((og_fx_time)1 << 40)
+
+static og_mot_time entry_duration(const og_plan_entry *e)
 {
-    const og_real y = dt - mo->tau_lo_s;
-    const og_real t = mo->tau_s + y;
-    mo->tau_lo_s = (t - mo->tau_s) - y;
-    mo->tau_s = t;
+    return e->fx_duration;
 }
 
-#ifdef OG_REAL_FIXED
+/* a b / 2^sh rounded to nearest, exact for |a| < 2^63, |b| < 2^31, 1 <= sh <= 62, the result
+ * within int64_t: the 96-bit product in two 64-bit halves. */
+static int64_t mul_shift(int64_t a, int32_t b, int sh)
+{
+    const bool neg = (a < 0) != (b < 0);
+    const uint64_t ua = a < 0 ? (uint64_t)0 - (uint64_t)a : (uint64_t)a;
+    const uint64_t ub = b < 0 ? (uint64_t)0 - (uint64_t)(int64_t)b : (uint64_t)b;
+    const uint64_t hi = (ua >> 32) * ub;
+    const uint64_t lo = (ua & 0xFFFFFFFFu) * ub + ((uint64_t)1 << (sh - 1));
+    const uint64_t q = sh <= 32 ? (hi << (32 - sh)) + (lo >> sh)
+                                : (hi + (lo >> 32)) >> (sh - 32);
+    return neg ? -(int64_t)q : (int64_t)q;
+}
+
+/* x / RATE_TIME_DIV, x = a b (a time and a rate change, or a fall): see RATE_TIME_RECIP. */
+static int64_t rate_time(int64_t a, int32_t b)
+{
+    return mul_shift(mul_shift(a, b, 22), RATE_TIME_RECIP, 30);
+}
+
+/* Program time over a period dt at a rate going from r to rn (trapezoid); exact at rate 1. */
+static og_mot_time clock_span(og_fx_time dt, og_mot_rate r, og_mot_rate rn)
+{
+    if (r == RATE_ONE && rn == RATE_ONE) {
+        return dt;
+    }
+    return mul_shift(dt, r + rn, 31); /* r + rn < 2^31 unless both are 1 */
+}
+
+static void clock_add(og_mot *mo, og_mot_time dt)
+{
+    mo->tau += dt;
+}
+
+/* a / b rounded to nearest, b > 0. */
+static int64_t div_round(int64_t a, int64_t b)
+{
+    return a >= 0 ? (a + b / 2) / b : -((-a + b / 2) / b);
+}
+
 /* The fixed-point sample fs as og_traj_sample: carried as it is (fx), and in og_real, exact in
  * double, rounded in float. */
 static void sample_of_fx(const og_fx_sample *fs, og_traj_sample *s)
@@ -39,54 +88,14 @@ static void sample_of_fx(const og_fx_sample *fs, og_traj_sample *s)
     }
 }
 
-/* A motion's desired state at t_s through the fixed-point trajectory (fx_traj.h): t compiled to
- * Q formats, sampled in integer arithmetic (an entry without its compiled form). */
-static int sample_motion(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s)
-{
-    og_fx_kin_model k;
-    og_fx_traj f;
-    og_fx_traj_knot knots[OG_BLEND_KNOTS + 1];
-    og_fx_time tt;
-    og_fx_sample fs;
-    if (og_fx_kin_model_init(m, &k) != OG_OK ||
-        og_fx_traj_compile(t, &f, knots, sizeof knots / sizeof knots[0]) != OG_OK ||
-        og_fx_traj_time_from_s(t_s, &tt) != OG_OK) {
-        return OG_EINVAL;
-    }
-    const int err = og_fx_traj_sample(&k, &f, tt, &fs);
-    if (err == OG_OK) {
-        sample_of_fx(&fs, s);
-    }
-    return err;
-}
-
-/* At rest at p_m: q from the fixed-point inverse model. */
-static int rest_sample(const og_machine *m, const og_real p_m[3], og_traj_sample *s)
-{
-    og_fx_kin_model k;
-    og_fx_sample fs;
-    bool ok = true;
-    memset(&fs, 0, sizeof fs);
-    for (int i = 0; i < 3; i++) {
-        fs.p[i] = og_fx_from_real(p_m[i], OG_FX_LEN_FRAC, &ok);
-    }
-    if (!ok || og_fx_kin_model_init(m, &k) != OG_OK) {
-        return OG_EINVAL;
-    }
-    const int err = og_fx_kin_mgi(&k, fs.p, fs.q);
-    if (err == OG_OK) {
-        sample_of_fx(&fs, s);
-    }
-    return err;
-}
-
 /* At rest where entry e holds: its compiled pose and joints. */
 static int entry_rest(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
                       og_traj_sample *s)
 {
     (void)mo;
+    (void)m;
     if (!e->fx_ok) {
-        return rest_sample(m, e->hold_m, s);
+        return OG_EINVAL;
     }
     og_fx_sample fs;
     memset(&fs, 0, sizeof fs);
@@ -98,25 +107,144 @@ static int entry_rest(const og_mot *mo, const og_machine *m, const og_plan_entry
     return OG_OK;
 }
 
-/* Entry e's motion at t_s from its form compiled at plan time, with the supervisor's model. */
-static int entry_motion(const og_mot *mo, const og_machine *m, const og_plan_entry *e, og_real t_s,
-                        og_traj_sample *s)
+/* Entry e's motion at t into it, from its form compiled at plan time. */
+static int entry_motion(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
+                        og_mot_time t, og_traj_sample *s)
 {
-    if (!e->fx_ok || !mo->fx_kin_ok) {
-        return sample_motion(m, &e->traj, t_s, s);
-    }
-    og_fx_time tt;
-    og_fx_sample fs;
-    if (og_fx_traj_time_from_s(t_s, &tt) != OG_OK) {
+    (void)m;
+    if (!e->fx_ok) {
         return OG_EINVAL;
     }
-    const int err = og_fx_traj_sample(&mo->fx_kin, &e->fx, tt, &fs);
+    og_fx_sample fs;
+    const int err = og_fx_traj_sample(&mo->fx_kin, &e->fx, t, &fs);
     if (err == OG_OK) {
         sample_of_fx(&fs, s);
     }
     return err;
 }
+
+/* The stop's next clock rate (motion.h): the fastest fall of r keeping every axis within its
+ * joint acceleration limit, given the plan's q' and q'' at the current time; the fall in
+ * Q16.16 1/s, (qdd_max - r^2 |q''|) (Q20) over |q'| (Q26). */
+static og_mot_rate stop_next_rate(const og_mot *mo, const og_machine *m, const og_traj_sample *s,
+                                  og_mot_rate r, og_mot_time dt)
+{
+    (void)m;
+    const int64_t r2 = og_fx_rshift64((int64_t)r * r, 30);
+    bool moving = false;
+    int64_t fall = 0;
+    for (int i = 0; i < 3; i++) {
+        const int64_t v = s->fx.qd[i] < 0 ? -(int64_t)s->fx.qd[i] : s->fx.qd[i];
+        if (v > 0) {
+            const int64_t qdd = s->fx.qdd[i] < 0 ? -(int64_t)s->fx.qdd[i] : s->fx.qdd[i];
+            const int64_t room = (int64_t)mo->qdd_max_fx[i] - og_fx_rshift64(r2 * qdd, 30);
+            const int64_t a = og_fx_div(room * ((int64_t)1 << 22), (int32_t)v);
+            if (!moving || a < fall) {
+                fall = a;
+            }
+            moving = true;
+        }
+    }
+    if (!moving) {
+        return 0; /* no axis moves: stopped */
+    }
+    const int64_t fall_min = (int64_t)(OG_MOT_STOP_RATE_MIN_1_S * (1 << RATE_DOT_FRAC));
+    if (fall < fall_min) {
+        fall = fall_min;
+    }
+    const int64_t next = (int64_t)r - rate_time(dt < FX_TIME_BOUND ? dt : FX_TIME_BOUND,
+                                                (int32_t)fall);
+    return next > 0 ? (og_mot_rate)next : 0;
+}
+
+/* The rate's change over a period dt from r to rn. */
+static og_mot_rate_dot rate_dot(og_mot_rate r, og_mot_rate rn, og_fx_time dt)
+{
+    int64_t num = ((int64_t)rn - r) * RATE_TIME_DIV;
+    int64_t den = dt;
+    while (den > INT32_MAX) {
+        den >>= 1;
+        num /= 2;
+    }
+    return og_fx_div(num, (int32_t)den);
+}
+
+/* The plan's state s at a clock running at rate r, changing at rd, into d:
+ *   qd = q' r,  qdd = q'' r^2 + q' rd  (likewise p), in the fixed formats, then og_real. At
+ * r = 1, rd = 0 it is s itself. */
+static void scale_sample(const og_traj_sample *s, og_mot_rate r, og_mot_rate_dot rd,
+                         og_traj_sample *d)
+{
+    if (r == RATE_ONE && rd == 0) {
+        *d = *s;
+        return;
+    }
+    const int64_t r2 = og_fx_rshift64((int64_t)r * r, 30);
+    og_fx_sample f = s->fx;
+    for (int i = 0; i < 3; i++) {
+        /* Q26 x Q30 >> 30; Q20 x Q30 >> 30 + Q26 x Q16 >> 22. */
+        f.pd[i] = og_fx_round32((int64_t)s->fx.pd[i] * r, 30);
+        f.pdd[i] = og_fx_sat32(og_fx_rshift64(s->fx.pdd[i] * r2, 30) +
+                               og_fx_rshift64((int64_t)s->fx.pd[i] * rd, 22));
+        f.qd[i] = og_fx_round32((int64_t)s->fx.qd[i] * r, 30);
+        f.qdd[i] = og_fx_sat32(og_fx_rshift64(s->fx.qdd[i] * r2, 30) +
+                               og_fx_rshift64((int64_t)s->fx.qd[i] * rd, 22));
+    }
+    sample_of_fx(&f, d);
+}
+
+/* The rate lead ahead of r0 changing at rd, held (floored at 0, where the plan's clock stops:
+ * at rest), and the program time it covers. */
+static void lead_clock(og_mot_rate r0, og_mot_rate_dot rd, og_fx_time lead, og_mot_rate *r1,
+                       og_mot_rate_dot *rd1, og_mot_time *dtau)
+{
+    if (rd == 0) {
+        *r1 = r0;
+        *rd1 = 0;
+        *dtau = clock_span(lead, r0, r0);
+        return;
+    }
+    const int64_t r = (int64_t)r0 + rate_time(lead < FX_TIME_BOUND ? lead : FX_TIME_BOUND, rd);
+    if (r <= 0) {
+        /* r0^2 / (-2 rd): Q30 r0^2 over Q16 rd, in og_fx_time. */
+        const int64_t r0sq = og_fx_rshift64((int64_t)r0 * r0, 30);
+        *dtau = rd < 0 ? div_round(r0sq * (RATE_TIME_DIV / 2), -(int64_t)rd) : 0;
+        *r1 = 0;
+        *rd1 = 0;
+        return;
+    }
+    *r1 = (og_mot_rate)(r > RATE_ONE ? RATE_ONE : r);
+    *rd1 = rd;
+    *dtau = clock_span(lead, r0, *r1);
+}
 #else
+/* ----- the og_real clock: seconds, rate 1 running ----- */
+
+#define RATE_ONE ((og_real)1)
+
+/* Joint speeds below this (m/s) do not bound the stop's deceleration. */
+#define STOP_SPEED_FLOOR_M_S 1e-9
+
+static og_mot_time entry_duration(const og_plan_entry *e)
+{
+    return e->duration_s;
+}
+
+static og_mot_time clock_span(og_mot_time dt, og_mot_rate r, og_mot_rate rn)
+{
+    return dt * (r + rn) / 2;
+}
+
+/* Add dt to the clock (tau + tau_lo_s), compensated (Kahan): in a long entry (a dwell of
+ * hours) a float tau alone would stop moving once the period is below half its ulp. */
+static void clock_add(og_mot *mo, og_mot_time dt)
+{
+    const og_real y = dt - mo->tau_lo_s;
+    const og_real t = mo->tau + y;
+    mo->tau_lo_s = (t - mo->tau) - y;
+    mo->tau = t;
+}
+
 static int entry_rest(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
                       og_traj_sample *s)
 {
@@ -124,27 +252,50 @@ static int entry_rest(const og_mot *mo, const og_machine *m, const og_plan_entry
     return og_plan_rest_sample(m, e->hold_m, s);
 }
 
-static int entry_motion(const og_mot *mo, const og_machine *m, const og_plan_entry *e, og_real t_s,
-                        og_traj_sample *s)
+static int entry_motion(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
+                        og_mot_time t, og_traj_sample *s)
 {
     (void)mo;
-    return og_traj_sample_at(m, &e->traj, t_s, s);
+    return og_traj_sample_at(m, &e->traj, t, s);
 }
-#endif
 
-/* The plan's own state (derivatives with respect to program time) at t_s into entry e. */
-static int sample_entry(const og_mot *mo, const og_machine *m, const og_plan_entry *e, og_real t_s,
-                        og_traj_sample *s)
+/* The stop's next clock rate (motion.h): the fastest fall of r keeping every axis within its
+ * joint acceleration limit, given the plan's q' and q'' (per program time) at the current time. */
+static og_mot_rate stop_next_rate(const og_mot *mo, const og_machine *m, const og_traj_sample *s,
+                                  og_mot_rate r, og_mot_time dt)
 {
-    if (e->kind == OG_PLAN_MOTION) {
-        return entry_motion(mo, m, e, t_s, s);
+    (void)mo;
+    bool moving = false;
+    og_real fall = 0;
+    for (int i = 0; i < 3; i++) {
+        og_real v = og_fabs(s->qd_m_s[i]);
+        if (v > (og_real)STOP_SPEED_FLOOR_M_S) {
+            og_real a = (m->qdd_max_m_s2[i] - r * r * og_fabs(s->qdd_m_s2[i])) / v;
+            if (!moving || a < fall) {
+                fall = a;
+            }
+            moving = true;
+        }
     }
-    return entry_rest(mo, m, e, s);
+    if (!moving) {
+        return 0; /* no axis moves: stopped */
+    }
+    if (fall < (og_real)OG_MOT_STOP_RATE_MIN_1_S) {
+        fall = (og_real)OG_MOT_STOP_RATE_MIN_1_S;
+    }
+    og_real next = r - fall * dt;
+    return next > 0 ? next : 0;
+}
+
+static og_mot_rate_dot rate_dot(og_mot_rate r, og_mot_rate rn, og_mot_time dt)
+{
+    return (rn - r) / dt;
 }
 
 /* The plan's state s at a clock running at rate r, changing at rd (1/s), into d:
  *   qd = q' r,  qdd = q'' r^2 + q' rd  (likewise p). At r = 1, rd = 0 it is s itself. */
-static void scale_sample(const og_traj_sample *s, og_real r, og_real rd, og_traj_sample *d)
+static void scale_sample(const og_traj_sample *s, og_mot_rate r, og_mot_rate_dot rd,
+                         og_traj_sample *d)
 {
     if (r == 1 && rd == 0) {
         *d = *s;
@@ -158,9 +309,32 @@ static void scale_sample(const og_traj_sample *s, og_real r, og_real rd, og_traj
         d->qd_m_s[i] = s->qd_m_s[i] * r;
         d->qdd_m_s2[i] = s->qdd_m_s2[i] * r * r + s->qd_m_s[i] * rd;
     }
-#ifdef OG_REAL_FIXED
-    d->fx_ok = false; /* the scaled rates are og_real's */
+}
+
+/* The rate lead ahead of r0 changing at rd, held (floored at 0, where the plan's clock stops:
+ * at rest), and the program time it covers. */
+static void lead_clock(og_mot_rate r0, og_mot_rate_dot rd, og_mot_time lead, og_mot_rate *r1,
+                       og_mot_rate_dot *rd1, og_mot_time *dtau)
+{
+    og_real r = r0 + rd * lead;
+    *dtau = lead * (r0 + r) / 2;
+    *rd1 = rd;
+    if (r <= 0) {
+        *dtau = rd < 0 ? r0 * r0 / (-2 * rd) : 0;
+        r = 0;
+        *rd1 = 0;
+    }
+    *r1 = r;
+}
 #endif
+/* The plan's own state (derivatives with respect to program time) at t into entry e. */
+static int sample_entry(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
+                        og_mot_time t, og_traj_sample *s)
+{
+    if (e->kind == OG_PLAN_MOTION) {
+        return entry_motion(mo, m, e, t, s);
+    }
+    return entry_rest(mo, m, e, s);
 }
 
 /* Go idle holding the pose of s (at rest). */
@@ -180,9 +354,9 @@ static void go_idle(og_mot *mo, const og_traj_sample *s, enum og_mot_end how)
     mo->state = OG_MOT_IDLE;
     mo->plan = NULL;
     mo->entry = 0;
-    mo->tau_s = 0;
+    mo->tau = 0;
     mo->tau_lo_s = 0;
-    mo->rate = 1;
+    mo->rate = RATE_ONE;
     mo->last_end = how;
     mo->ended++;
 }
@@ -213,9 +387,21 @@ int og_mot_init(og_mot *mo, const og_machine *m, const og_real q_m[3])
             return OG_EINVAL;
         }
     }
+#ifdef OG_REAL_FIXED
+    /* The fixed clock's constants: the geometry and the stop's limits. */
+    og_fx_kin_model k;
+    og_fx_acc qdd_max[3];
+    bool fits = og_fx_kin_model_init(m, &k) == OG_OK;
+    for (int i = 0; i < 3; i++) {
+        qdd_max[i] = og_fx_from_real(m->qdd_max_m_s2[i], OG_FX_ACC_FRAC, &fits);
+    }
+    if (!fits) {
+        return OG_EINVAL;
+    }
+#endif
     memset(mo, 0, sizeof(*mo));
     mo->state = OG_MOT_IDLE;
-    mo->rate = 1;
+    mo->rate = RATE_ONE;
     for (int i = 0; i < 3; i++) {
         mo->hold_q_m[i] = q_m[i];
     }
@@ -227,9 +413,10 @@ int og_mot_init(og_mot *mo, const og_machine *m, const og_real q_m[3])
     }
 #ifdef OG_REAL_FIXED
     /* The held pose in the fixed formats: q as given, p by the fixed MGD. */
-    mo->fx_kin_ok = og_fx_kin_model_init(m, &mo->fx_kin) == OG_OK;
-    bool ok = mo->fx_kin_ok && err == OG_OK;
+    mo->fx_kin = k;
+    bool ok = err == OG_OK;
     for (int i = 0; i < 3; i++) {
+        mo->qdd_max_fx[i] = qdd_max[i];
         mo->hold_fx_q[i] = og_fx_from_real(q_m[i], OG_FX_LEN_FRAC, &ok);
     }
     mo->hold_fx_ok = ok && og_fx_kin_mgd(&mo->fx_kin, mo->hold_fx_q, mo->hold_fx_p) == OG_OK;
@@ -244,6 +431,11 @@ int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real s
         plan->err != OG_OK || !(start_tol_m > 0)) {
         return OG_EINVAL;
     }
+#ifdef OG_REAL_FIXED
+    if (!plan->fx_ok) {
+        return OG_EINVAL;
+    }
+#endif
     if (mo->state != OG_MOT_IDLE) {
         return OG_EFAULT;
     }
@@ -262,9 +454,9 @@ int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real s
     }
     mo->plan = plan;
     mo->entry = 0;
-    mo->tau_s = 0;
+    mo->tau = 0;
     mo->tau_lo_s = 0;
-    mo->rate = 1;
+    mo->rate = RATE_ONE;
     mo->state = OG_MOT_RUNNING;
     return OG_OK;
 }
@@ -317,7 +509,7 @@ static void resolve_entries(og_mot *mo, const og_machine *m)
             return;
         }
         if (e->kind == OG_PLAN_PAUSE) {
-            mo->tau_s = 0;
+            mo->tau = 0;
             mo->tau_lo_s = 0;
             if (stopping) {
                 idle_at_entry(mo, m, e, OG_MOT_END_STOPPED);
@@ -326,7 +518,8 @@ static void resolve_entries(og_mot *mo, const og_machine *m)
             }
             return;
         }
-        if (mo->tau_s < e->duration_s) {
+        const og_mot_time duration = entry_duration(e);
+        if (mo->tau < duration) {
             return;
         }
         /* A stop ends at a motion's end, at rest; a blended motion flows into the next one. */
@@ -335,49 +528,23 @@ static void resolve_entries(og_mot *mo, const og_machine *m)
             return;
         }
         /* The clock is the time into the running entry: it stays small (a float keeps the
-         * period's microseconds over a program of days). */
-        mo->tau_s -= e->duration_s; /* exact: tau_s is within an ulp or so of the duration */
+         * period's microseconds over a program of days; the fixed clock is exact). */
+        mo->tau -= duration; /* exact: tau is within an ulp or so of the duration */
         clock_add(mo, 0);
         mo->entry++;
     }
 }
 
-/* The stop's next clock rate: the fastest fall of r keeping every axis within its joint
- * acceleration limit, given the plan's q' and q'' (per program time) at the current time. */
-static og_real stop_next_rate(const og_machine *m, const og_traj_sample *s, og_real r, og_real dt_s)
+/* og_mot_step on the supervisor's clock (m unused by the fixed build's). */
+static int mot_step(og_mot *mo, const og_machine *m, og_mot_time dt, og_traj_sample *d)
 {
-    og_real fall = -1;
-    for (int i = 0; i < 3; i++) {
-        og_real v = og_fabs(s->qd_m_s[i]);
-        if (v > (og_real)STOP_SPEED_FLOOR_M_S) {
-            og_real a = (m->qdd_max_m_s2[i] - r * r * og_fabs(s->qdd_m_s2[i])) / v;
-            if (fall < 0 || a < fall) {
-                fall = a;
-            }
-        }
-    }
-    if (fall < 0) {
-        return 0; /* no axis moves: stopped */
-    }
-    if (fall < (og_real)OG_MOT_STOP_RATE_MIN_1_S) {
-        fall = (og_real)OG_MOT_STOP_RATE_MIN_1_S;
-    }
-    og_real next = r - fall * dt_s;
-    return next > 0 ? next : 0;
-}
-
-int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d)
-{
-    if (mo == NULL || m == NULL || d == NULL || !isfinite(dt_s) || !(dt_s > 0)) {
-        return OG_EINVAL;
-    }
     int err = OG_OK;
     og_traj_sample s;
 
     if (mo->state == OG_MOT_RUNNING || mo->state == OG_MOT_STOPPING) {
         if (mo->state == OG_MOT_STOPPING && mo->rate <= 0) {
             /* The stop is complete: hold the pose reached. */
-            err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
+            err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau, &s);
             go_idle(mo, err == OG_OK ? &s : &mo->last, OG_MOT_END_STOPPED);
         } else {
             resolve_entries(mo, m);
@@ -385,7 +552,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     }
     if (mo->state == OG_MOT_STOPPING && mo->plan->entries[mo->entry].kind != OG_PLAN_MOTION) {
         /* Stopping during a dwell: already at rest. */
-        if ((err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau_s, &s)) != OG_OK) {
+        if ((err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau, &s)) != OG_OK) {
             s = mo->last;
         }
         go_idle(mo, &s, OG_MOT_END_STOPPED);
@@ -397,20 +564,20 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     } else if (mo->state == OG_MOT_PAUSED) {
         err = entry_rest(mo, m, &mo->plan->entries[mo->entry], d);
     } else {
-        err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau_s, &s);
+        err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau, &s);
         if (err == OG_OK) {
-            const og_real r = mo->rate;
-            const og_real r_next =
-                mo->state == OG_MOT_STOPPING ? stop_next_rate(m, &s, r, dt_s) : (og_real)1;
-            const og_real rd = (r_next - r) / dt_s;
+            const og_mot_rate r = mo->rate;
+            const og_mot_rate r_next =
+                mo->state == OG_MOT_STOPPING ? stop_next_rate(mo, m, &s, r, dt) : RATE_ONE;
+            const og_mot_rate_dot rd = rate_dot(r, r_next, dt);
             mo->last_on_plan = true;
             mo->last_entry = mo->entry;
-            mo->last_tau_s = mo->tau_s;
+            mo->last_tau = mo->tau;
             mo->last_rate = r;
-            mo->last_rate_dot_1_s = rd;
+            mo->last_rate_dot = rd;
             /* The plan's state at the scaled clock (at rate 1, the plan's own). */
             scale_sample(&s, r, rd, d);
-            clock_add(mo, dt_s * (r + r_next) / 2);
+            clock_add(mo, clock_span(dt, r, r_next));
             mo->rate = r_next;
         }
     }
@@ -427,30 +594,14 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     return err;
 }
 
-int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_sample *ff)
+/* og_mot_lead on the supervisor's clock, lead > 0, after a sample on the plan. */
+static int mot_lead(const og_mot *mo, const og_machine *m, og_mot_time lead, og_traj_sample *ff)
 {
-    if (mo == NULL || m == NULL || ff == NULL) {
-        return OG_EINVAL;
-    }
-    *ff = mo->last;
-    if (!isfinite(lead_s) || lead_s < 0) {
-        return OG_EINVAL;
-    }
-    if (!mo->last_on_plan || mo->plan == NULL || lead_s == 0) {
-        return OG_OK;
-    }
-    /* The clock rate lead_s ahead, its change held (a stop's rate floored at 0, where the
-     * plan's clock stops: at rest). */
-    const og_real r0 = mo->last_rate;
-    og_real rd = mo->last_rate_dot_1_s;
-    og_real r1 = r0 + rd * lead_s;
-    og_real dtau = lead_s * (r0 + r1) / 2;
-    if (r1 <= 0) {
-        dtau = rd < 0 ? r0 * r0 / (-2 * rd) : 0;
-        r1 = 0;
-        rd = 0;
-    }
-    og_real tau = mo->last_tau_s + dtau; /* into entry last_entry */
+    og_mot_rate r1;
+    og_mot_rate_dot rd;
+    og_mot_time dtau;
+    lead_clock(mo->last_rate, mo->last_rate_dot, lead, &r1, &rd, &dtau);
+    og_mot_time tau = mo->last_tau + dtau; /* into entry last_entry */
 
     /* The entry running at tau: walk past motions and dwells that are over; a pause or the
      * END holds at rest; a stop never goes past the running motion. */
@@ -458,11 +609,12 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
     size_t k = mo->last_entry;
     for (;;) {
         const og_plan_entry *e = &mo->plan->entries[k];
-        const bool over = tau >= e->duration_s;
+        const og_mot_time duration = entry_duration(e);
+        const bool over = tau >= duration;
         if (e->kind == OG_PLAN_PAUSE || e->kind == OG_PLAN_END || k + 1 >= mo->plan->count ||
             (e->kind == OG_PLAN_MOTION && over && stopping && !e->flows)) {
             og_traj_sample s;
-            int err = e->kind == OG_PLAN_MOTION ? entry_motion(mo, m, e, e->duration_s, &s)
+            int err = e->kind == OG_PLAN_MOTION ? entry_motion(mo, m, e, duration, &s)
                                                 : entry_rest(mo, m, e, &s);
             if (err != OG_OK) {
                 return err;
@@ -482,7 +634,7 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
         if (!over) {
             break;
         }
-        tau -= e->duration_s;
+        tau -= duration;
         k++;
     }
     const og_plan_entry *e = &mo->plan->entries[k];
@@ -498,6 +650,87 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
     scale_sample(&s, r1, rd, ff);
     return OG_OK;
 }
+
+#ifdef OG_REAL_FIXED
+int og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d)
+{
+    if (mo == NULL || d == NULL || dt <= 0) {
+        return OG_EINVAL;
+    }
+    return mot_step(mo, NULL, dt, d);
+}
+
+int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d)
+{
+    og_fx_time dt;
+    if (mo == NULL || m == NULL || d == NULL || !isfinite(dt_s) || !(dt_s > 0) ||
+        og_fx_traj_time_from_s(dt_s, &dt) != OG_OK) {
+        return OG_EINVAL;
+    }
+    return og_mot_step_fx(mo, dt, d);
+}
+
+int og_mot_lead_fx(const og_mot *mo, og_fx_time lead, og_traj_sample *ff)
+{
+    if (mo == NULL || ff == NULL) {
+        return OG_EINVAL;
+    }
+    *ff = mo->last;
+    if (lead < 0) {
+        return OG_EINVAL;
+    }
+    if (!mo->last_on_plan || mo->plan == NULL || lead == 0) {
+        return OG_OK;
+    }
+    return mot_lead(mo, NULL, lead, ff);
+}
+
+int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_sample *ff)
+{
+    if (mo == NULL || m == NULL || ff == NULL) {
+        return OG_EINVAL;
+    }
+    og_fx_time lead;
+    if (!isfinite(lead_s) || lead_s < 0 || og_fx_traj_time_from_s(lead_s, &lead) != OG_OK) {
+        *ff = mo->last;
+        return OG_EINVAL;
+    }
+    return og_mot_lead_fx(mo, lead, ff);
+}
+
+og_real og_mot_last_tau_s(const og_mot *mo)
+{
+    return mo != NULL ? og_fx_to_real(mo->last_tau, OG_FX_TIME_FRAC) * OG_R(1e-6) : 0;
+}
+#else
+int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d)
+{
+    if (mo == NULL || m == NULL || d == NULL || !isfinite(dt_s) || !(dt_s > 0)) {
+        return OG_EINVAL;
+    }
+    return mot_step(mo, m, dt_s, d);
+}
+
+int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_sample *ff)
+{
+    if (mo == NULL || m == NULL || ff == NULL) {
+        return OG_EINVAL;
+    }
+    *ff = mo->last;
+    if (!isfinite(lead_s) || lead_s < 0) {
+        return OG_EINVAL;
+    }
+    if (!mo->last_on_plan || mo->plan == NULL || lead_s == 0) {
+        return OG_OK;
+    }
+    return mot_lead(mo, m, lead_s, ff);
+}
+
+og_real og_mot_last_tau_s(const og_mot *mo)
+{
+    return mo != NULL ? mo->last_tau : 0;
+}
+#endif
 
 int og_mot_line(const og_mot *mo)
 {
@@ -558,10 +791,8 @@ int og_mot_plan_single(const og_machine *m, const og_traj *traj, og_plan *plan,
     plan->err = OG_OK;
 #ifdef OG_REAL_FIXED
     og_fx_kin_model k;
-    if (og_fx_kin_model_init(m, &k) == OG_OK) {
-        og_plan_compile_fx(&k, plan, e);
-        og_plan_compile_fx(&k, plan, end);
-    }
+    plan->fx_ok = og_fx_kin_model_init(m, &k) == OG_OK && og_plan_compile_fx(&k, plan, e) == OG_OK &&
+                  og_plan_compile_fx(&k, plan, end) == OG_OK;
 #endif
     return OG_OK;
 }

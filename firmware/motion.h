@@ -52,44 +52,60 @@ enum og_mot_end {
     OG_MOT_END_ERROR = 3,   /* it could not be sampled (err): held where it was */
 };
 
+/* The supervisor's clock: program time, its rate and the rate's change. The fixed build keeps
+ * them in integers (docs/fixed-point.md), so that the servo cycle needs no float for them:
+ * time in og_fx_time (Q47.16 us), the rate in Q1.30, its change in Q16.16 1/s. */
+#ifdef OG_REAL_FIXED
+typedef og_fx_time og_mot_time;
+typedef int32_t og_mot_rate;
+typedef int32_t og_mot_rate_dot;
+#else
+typedef og_real og_mot_time;     /* s */
+typedef og_real og_mot_rate;     /* 1 running */
+typedef og_real og_mot_rate_dot; /* 1/s */
+#endif
+
 typedef struct og_mot {
     enum og_mot_state state;
     const og_plan *plan; /* the running plan (caller's storage, unchanged while it runs) */
     size_t entry;        /* index of the running entry */
-    og_real tau_s;       /* time into the running entry (s), with tau_lo_s the compensation of
-                            its sum: the float build keeps the period over a program or a dwell
-                            of any length */
+    og_mot_time tau;     /* time into the running entry; in the float build with tau_lo_s the
+                            compensation of its sum: it keeps the period over a program or a
+                            dwell of any length */
     og_real tau_lo_s;
-    og_real rate;        /* clock rate: 1 running, falling to 0 while stopping */
+    og_mot_rate rate;    /* clock rate: 1 running, falling to 0 while stopping */
     og_real hold_p_m[3]; /* pose held when idle (m) */
     og_real hold_q_m[3]; /* its joints (m) */
     og_traj_sample last; /* the last desired state given */
     /* where the last sample came from, for og_mot_lead */
-    bool last_on_plan;   /* sampled from a MOTION of the running or stopping plan */
-    size_t last_entry;   /* ... that entry */
-    og_real last_tau_s;  /* ... at this time into it */
-    og_real last_rate;   /* ... at this clock rate */
-    og_real last_rate_dot_1_s; /* ... changing this fast (1/s, < 0 while stopping) */
+    bool last_on_plan;         /* sampled from a MOTION of the running or stopping plan */
+    size_t last_entry;         /* ... that entry */
+    og_mot_time last_tau;      /* ... at this time into it */
+    og_mot_rate last_rate;     /* ... at this clock rate */
+    og_mot_rate_dot last_rate_dot; /* ... changing this fast (< 0 while stopping) */
     enum og_mot_end last_end;
     int err;        /* OG_MOT_END_ERROR: the sampling code */
     unsigned ended; /* plans ended so far (a caller waiting for the end compares it) */
 #ifdef OG_REAL_FIXED
-    og_fx_kin_model fx_kin; /* the fixed samples' geometry (og_mot_init) */
-    bool fx_kin_ok;
-    bool hold_fx_ok;         /* the held pose in the fixed formats too: */
-    og_fx_len hold_fx_p[3];  /* hold_p_m */
-    og_fx_len hold_fx_q[3];  /* hold_q_m */
+    og_fx_kin_model fx_kin;     /* the samples' geometry (og_mot_init) */
+    og_fx_acc qdd_max_fx[3];    /* the stop's joint acceleration limits (og_mot_init's m) */
+    bool hold_fx_ok;            /* the held pose in the fixed formats too: */
+    og_fx_len hold_fx_p[3];     /* hold_p_m */
+    og_fx_len hold_fx_q[3];     /* hold_q_m */
 #endif
 } og_mot;
 
 /* Idle, holding the joint position q_m (m, 3). Returns OG_OK, OG_EINVAL (NULL argument, q_m not
- * finite), or og_kin_mgd's code when q_m has no pose (mo is then idle at q_m, p = 0). */
+ * finite; in the fixed build also m's geometry or joint acceleration limits outside their
+ * formats, which the stop and the samples then use from this call on), or og_kin_mgd's code
+ * when q_m has no pose (mo is then idle at q_m, p = 0). */
 int og_mot_init(og_mot *mo, const og_machine *m, const og_real q_m[3]);
 
 /* Run plan (built without error, caller's storage, left untouched until the plan ends), which
  * must start where the supervisor holds: its first entry's start within tol_m (m, > 0) of
  * hold_p_m. Returns OG_OK, OG_EINVAL (NULL argument, an empty plan, plan->err set, tol_m not
- * positive, a start farther than tol_m), OG_EFAULT when not idle (a plan is running). */
+ * positive, a start farther than tol_m; in the fixed build a plan not compiled whole,
+ * plan->fx_ok false), OG_EFAULT when not idle (a plan is running). */
 int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real start_tol_m);
 
 /* Ask for a controlled stop of the running plan (at a pause or a dwell it ends at once, at rest).
@@ -122,6 +138,19 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
  * sample), or a sampling code (impossible for a plan built without error; ff holds the last
  * sample). */
 int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_sample *ff);
+
+#ifdef OG_REAL_FIXED
+/* og_mot_step with the period dt (og_fx_time, > 0), the fixed build's integer clock (og_mot_step
+ * converts its dt_s and calls it): no float on the way, the samples carried in d->fx. Returns as
+ * og_mot_step (OG_EINVAL for dt not positive). */
+int og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d);
+
+/* og_mot_lead with lead in og_fx_time (>= 0). Returns as og_mot_lead. */
+int og_mot_lead_fx(const og_mot *mo, og_fx_time lead, og_traj_sample *ff);
+#endif
+
+/* Program time into the entry the last sample came from (s): og_mot_step's clock. */
+og_real og_mot_last_tau_s(const og_mot *mo);
 
 /* Source line of what runs now (the running entry's line), 0 when idle. */
 int og_mot_line(const og_mot *mo);

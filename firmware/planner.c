@@ -172,10 +172,11 @@ static void plan_compile_fx(const og_machine *m, og_plan *plan)
 {
     og_fx_kin_model k;
     const bool have_model = og_fx_kin_model_init(m, &k) == OG_OK;
+    plan->fx_ok = have_model;
     for (size_t j = 0; j < plan->count; j++) {
         plan->entries[j].fx_ok = false;
-        if (have_model) {
-            og_plan_compile_fx(&k, plan, &plan->entries[j]);
+        if (!have_model || og_plan_compile_fx(&k, plan, &plan->entries[j]) != OG_OK) {
+            plan->fx_ok = false;
         }
     }
 }
@@ -380,6 +381,9 @@ static int plan_build(const og_machine *m, const og_gcode_block *blocks, size_t 
     plan->count = 0;
     plan->duration_s = 0;
     plan->err = OG_OK;
+#ifdef OG_REAL_FIXED
+    plan->fx_ok = false;
+#endif
     if (m == NULL || (blocks == NULL && n_blocks > 0) || plan->entries == NULL ||
         plan->capacity < n_blocks + 1 || n_blocks + 1 == 0) {
         return OG_EINVAL;

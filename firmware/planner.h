@@ -90,7 +90,7 @@ typedef struct og_plan_entry {
     /* The fixed servo path's form of the entry (docs/fixed-point.md), compiled once when the
      * plan is built so that the servo cycle samples it with integers only. fx_ok is false when
      * it could not be (a profile without og_plan_set_fx_knots storage, a value outside its
-     * format): the motion supervisor then compiles traj at each sample. */
+     * format): the fixed build's motion supervisor does not run such a plan. */
     bool fx_ok;
     og_fx_traj fx;          /* MOTION: traj compiled (og_fx_traj_compile) */
     og_fx_time fx_duration; /* duration_s */
@@ -114,6 +114,7 @@ typedef struct og_plan {
 #ifdef OG_REAL_FIXED
     og_fx_traj_knot *fx_knots; /* the profiles' knots compiled (og_plan_set_fx_knots) */
     size_t fx_knots_cap;
+    bool fx_ok; /* every entry compiled (fx_ok): the fixed build's supervisor runs only these */
 #endif
 } og_plan;
 
@@ -200,7 +201,8 @@ void og_plan_set_blend(og_plan *plan, og_traj_knot *knots, size_t knots_cap,
 
 #ifdef OG_REAL_FIXED
 /* Fixed build: storage for the compiled knots of blended runs, knots_cap >= og_plan_set_blend's
- * (the same indexing); without it a blended motion is compiled at each sample instead. */
+ * (the same indexing); without it a plan with a blended run is not compiled whole (plan->fx_ok
+ * false: the motion supervisor refuses to run it). */
 void og_plan_set_fx_knots(og_plan *plan, og_fx_traj_knot *knots, size_t knots_cap);
 
 /* Fixed build: compile entry e of plan (its motion, duration, held pose and joints) into its

@@ -30,6 +30,9 @@ typedef struct prog {
     og_real qp[MAXK][3], qpp[MAXK][3], vlim[MAXK];
     og_blend_piece pieces[2 * MAXB + 2];
     og_check_report rep;
+#ifdef OG_REAL_FIXED
+    og_fx_traj_knot fx_knots[MAXK]; /* the fixed build's compiled profiles */
+#endif
 } prog;
 
 static og_machine machine(void)
@@ -51,6 +54,9 @@ static void plan(const og_machine *m, prog *p, const char *text, int blend)
     if (blend) {
         og_blend_work w = {p->qp, p->qpp, p->vlim, MAXK};
         og_plan_set_blend(&p->plan, p->knots, MAXK, &w, p->pieces, 2 * MAXB + 2);
+#ifdef OG_REAL_FIXED
+        og_plan_set_fx_knots(&p->plan, p->fx_knots, MAXK);
+#endif
     }
     og_check_report_init(&p->rep);
     assert_int_equal(og_plan_build(m, p->b, p->n, &p->plan, &p->rep), OG_OK);

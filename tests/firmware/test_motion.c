@@ -355,11 +355,11 @@ static void test_the_clock_keeps_the_period_after_a_ten_hour_dwell(void **st)
     }
     assert_int_equal(mo.state, OG_MOT_RUNNING);
     assert_int_equal(og_mot_line(&mo), 2);
-    const double t0 = (double)mo.last_tau_s;
+    const double t0 = (double)og_mot_last_tau_s(&mo);
     assert_true(t0 >= 18 * DT && t0 <= 21 * DT);
     assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
-    assert_near((double)mo.last_tau_s - t0, DT, OG_TOL(1e-12, 1e-7));
-    assert_int_equal(og_traj_sample_at(&m, &p.plan.entries[1].traj, mo.last_tau_s, &ref), OG_OK);
+    assert_near((double)og_mot_last_tau_s(&mo) - t0, DT, OG_TOL(1e-12, 1e-7));
+    assert_int_equal(og_traj_sample_at(&m, &p.plan.entries[1].traj, og_mot_last_tau_s(&mo), &ref), OG_OK);
     for (int i = 0; i < 3; i++) {
         assert_near(d.q_m[i], ref.q_m[i], SAMPLE_TOL);
     }
@@ -504,8 +504,8 @@ static void assert_real_is_fx(const og_traj_sample *d)
 }
 
 /* Fixed build: the supervisor's samples carry the fixed-point trajectory's own values (the
- * entry compiled at plan time, sampled at the clock), the lead's too; at rest the held pose;
- * while a stop scales the clock only the og_real fields hold. */
+ * entry compiled at plan time, sampled at the integer clock), the lead's too; at rest the held
+ * pose; while a stop scales the clock, the plan's rates times the rate. */
 static void test_fx_samples_are_carried_as_the_compiled_entry_gives_them(void **st)
 {
     (void)st;
@@ -531,20 +531,35 @@ static void test_fx_samples_are_carried_as_the_compiled_entry_gives_them(void **
         assert_real_is_fx(&ff);
         const og_plan_entry *e = &p.plan.entries[mo.last_entry];
         assert_true(e->fx_ok);
-        og_fx_time t;
         og_fx_sample ref;
-        assert_int_equal(og_fx_traj_time_from_s(mo.last_tau_s, &t), OG_OK);
-        assert_int_equal(og_fx_traj_sample(&k, &e->fx, t, &ref), OG_OK);
+        assert_int_equal(og_fx_traj_sample(&k, &e->fx, mo.last_tau, &ref), OG_OK);
         assert_memory_equal(&d.fx, &ref, sizeof ref);
         carried++;
     }
-    /* A controlled stop: the scaled rates are og_real only. */
+    /* A controlled stop: the plan's rates scaled by the integer clock's rate (Q1.30), within a
+     * unit of the formats and rounding of the og_real product. */
     assert_int_equal(og_mot_stop(&mo), OG_OK);
     assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
-    assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
-    assert_int_equal(mo.state, OG_MOT_STOPPING);
-    assert_false(d.fx_ok);
-    int guard = 0;
+    int guard = 0, scaled = 0;
+    while (mo.state == OG_MOT_STOPPING && guard++ < 100000) {
+        assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
+        if (mo.state != OG_MOT_STOPPING) {
+            break;
+        }
+        assert_true(d.fx_ok);
+        assert_real_is_fx(&d);
+        const og_plan_entry *e = &p.plan.entries[mo.last_entry];
+        og_fx_sample plan_s;
+        assert_int_equal(og_fx_traj_sample(&k, &e->fx, mo.last_tau, &plan_s), OG_OK);
+        const double r = (double)mo.last_rate / 1073741824.0;
+        assert_true(r > 0 && r < 1);
+        for (int i = 0; i < 3; i++) {
+            assert_near((double)d.fx.qd[i], (double)plan_s.qd[i] * r, 1.0);
+            assert_true(d.fx.q[i] == plan_s.q[i]);
+        }
+        scaled++;
+    }
+    assert_true(scaled > 10);
     while (mo.state != OG_MOT_IDLE && guard++ < 100000) {
         assert_int_equal(og_mot_step(&mo, &m, DT, &d), OG_OK);
     }

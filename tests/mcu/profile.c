@@ -97,8 +97,24 @@ int __wrap_og_servo_cycle(const og_machine *m, const og_servo_config *c, og_serv
 }
 
 #ifdef OG_REAL_FIXED
+/* The fixed build's motion step, on the supervisor's integer clock. */
+int __real_og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d);
+int __wrap_og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d);
+int __wrap_og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d)
+{
+    const uint32_t t = enter();
+    const int r = __real_og_mot_step_fx(mo, dt, d);
+    leave(OG_PROF_MOTION, t);
+    return r;
+}
+
 /* The fixed build's servo cycle, which the controller calls with its fixed-point samples. */
 int __real_og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
+                             const og_traj_sample *d, const og_traj_sample *ff,
+                             const og_fx_sample *d_fx, const og_fx_sample *ff_fx,
+                             const og_servo_feedback *fb, og_real t_s, og_real dt_s,
+                             og_servo_command *cmd);
+int __wrap_og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                              const og_traj_sample *d, const og_traj_sample *ff,
                              const og_fx_sample *d_fx, const og_fx_sample *ff_fx,
                              const og_servo_feedback *fb, og_real t_s, og_real dt_s,
