@@ -120,6 +120,16 @@ static void poll_stop(const og_hal *h, og_app *a)
     }
 }
 
+/* The bus's error state (bus-off, error passive) as the HAL last saw it, for the controller. */
+static void poll_bus(const og_hal *h, og_app *a)
+{
+    if (h->can_bus_fault != NULL) {
+        int state = 0;
+        const bool fault = h->can_bus_fault(h->ctx, &state);
+        og_app_set_bus_fault(a, fault, state);
+    }
+}
+
 /* Lockstep: the controller's time of this cycle, and the wait that keeps it from running ahead
  * of real time. Returns 0, or -EINTR when a signal cut the wait short. */
 static int lockstep_wake(const og_hal *h, const og_app_params *p, const og_app *a, port_clock *c,
@@ -200,20 +210,18 @@ int og_port_run(const og_hal *h, const og_machine *m, const og_app_params *p, og
          * stall) are taken before the SYNC: else the next cycle would take the previous SYNC's
          * TPDO as its own and run one period behind from then on. */
         take(h, &ck, p, a, &tx, 0, false, st);
-        if (h->can_bus_fault != NULL) {
-            int state = 0;
-            const bool fault = h->can_bus_fault(h->ctx, &state);
-            og_app_set_bus_fault(a, fault, state);
-        }
+        poll_bus(h, a);
         const unsigned ticked = og_app_tick(m, p, a, clock_now(h, &ck), &tx);
         flush(h, &tx, st);
         if (!(ticked & OG_APP_SYNC_SENT)) {
             continue; /* one cycle per SYNC sent: lockstep drives advance one period per SYNC */
         }
         take(h, &ck, p, a, &tx, ck.lockstep ? h->lockstep_wait_us : h->tpdo_wait_us, true, st);
-        /* A stop asked for since the top of the loop (during the sleep or the TPDO wait) is
-         * this cycle's: its quick stop goes out with this cycle's RPDOs. */
+        /* A stop asked for, or a bus error frame taken, since the top of the loop (during the
+         * sleep or the TPDO wait) is this cycle's: its quick stop goes out with this cycle's
+         * RPDOs. */
         poll_stop(h, a);
+        poll_bus(h, a);
         if (h->cycle_hook != NULL) {
             h->cycle_hook(h->ctx, a, OG_HAL_CYCLE_BEGIN);
         }

@@ -34,6 +34,7 @@ enum inject {
     INJ_JUMP,       /* a forged +10 mm position in one drive's TPDO1 */
     INJ_SELF_FAULT, /* the drive's own heartbeat consumer of the master tripped: EMCY 0x8130 */
     INJ_SYNC_LOST,  /* the SYNCs stop reaching the drives */
+    INJ_BUS_IN_WAIT, /* bus-off seen by the HAL during the next cycle's TPDO wait */
 };
 
 /* One test's machine, controller, bus and records. */
@@ -55,6 +56,8 @@ typedef struct rig {
     bool injected;
     uint32_t late_us;   /* the next wake-up comes this late */
     bool bus_off;
+    bool bus_off_armed;   /* INJ_BUS_IN_WAIT: bus-off at the first receive after the next SYNC */
+    bool bus_off_at_recv;
     bool stop;
     /* records */
     uint32_t phases_seen;          /* bit per og_app_phase */
@@ -128,6 +131,10 @@ static int f_can_send(void *ctx, const og_co_frame *f)
             r->torque_this_cycle[i] = (int16_t)(f->data[0] | (f->data[1] << 8));
         }
     }
+    if (f->id == 0x080u && r->bus_off_armed) {
+        r->bus_off_armed = false;
+        r->bus_off_at_recv = true;
+    }
     r->bus.now_us = r->now_us;
     fake_bus_send(&r->bus, f);
     return 0;
@@ -136,6 +143,10 @@ static int f_can_send(void *ctx, const og_co_frame *f)
 static int f_can_recv(void *ctx, og_co_frame *f, uint32_t timeout_us)
 {
     rig *r = ctx;
+    if (r->bus_off_at_recv) {
+        r->bus_off_at_recv = false;
+        r->bus_off = true; /* the error frame taken in the TPDO wait */
+    }
     if (fake_bus_recv(&r->bus, f)) {
         return 1;
     }
@@ -257,6 +268,10 @@ static void f_hook(void *ctx, const og_app *a, enum og_hal_hook when)
                 break;
             case INJ_BUS:
                 r->bus_off = true;
+                break;
+            case INJ_BUS_IN_WAIT:
+                r->bus_off_armed = true;
+                r->inj_cycle = a->cycles + 2; /* the next cycle, whose TPDO wait takes it */
                 break;
             case INJ_STOP:
                 r->stop = true;
@@ -548,6 +563,14 @@ static void test_app_bus_off_stops_every_drive_in_its_cycle(void **state)
     expect_fault(INJ_BUS, 0, OG_SERVO_BUS, 1);
 }
 
+/* A bus error frame taken while the cycle waits for its TPDOs (after its SYNC) stops the drives
+ * in that very cycle (HIL: 0 or 1 SYNC after the frame), not in the next. */
+static void test_app_bus_off_taken_in_the_tpdo_wait_stops_every_drive_in_that_cycle(void **state)
+{
+    (void)state;
+    expect_fault_within(INJ_BUS_IN_WAIT, 0, OG_SERVO_BUS, 1, 0);
+}
+
 static void test_app_plant_killed_stops_every_drive_within_3_periods(void **state)
 {
     (void)state;
@@ -823,6 +846,7 @@ int main(void)
         cmocka_unit_test(test_app_following_error_stops_every_drive_in_its_cycle),
         cmocka_unit_test(test_app_overrun_stops_every_drive_in_its_cycle),
         cmocka_unit_test(test_app_bus_off_stops_every_drive_in_its_cycle),
+        cmocka_unit_test(test_app_bus_off_taken_in_the_tpdo_wait_stops_every_drive_in_that_cycle),
         cmocka_unit_test(test_app_plant_killed_stops_every_drive_within_3_periods),
         cmocka_unit_test(test_app_plant_stalled_stops_every_drive_within_3_periods),
         cmocka_unit_test(test_app_forged_position_jump_stops_every_drive_in_the_next_cycle),
