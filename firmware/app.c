@@ -179,6 +179,12 @@ int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_
         a->lead_fx > INT32_MAX) {
         return OG_EINVAL;
     }
+    bool fits = true;
+    a->in_position_fx = og_fx_from_real(p->in_position_m, OG_FX_LEN_FRAC, &fits);
+    a->in_position_v_fx = og_fx_from_real(p->in_position_m_s, OG_FX_VEL_FRAC, &fits);
+    if (!fits) {
+        return OG_EINVAL;
+    }
 #endif
     og_servo_init(&a->ss);
     for (int i = 0; i < OG_APP_AXES; i++) {
@@ -488,6 +494,17 @@ static void mdi_answers(const og_app_params *p, og_app *a)
         }
     }
     bool in_pos = true;
+#ifdef OG_REAL_FIXED
+    /* In the fixed formats (app.h). */
+    int64_t fe_max_fx = 0;
+    for (int i = 0; i < OG_APP_AXES; i++) {
+        int64_t fe = (int64_t)a->d.fx.q[i] - a->cmd.q_fx[i];
+        fe = fe < 0 ? -fe : fe;
+        const int64_t v = a->cmd.qd_fx[i] < 0 ? -(int64_t)a->cmd.qd_fx[i] : a->cmd.qd_fx[i];
+        fe_max_fx = fe > fe_max_fx ? fe : fe_max_fx;
+        in_pos = in_pos && fe <= a->in_position_fx && v <= a->in_position_v_fx;
+    }
+#else
     og_real fe_max = 0;
     for (int i = 0; i < OG_APP_AXES; i++) {
         og_real fe = a->d.q_m[i] - a->cmd.q_m[i];
@@ -496,6 +513,7 @@ static void mdi_answers(const og_app_params *p, og_app *a)
         fe_max = fe > fe_max ? fe : fe_max;
         in_pos = in_pos && fe <= p->in_position_m && v <= p->in_position_m_s;
     }
+#endif
     a->settle_cycles = og_mdi_settling(&a->md, &a->mo) ? a->settle_cycles + 1 : 0;
     if (a->settle_cycles > p->settle_timeout_cycles) {
         char why[128];
@@ -504,6 +522,9 @@ static void mdi_answers(const og_app_params *p, og_app *a)
         og_sb_puts(&b, "not in position ");
         og_sb_putr(&b, (og_real)p->settle_timeout_cycles * (og_real)p->co.sync_period_us * (og_real)1e-6);
         og_sb_puts(&b, " s after the move: following error ");
+#ifdef OG_REAL_FIXED
+        const og_real fe_max = og_fx_to_real(fe_max_fx, OG_FX_LEN_FRAC);
+#endif
         og_sb_putr(&b, fe_max * (og_real)1e6);
         og_sb_puts(&b, " um");
         if (og_mdi_abort(&a->md, why, &who, text, sizeof(text))) {
@@ -691,6 +712,15 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
         mdi_answers(p, a);
     }
     /* The measured pose: the law's own MGD of it when it ran this cycle. */
+#ifdef OG_REAL_FIXED
+    if (a->cmd.ctl.pose_ok) {
+        for (int i = 0; i < OG_APP_AXES; i++) {
+            a->p_fx[i] = a->cmd.pose_fx[i];
+        }
+    } else if (a->have_hold && p->servo.fx.ready) {
+        og_fx_kin_mgd(&p->servo.fx.kin, a->cmd.q_fx, a->p_fx);
+    }
+#else
     if (a->cmd.ctl.pose_ok) {
         for (int i = 0; i < OG_APP_AXES; i++) {
             a->p_m[i] = a->cmd.ctl.p_m[i];
@@ -698,6 +728,7 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
     } else {
         og_kin_mgd(m, a->cmd.q_m, a->p_m);
     }
+#endif
     a->cycles++;
     a->run_cycles += a->phase == OG_APP_RUN;
     sequence(m, p, a, t_s, now_us, tx);
@@ -839,16 +870,45 @@ int og_app_mdi_reply(og_app *a, int *client, char *text, size_t n)
     return 1;
 }
 
+void og_app_view(const og_app *a, og_traj_sample *d, og_servo_command *cmd, og_real p_m[3])
+{
+    if (d != NULL) {
+        *d = a->d;
+#ifdef OG_REAL_FIXED
+        og_traj_sample_fill_real(d);
+#endif
+    }
+    if (cmd != NULL) {
+        *cmd = a->cmd;
+#ifdef OG_REAL_FIXED
+        og_servo_command_fill_real(cmd);
+#endif
+    }
+    if (p_m != NULL) {
+        for (int i = 0; i < OG_APP_AXES; i++) {
+#ifdef OG_REAL_FIXED
+            p_m[i] = og_fx_to_real(a->p_fx[i], OG_FX_LEN_FRAC);
+#else
+            p_m[i] = a->p_m[i];
+#endif
+        }
+    }
+}
+
 void og_app_status_get(const og_app *a, og_app_status *st)
 {
+    og_traj_sample d;
+    og_servo_command cmd;
+    og_real p[3];
+    og_app_view(a, &d, &cmd, p);
     st->state = og_mot_state_name(a->mo.state);
     st->phase = og_app_phase_name(a->phase);
     st->line = og_mot_line(&a->mo);
     for (int i = 0; i < OG_APP_AXES; i++) {
-        st->p_m[i] = a->p_m[i];
-        st->q_m[i] = a->cmd.q_m[i];
+        st->p_m[i] = p[i];
+        st->q_m[i] = cmd.q_m[i];
         st->position_inc[i] = a->fb.position_inc[i];
-        st->following_error_m[i] = a->d.q_m[i] - a->cmd.q_m[i];
+        st->following_error_m[i] = d.q_m[i] - cmd.q_m[i];
     }
     st->fault = a->ss.faulted ? og_servo_fault_name(a->ss.fault) : "";
     st->cycles = a->cycles;

@@ -132,8 +132,13 @@ typedef struct og_app {
     og_traj_sample d;              /* desired state */
     og_traj_sample ff;             /* ... feedforward_lead_periods later (og_mot_lead) */
 #ifdef OG_REAL_FIXED
+    /* The fixed build's cycle keeps d, ff, cmd and p_m in the fixed formats only (their og_real
+     * fields as they were: og_app_view gives them filled). */
     og_fx_time period_fx;          /* the servo period and the feedforward's lead for the */
     og_fx_time lead_fx;            /* ... supervisor's integer clock (og_mot_step_fx) */
+    og_fx_len in_position_fx;      /* in_position_m, in_position_m_s */
+    og_fx_vel in_position_v_fx;
+    og_fx_len p_fx[3];             /* p_m */
 #endif
     og_gcode_aux aux;              /* spindle, coolant, tool of what runs (or ran last) */
     og_servo_command cmd;          /* measured state, forces, torque */
@@ -229,6 +234,11 @@ void og_app_mdi(const og_machine *m, const og_app_params *p, og_app *a, int clie
 
 /* Pop the oldest queued MDI reply: returns 1 and fills *client and text (n bytes), 0 if none. */
 int og_app_mdi_reply(og_app *a, int *client, char *text, size_t n);
+
+/* The last cycle's desired state, measured state and pose (a->d, a->cmd, a->p_m) with their
+ * og_real fields filled, into the caller's copies (each may be NULL): the fixed build's cycle
+ * keeps them in the fixed formats only; elsewhere plain copies. */
+void og_app_view(const og_app *a, og_traj_sample *d, og_servo_command *cmd, og_real p_m[3]);
 
 /* The status for '?', from the last cycle. */
 void og_app_status_get(const og_app *a, og_app_status *st);

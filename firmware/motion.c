@@ -72,20 +72,12 @@ static int64_t div_round(int64_t a, int64_t b)
     return a >= 0 ? (a + b / 2) / b : -((-a + b / 2) / b);
 }
 
-/* The fixed-point sample fs as og_traj_sample: carried as it is (fx), and in og_real, exact in
- * double, rounded in float. */
+/* The fixed-point sample fs as og_traj_sample: fx only (og_traj_sample_fill_real gives the
+ * og_real fields to whoever needs them). */
 static void sample_of_fx(const og_fx_sample *fs, og_traj_sample *s)
 {
     s->fx = *fs;
     s->fx_ok = true;
-    for (int i = 0; i < 3; i++) {
-        s->p_m[i] = og_fx_to_real(fs->p[i], OG_FX_LEN_FRAC);
-        s->pd_m_s[i] = og_fx_to_real(fs->pd[i], OG_FX_VEL_FRAC);
-        s->pdd_m_s2[i] = og_fx_to_real(fs->pdd[i], OG_FX_ACC_FRAC);
-        s->q_m[i] = og_fx_to_real(fs->q[i], OG_FX_LEN_FRAC);
-        s->qd_m_s[i] = og_fx_to_real(fs->qd[i], OG_FX_VEL_FRAC);
-        s->qdd_m_s2[i] = og_fx_to_real(fs->qdd[i], OG_FX_ACC_FRAC);
-    }
 }
 
 /* At rest where entry e holds: its compiled pose and joints. */
@@ -340,17 +332,20 @@ static int sample_entry(const og_mot *mo, const og_machine *m, const og_plan_ent
 /* Go idle holding the pose of s (at rest). */
 static void go_idle(og_mot *mo, const og_traj_sample *s, enum og_mot_end how)
 {
-    for (int i = 0; i < 3; i++) {
-        mo->hold_p_m[i] = s->p_m[i];
-        mo->hold_q_m[i] = s->q_m[i];
-    }
 #ifdef OG_REAL_FIXED
+    og_traj_sample r = *s;
+    og_traj_sample_fill_real(&r);
+    s = &r;
     mo->hold_fx_ok = s->fx_ok;
     for (int i = 0; i < 3; i++) {
         mo->hold_fx_p[i] = s->fx.p[i];
         mo->hold_fx_q[i] = s->fx.q[i];
     }
 #endif
+    for (int i = 0; i < 3; i++) {
+        mo->hold_p_m[i] = s->p_m[i];
+        mo->hold_q_m[i] = s->q_m[i];
+    }
     mo->state = OG_MOT_IDLE;
     mo->plan = NULL;
     mo->entry = 0;
@@ -444,6 +439,9 @@ int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real s
     if (sample_entry(mo, m, &plan->entries[0], 0, &s0) != OG_OK) {
         return OG_EINVAL;
     }
+#ifdef OG_REAL_FIXED
+    og_traj_sample_fill_real(&s0);
+#endif
     og_real d2 = 0;
     for (int i = 0; i < 3; i++) {
         og_real e = s0.p_m[i] - mo->hold_p_m[i];
@@ -667,7 +665,9 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
         og_fx_traj_time_from_s(dt_s, &dt) != OG_OK) {
         return OG_EINVAL;
     }
-    return og_mot_step_fx(mo, dt, d);
+    const int err = og_mot_step_fx(mo, dt, d);
+    og_traj_sample_fill_real(d);
+    return err;
 }
 
 int og_mot_lead_fx(const og_mot *mo, og_fx_time lead, og_traj_sample *ff)
@@ -693,9 +693,12 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
     og_fx_time lead;
     if (!isfinite(lead_s) || lead_s < 0 || og_fx_traj_time_from_s(lead_s, &lead) != OG_OK) {
         *ff = mo->last;
+        og_traj_sample_fill_real(ff);
         return OG_EINVAL;
     }
-    return og_mot_lead_fx(mo, lead, ff);
+    const int err = og_mot_lead_fx(mo, lead, ff);
+    og_traj_sample_fill_real(ff);
+    return err;
 }
 
 og_real og_mot_last_tau_s(const og_mot *mo)

@@ -141,11 +141,13 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
 
 #ifdef OG_REAL_FIXED
 /* og_mot_step with the period dt (og_fx_time, > 0), the fixed build's integer clock (og_mot_step
- * converts its dt_s and calls it): no float on the way, the samples carried in d->fx. Returns as
+ * converts its dt_s, calls it and fills d's og_real fields): no float on the way, the sample in
+ * d->fx only (d's og_real fields are left as they were: og_traj_sample_fill_real). Returns as
  * og_mot_step (OG_EINVAL for dt not positive). */
 int og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d);
 
-/* og_mot_lead with lead in og_fx_time (>= 0). Returns as og_mot_lead. */
+/* og_mot_lead with lead in og_fx_time (>= 0), ff->fx only as og_mot_step_fx. Returns as
+ * og_mot_lead. */
 int og_mot_lead_fx(const og_mot *mo, og_fx_time lead, og_traj_sample *ff);
 #endif
 

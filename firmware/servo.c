@@ -99,6 +99,7 @@ void og_servo_init(og_servo_state *s)
     for (int i = 0; i < 3; i++) {
         s->stop_gravity_fx[i] = s->stop_damping_fx[i] = s->last_force_fx[i] = 0;
     }
+    s->max_following_error_fx = 0;
 #endif
 }
 
@@ -214,12 +215,11 @@ static void safe_stop_fx(const og_servo_config *c, og_servo_state *s, const og_s
                                                                  OG_FX_VEL_FRAC);
         const og_fx_force lim = c->fx.stop_force_max[i];
         const og_fx_force f = og_fx_clamp(og_fx_sat32(raw), lim);
-        cmd->ctl.force_raw_n[i] = og_fx_to_real(og_fx_sat32(raw), OG_FX_FORCE_FRAC);
+        cmd->force_raw_fx[i] = og_fx_sat32(raw);
         cmd->ctl.saturated[i] = raw > lim || raw < -lim;
-        cmd->ctl.force_n[i] = og_fx_to_real(f, OG_FX_FORCE_FRAC);
-        cmd->ctl.error_m[i] = 0;
+        cmd->force_fx[i] = f;
+        cmd->error_fx[i] = 0;
         cmd->torque_permille[i] = og_fx_drive_force_to_permille(&c->fx.ctl.drive, f, NULL);
-        s->last_force_fx[i] = f;
     }
 }
 
@@ -259,11 +259,31 @@ static uint32_t period_us_of(og_real dt_s)
 #endif
 
 #ifdef OG_REAL_FIXED
+void og_servo_command_fill_real(og_servo_command *cmd)
+{
+    if (cmd == NULL || cmd->real_ok) {
+        return;
+    }
+    for (int i = 0; i < 3; i++) {
+        cmd->q_m[i] = og_fx_to_real(cmd->q_fx[i], OG_FX_LEN_FRAC);
+        cmd->qd_m_s[i] = og_fx_to_real(cmd->qd_fx[i], OG_FX_VEL_FRAC);
+        cmd->ctl.force_n[i] = og_fx_to_real(cmd->force_fx[i], OG_FX_FORCE_FRAC);
+        cmd->ctl.force_raw_n[i] = og_fx_to_real(cmd->force_raw_fx[i], OG_FX_FORCE_FRAC);
+        cmd->ctl.error_m[i] = og_fx_to_real(cmd->error_fx[i], OG_FX_LEN_FRAC);
+        if (cmd->ctl.pose_ok) {
+            cmd->ctl.p_m[i] = og_fx_to_real(cmd->pose_fx[i], OG_FX_LEN_FRAC);
+        }
+    }
+    cmd->real_ok = true;
+}
+
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                    const og_traj_sample *d, const og_traj_sample *ff, const og_servo_feedback *fb,
                    og_real t_s, og_real dt_s, og_servo_command *cmd)
 {
-    return og_servo_cycle_fx(m, c, s, d, ff, NULL, NULL, fb, t_s, dt_s, cmd);
+    const int rc = og_servo_cycle_fx(m, c, s, d, ff, NULL, NULL, fb, t_s, dt_s, cmd);
+    og_servo_command_fill_real(cmd);
+    return rc;
 }
 
 int og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
@@ -285,6 +305,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     }
     cmd->ctl.pose_ok = false; /* set when the law computes the measured pose */
 #ifdef OG_REAL_FIXED
+    cmd->real_ok = false;
     /* The fixed-point path: measured and desired states in Q formats (fx.h). */
     og_fx_len fq[3], q_d[3];
     og_fx_vel fqd[3], qd_d[3], qd_ff[3];
@@ -317,8 +338,8 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
             const int64_t per = og_fx_rshift64((int64_t)fqd[i] * c->fx.period_q32_s, 29);
             fq[i] = og_fx_sat32((int64_t)fq[i] + per * (int64_t)s->tpdo_missing[i]);
         }
-        cmd->q_m[i] = og_fx_to_real(fq[i], OG_FX_LEN_FRAC);
-        cmd->qd_m_s[i] = og_fx_to_real(fqd[i], OG_FX_VEL_FRAC);
+        cmd->q_fx[i] = fq[i];
+        cmd->qd_fx[i] = fqd[i];
 #else
         cmd->q_m[i] = og_drive_inc_to_m(m, s->last_position_inc[i]);
         cmd->qd_m_s[i] = og_drive_inc_s_to_m_s(m, s->last_velocity_inc_s[i]);
@@ -340,21 +361,28 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     if (!s->faulted) {
         for (int i = 0; i < 3; i++) {
 #ifdef OG_REAL_FIXED
+            /* In og_real only for the record: a new largest error, the fault. */
             const int64_t ed = (int64_t)q_d[i] - fq[i];
             const int64_t ea = ed < 0 ? -ed : ed;
-            og_real e = og_fx_to_real(ea, OG_FX_LEN_FRAC);
-            const bool over = ea > c->fx.following_error_max;
+            if (ea > s->max_following_error_fx) {
+                s->max_following_error_fx = ea;
+                s->max_following_error_m = og_fx_to_real(ea, OG_FX_LEN_FRAC);
+            }
+            if (ea > c->fx.following_error_max) {
+                og_servo_raise(s, OG_SERVO_FOLLOWING_ERROR, i, og_fx_to_real(ea, OG_FX_LEN_FRAC),
+                               t_s);
+                break;
+            }
 #else
             og_real e = og_fabs(d->q_m[i] - cmd->q_m[i]);
-            const bool over = e > c->following_error_max_m;
-#endif
             if (e > s->max_following_error_m) {
                 s->max_following_error_m = e;
             }
-            if (over) {
+            if (e > c->following_error_max_m) {
                 og_servo_raise(s, OG_SERVO_FOLLOWING_ERROR, i, e, t_s);
                 break;
             }
+#endif
         }
     }
 
@@ -373,13 +401,12 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
         const int rc = og_fx_ctl_step(&c->fx.kin, &c->fx.dyn, &c->fx.ctl, &s->fx_ctl, q_d, qd_d,
                                       qd_ff, qdd_ff, fq, fqd, period_us_of(dt_s), &fo);
         for (int i = 0; i < 3; i++) {
-            cmd->ctl.force_n[i] = og_fx_to_real(fo.force[i], OG_FX_FORCE_FRAC);
-            cmd->ctl.force_raw_n[i] = og_fx_to_real(fo.force_raw[i], OG_FX_FORCE_FRAC);
-            cmd->ctl.error_m[i] = og_fx_to_real(fo.error[i], OG_FX_LEN_FRAC);
+            cmd->force_fx[i] = fo.force[i];
+            cmd->force_raw_fx[i] = fo.force_raw[i];
+            cmd->error_fx[i] = fo.error[i];
             cmd->ctl.saturated[i] = fo.saturated[i];
             cmd->torque_permille[i] = fo.torque_permille[i];
-            cmd->ctl.p_m[i] = og_fx_to_real(fo.pose[i], OG_FX_LEN_FRAC);
-            s->last_force_fx[i] = fo.force[i];
+            cmd->pose_fx[i] = fo.pose[i];
         }
         cmd->ctl.pose_ok = fo.pose_ok;
         const int fault_code = s->fx_ctl.fault_code;
@@ -398,7 +425,11 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     } else if (!s->faulted) {
         for (int i = 0; i < 3; i++) {
             cmd->torque_permille[i] = s->last_torque_permille[i];
+#ifdef OG_REAL_FIXED
+            cmd->force_fx[i] = cmd->force_raw_fx[i] = s->last_force_fx[i];
+#else
             cmd->ctl.force_n[i] = cmd->ctl.force_raw_n[i] = s->last_force_n[i];
+#endif
         }
     }
     if (s->faulted) {
@@ -406,7 +437,13 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
         if (fx_ready) {
             safe_stop_fx(c, s, fb, fqd, cmd);
         } else {
+            /* Not prepared: the og_real safe stop on the og_real feedback, cmd in og_real. */
+            for (int i = 0; i < 3; i++) {
+                cmd->q_m[i] = og_drive_inc_to_m(m, s->last_position_inc[i]);
+                cmd->qd_m_s[i] = og_drive_inc_s_to_m_s(m, s->last_velocity_inc_s[i]);
+            }
             safe_stop(m, c, s, fb, cmd);
+            cmd->real_ok = true;
         }
 #else
         safe_stop(m, c, s, fb, cmd);
@@ -414,7 +451,13 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     }
     for (int i = 0; i < 3; i++) {
         s->last_torque_permille[i] = cmd->torque_permille[i];
+#ifdef OG_REAL_FIXED
+        if (!cmd->real_ok) {
+            s->last_force_fx[i] = cmd->force_fx[i];
+        }
+#else
         s->last_force_n[i] = cmd->ctl.force_n[i];
+#endif
     }
     cmd->quick_stop = s->faulted;
     return s->faulted ? OG_EFAULT : OG_OK;

@@ -101,6 +101,18 @@ typedef struct og_servo_command {
     og_real q_m[3];             /* measured joint position used (m) */
     og_real qd_m_s[3];          /* measured joint velocity used (m/s) */
     og_ctl_output ctl;          /* the control law's output (forces, errors, saturation) */
+#ifdef OG_REAL_FIXED
+    /* The fixed build: the cycle's values in the fixed formats. og_servo_cycle_fx leaves the
+     * og_real ones above (q_m, qd_m_s, ctl.force_n, force_raw_n, error_m, p_m) as they were
+     * unless real_ok: og_servo_command_fill_real fills them (og_servo_cycle does). */
+    bool real_ok;
+    og_fx_len q_fx[3];
+    og_fx_vel qd_fx[3];
+    og_fx_force force_fx[3];
+    og_fx_force force_raw_fx[3];
+    og_fx_len error_fx[3];
+    og_fx_len pose_fx[3]; /* when ctl.pose_ok */
+#endif
 } og_servo_command;
 
 /* Mutable state. Initialise with og_servo_init. */
@@ -130,6 +142,7 @@ typedef struct og_servo_state {
     og_fx_force stop_gravity_fx[3];  /* the safe stop's gravity and damping, fixed point */
     og_fx_force stop_damping_fx[3];  /* N s/m, Q16 */
     og_fx_force last_force_fx[3];
+    int64_t max_following_error_fx; /* max_following_error_m in og_fx_len units */
 #endif
 } og_servo_state;
 
@@ -163,11 +176,18 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
 /* og_servo_cycle with the desired states also in the fixed formats, taken as they are instead
  * of converted from d and ff's og_real fields (exact in double, rounded in float): d_fx for d,
  * ff_fx for ff (og_mot_step's and og_mot_lead's og_traj_sample.fx where fx_ok); either may be
- * NULL (then converted; ff NULL: d_fx for both). Returns as og_servo_cycle. */
+ * NULL (then converted; ff NULL: d_fx for both). cmd gets the fixed values only (real_ok false,
+ * og_servo_command_fill_real), but where the fixed parameters were not prepared. Returns as
+ * og_servo_cycle. */
 int og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                       const og_traj_sample *d, const og_traj_sample *ff, const og_fx_sample *d_fx,
                       const og_fx_sample *ff_fx, const og_servo_feedback *fb, og_real t_s,
                       og_real dt_s, og_servo_command *cmd);
+#endif
+
+#ifdef OG_REAL_FIXED
+/* Fixed build: cmd's og_real fields from its fixed ones, unless they are current (real_ok). */
+void og_servo_command_fill_real(og_servo_command *cmd);
 #endif
 
 /* Latch fault f (axis 0..2 or -1, value for the record) found outside the cycle at t_s. The

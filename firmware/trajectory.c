@@ -1091,6 +1091,23 @@ int og_traj_helix_shape(const og_real centre_m[3], const og_real u[3], const og_
     return helix_geometry(centre_m, u, v, radius_m, 0, sweep_rad, helix_m, 0, t, &viol);
 }
 
+#ifdef OG_REAL_FIXED
+void og_traj_sample_fill_real(og_traj_sample *s)
+{
+    if (s == NULL || !s->fx_ok) {
+        return;
+    }
+    for (int i = 0; i < 3; i++) {
+        s->p_m[i] = og_fx_to_real(s->fx.p[i], OG_FX_LEN_FRAC);
+        s->pd_m_s[i] = og_fx_to_real(s->fx.pd[i], OG_FX_VEL_FRAC);
+        s->pdd_m_s2[i] = og_fx_to_real(s->fx.pdd[i], OG_FX_ACC_FRAC);
+        s->q_m[i] = og_fx_to_real(s->fx.q[i], OG_FX_LEN_FRAC);
+        s->qd_m_s[i] = og_fx_to_real(s->fx.qd[i], OG_FX_VEL_FRAC);
+        s->qdd_m_s2[i] = og_fx_to_real(s->fx.qdd[i], OG_FX_ACC_FRAC);
+    }
+}
+#endif
+
 int og_traj_sample_at(const og_machine *m, const og_traj *t, og_real t_s, og_traj_sample *s)
 {
     og_real tau = 1;

@@ -40,7 +40,8 @@ typedef struct og_traj_sample {
     og_real qdd_m_s2[3];
 #ifdef OG_REAL_FIXED
     /* The fixed build: the same state as the fixed-point trajectory gave it, valid when fx_ok,
-     * for og_servo_cycle_fx to take as is. og_mot_step and og_mot_lead set both,
+     * for og_servo_cycle_fx to take as is. og_mot_step and og_mot_lead set both, og_mot_step_fx
+     * and og_mot_lead_fx only fx (og_traj_sample_fill_real then fills the fields above),
      * og_traj_sample_at and og_plan_rest_sample clear fx_ok; whoever changes a field above
      * clears it. */
     bool fx_ok;
@@ -49,6 +50,11 @@ typedef struct og_traj_sample {
 } og_traj_sample;
 
 #ifdef OG_REAL_FIXED
+/* Fixed build: the og_real fields of s from s->fx when s->fx_ok (the motion supervisor's integer
+ * path, og_mot_step_fx and og_mot_lead_fx, fills only fx); nothing otherwise. Exact in double,
+ * rounded in float. */
+void og_traj_sample_fill_real(og_traj_sample *s);
+
 /* Fixed build: s without its fixed-point state (fx_ok false, fx and its padding zero, so that
  * samples of the same og_real values compare equal byte for byte). */
 static inline void og_traj_sample_clear_fx(og_traj_sample *s)

@@ -302,7 +302,12 @@ static void lx_cycle_hook(void *ctx, const og_app *app, enum og_hal_hook when)
     if (!f->was_enabled && app->enabled) {
         fig->boot_s = (double)(t_ns - f->t_boot0_ns) * 1e-9;
     }
-    const og_servo_command *cmd = &app->cmd;
+    /* The cycle's values with their og_real fields (the fixed build keeps Q formats only). */
+    static og_traj_sample d_view;
+    static og_servo_command cmd_view;
+    og_real p_view[3];
+    og_app_view(app, &d_view, &cmd_view, p_view);
+    const og_servo_command *cmd = &cmd_view;
     double qdd_meas[3];
     for (int i = 0; i < N_AXES; i++) {
         qdd_meas[i] = ((double)cmd->qd_m_s[i] - f->qd_prev[i]) / period;
@@ -332,16 +337,16 @@ static void lx_cycle_hook(void *ctx, const og_app *app, enum og_hal_hook when)
     if (in_run && t_phase >= SETTLE_S && !app->ss.faulted) {
         double q_d[3], q[3], p_d[3], p[3];
         for (int i = 0; i < N_AXES; i++) {
-            q_d[i] = (double)app->d.q_m[i];
+            q_d[i] = (double)d_view.q_m[i];
             q[i] = (double)cmd->q_m[i];
-            p_d[i] = (double)app->d.p_m[i];
-            p[i] = (double)app->p_m[i];
+            p_d[i] = (double)d_view.p_m[i];
+            p[i] = (double)p_view[i];
         }
         og_track_add_line(&fig->track, og_mot_line(&app->mo), q_d, q, p_d, p);
     }
     if (f->log && app->all_ready) {
-        log_row(f->log, in_run ? t_phase : -1.0, (int)app->cycle_phase - OG_APP_ENABLE, &app->d,
-                app->p_m, cmd, qdd_meas, compute_us, (double)app->lag_us, (int)app->ss.fault);
+        log_row(f->log, in_run ? t_phase : -1.0, (int)app->cycle_phase - OG_APP_ENABLE, &d_view,
+                p_view, cmd, qdd_meas, compute_us, (double)app->lag_us, (int)app->ss.fault);
     }
 }
 

@@ -214,8 +214,11 @@ static void f_mdi_reply(void *ctx, int client, const char *text)
     }
     if (strcmp(text, "ok") == 0) {
         og_real fe = 0;
+        og_traj_sample d;
+        og_servo_command cmd;
+        og_app_view(&r->a, &d, &cmd, NULL);
         for (int i = 0; i < 3; i++) {
-            og_real e = r->a.d.q_m[i] - r->a.cmd.q_m[i];
+            og_real e = d.q_m[i] - cmd.q_m[i];
             fe = e < 0 ? (e > -fe ? fe : -e) : (e > fe ? e : fe);
         }
         r->fe_at_ok_m = fe;
@@ -304,8 +307,11 @@ static void f_hook(void *ctx, const og_app *a, enum og_hal_hook when)
     }
     r->phases_seen |= 1u << a->cycle_phase;
     if (a->cycle_phase == OG_APP_RUN && !a->ss.faulted) {
+        og_traj_sample d;
+        og_servo_command cmd;
+        og_app_view(a, &d, &cmd, NULL);
         for (int i = 0; i < 3; i++) {
-            og_real e = a->d.q_m[i] - a->cmd.q_m[i];
+            og_real e = d.q_m[i] - cmd.q_m[i];
             e = e < 0 ? -e : e;
             r->max_fe_run_m = e > r->max_fe_run_m ? e : r->max_fe_run_m;
         }

@@ -334,7 +334,12 @@ static void test_cycle_fx_takes_the_fixed_samples_as_they_are(void **state)
     assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s2, &d, &d, &fx, &fx, &fb, 0, m.servo_period_s,
                                        &c2),
                      OG_OK);
+    /* The fixed values only, until asked for og_real. */
+    assert_false(c2.real_ok);
+    og_servo_command_fill_real(&c2);
+    assert_true(c2.real_ok);
     for (int i = 0; i < 3; i++) {
+        assert_true(c2.q_m[i] == c1.q_m[i] && c2.qd_m_s[i] == c1.qd_m_s[i]);
         assert_int_equal(c1.torque_permille[i], c2.torque_permille[i]);
         assert_true(c1.ctl.force_n[i] == c2.ctl.force_n[i]);
         assert_true(c1.ctl.error_m[i] == c2.ctl.error_m[i]);
@@ -351,11 +356,13 @@ static void test_cycle_fx_takes_the_fixed_samples_as_they_are(void **state)
     assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s3, &d, &d, &moved, &fx, &fb, 0,
                                        m.servo_period_s, &c3),
                      OG_OK);
+    og_servo_command_fill_real(&c3);
     assert_near(c3.ctl.error_m[0] - c1.ctl.error_m[0], 10e-6, 1e-8);
     assert_true(c3.ctl.error_m[1] == c1.ctl.error_m[1]);
     assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s4, &d, &d, &fx, &pushed, &fb, 0,
                                        m.servo_period_s, &c4),
                      OG_OK);
+    og_servo_command_fill_real(&c4);
     assert_true(c4.ctl.force_n[0] > c1.ctl.force_n[0] + OG_R(50.0));
     assert_true(c4.ctl.error_m[0] == c1.ctl.error_m[0]);
 }

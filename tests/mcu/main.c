@@ -223,8 +223,11 @@ static void track(enum og_app_phase ph)
     if (ph != OG_APP_RUN || app.ss.faulted) {
         return;
     }
+    static og_traj_sample d;
+    static og_servo_command cmd;
+    og_app_view(&app, &d, &cmd, NULL); /* og_real (the fixed build's cycle keeps Q formats) */
     for (int i = 0; i < 3; i++) {
-        float e = (float)(app.d.q_m[i] - app.cmd.q_m[i]);
+        float e = (float)(d.q_m[i] - cmd.q_m[i]);
         e = e < 0.0f ? -e : e;
         fe_run_max_m = e > fe_run_max_m ? e : fe_run_max_m;
     }
