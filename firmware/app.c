@@ -660,13 +660,7 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
     /* Desired state: the motion supervisor (holding, approach, path, program, MDI); while
      * stopping, where the motion was, at rest (the drives quick-stop anyway). */
     if (a->phase == OG_APP_STOP) {
-        for (int i = 0; i < OG_APP_AXES; i++) {
-            a->d.qd_m_s[i] = a->d.qdd_m_s2[i] = 0;
-            a->d.pd_m_s[i] = a->d.pdd_m_s2[i] = 0;
-#ifdef OG_REAL_FIXED
-            a->d.fx.qd[i] = a->d.fx.qdd[i] = a->d.fx.pd[i] = a->d.fx.pdd[i] = 0;
-#endif
-        }
+        og_traj_sample_zero_rates(&a->d);
         a->ff = a->d;
     } else if (a->have_hold) {
 #ifdef OG_REAL_FIXED

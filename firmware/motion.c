@@ -162,8 +162,8 @@ static og_mot_rate_dot rate_dot(og_mot_rate r, og_mot_rate rn, og_fx_time dt)
 }
 
 /* The plan's state s at a clock running at rate r, changing at rd, into d:
- *   qd = q' r,  qdd = q'' r^2 + q' rd  (likewise p), in the fixed formats, then og_real. At
- * r = 1, rd = 0 it is s itself. */
+ *   qd = q' r,  qdd = q'' r^2 + q' rd  (likewise p), in the fixed formats only (as
+ * sample_of_fx). At r = 1, rd = 0 it is s itself. */
 static void scale_sample(const og_traj_sample *s, og_mot_rate r, og_mot_rate_dot rd,
                          og_traj_sample *d)
 {
@@ -319,6 +319,7 @@ static void lead_clock(og_mot_rate r0, og_mot_rate_dot rd, og_mot_time lead, og_
     *r1 = r;
 }
 #endif
+
 /* The plan's own state (derivatives with respect to program time) at t into entry e. */
 static int sample_entry(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
                         og_mot_time t, og_traj_sample *s)
@@ -618,13 +619,7 @@ static int mot_lead(const og_mot *mo, const og_machine *m, og_mot_time lead, og_
                 return err;
             }
             if (e->kind == OG_PLAN_MOTION) {
-                /* A motion ends at rest: only its end pose. */
-                for (int i = 0; i < 3; i++) {
-                    s.pd_m_s[i] = s.pdd_m_s2[i] = s.qd_m_s[i] = s.qdd_m_s2[i] = 0;
-#ifdef OG_REAL_FIXED
-                    s.fx.pd[i] = s.fx.pdd[i] = s.fx.qd[i] = s.fx.qdd[i] = 0;
-#endif
-                }
+                og_traj_sample_zero_rates(&s); /* a motion ends at rest: only its end pose */
             }
             *ff = s;
             return OG_OK;

@@ -1091,6 +1091,16 @@ int og_traj_helix_shape(const og_real centre_m[3], const og_real u[3], const og_
     return helix_geometry(centre_m, u, v, radius_m, 0, sweep_rad, helix_m, 0, t, &viol);
 }
 
+void og_traj_sample_zero_rates(og_traj_sample *s)
+{
+    for (int i = 0; i < 3; i++) {
+        s->pd_m_s[i] = s->pdd_m_s2[i] = s->qd_m_s[i] = s->qdd_m_s2[i] = 0;
+#ifdef OG_REAL_FIXED
+        s->fx.pd[i] = s->fx.pdd[i] = s->fx.qd[i] = s->fx.qdd[i] = 0;
+#endif
+    }
+}
+
 #ifdef OG_REAL_FIXED
 void og_traj_sample_fill_real(og_traj_sample *s)
 {

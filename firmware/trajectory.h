@@ -49,6 +49,10 @@ typedef struct og_traj_sample {
 #endif
 } og_traj_sample;
 
+/* s at rest where it is: its velocities and accelerations zero (in the fixed build in fx too),
+ * its pose and joints kept. */
+void og_traj_sample_zero_rates(og_traj_sample *s);
+
 #ifdef OG_REAL_FIXED
 /* Fixed build: the og_real fields of s from s->fx when s->fx_ok (the motion supervisor's integer
  * path, og_mot_step_fx and og_mot_lead_fx, fills only fx); nothing otherwise. Exact in double,
