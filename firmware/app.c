@@ -175,8 +175,7 @@ int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_
     if (og_fx_traj_time_from_s(m->servo_period_s, &a->period_fx) != OG_OK ||
         og_fx_traj_time_from_s(p->servo.feedforward_lead_periods * m->servo_period_s,
                                &a->lead_fx) != OG_OK ||
-        a->period_fx <= 0 || a->period_fx > INT32_MAX || a->lead_fx < 0 ||
-        a->lead_fx > INT32_MAX) {
+        a->period_fx <= 0 || a->lead_fx < 0) {
         return OG_EINVAL;
     }
     bool fits = true;

@@ -577,6 +577,30 @@ static void test_app_bus_off_taken_in_the_tpdo_wait_stops_every_drive_in_that_cy
     expect_fault_within(INJ_BUS_IN_WAIT, 0, OG_SERVO_BUS, 1, 0);
 }
 
+/* The controller starts with every servo period and feedforward lead the config accepts
+ * ([servo] period_us 100..100 000, feedforward_lead_periods 0..10: up to a 1 s lead), in every
+ * build (the fixed build's integer clock takes them all). */
+static void test_app_starts_with_the_longest_period_and_lead_the_config_allows(void **state)
+{
+    (void)state;
+    static const og_real periods_s[] = {OG_R(100e-6), OG_R(1e-3), OG_R(0.1)};
+    static const og_real leads[] = {0, OG_R(1.5), OG_R(10.0)};
+    static og_app a;
+    static og_co_tx tx;
+    for (size_t i = 0; i < sizeof periods_s / sizeof periods_s[0]; i++) {
+        for (size_t j = 0; j < sizeof leads / sizeof leads[0]; j++) {
+            og_machine m;
+            og_app_params p;
+            og_machine_defaults(&m);
+            m.servo_period_s = periods_s[i];
+            og_app_params_defaults(&m, 50, (og_real)0.05, &p);
+            p.servo.feedforward_lead_periods = leads[j];
+            og_co_tx_clear(&tx);
+            assert_int_equal(og_app_start(&m, &p, &a, 0, &tx), OG_OK);
+        }
+    }
+}
+
 static void test_app_plant_killed_stops_every_drive_within_3_periods(void **state)
 {
     (void)state;
@@ -853,6 +877,7 @@ int main(void)
         cmocka_unit_test(test_app_overrun_stops_every_drive_in_its_cycle),
         cmocka_unit_test(test_app_bus_off_stops_every_drive_in_its_cycle),
         cmocka_unit_test(test_app_bus_off_taken_in_the_tpdo_wait_stops_every_drive_in_that_cycle),
+        cmocka_unit_test(test_app_starts_with_the_longest_period_and_lead_the_config_allows),
         cmocka_unit_test(test_app_plant_killed_stops_every_drive_within_3_periods),
         cmocka_unit_test(test_app_plant_stalled_stops_every_drive_within_3_periods),
         cmocka_unit_test(test_app_forged_position_jump_stops_every_drive_in_the_next_cycle),
