@@ -663,11 +663,10 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
         a->ff = a->d;
     } else if (a->have_hold) {
 #ifdef OG_REAL_FIXED
-        og_mot_step_fx(&a->mo, a->period_fx, &a->d);
-        og_mot_lead_fx(&a->mo, a->lead_fx, &a->ff);
+        og_mot_step_ff_fx(&a->mo, a->period_fx, a->lead_fx, &a->d, &a->ff);
 #else
-        og_mot_step(&a->mo, m, m->servo_period_s, &a->d);
-        og_mot_lead(&a->mo, m, p->servo.feedforward_lead_periods * m->servo_period_s, &a->ff);
+        og_mot_step_ff(&a->mo, m, m->servo_period_s,
+                       p->servo.feedforward_lead_periods * m->servo_period_s, &a->d, &a->ff);
 #endif
         if (a->mo.state != OG_MOT_IDLE && a->mo.plan != NULL) {
             a->aux = a->mo.plan->entries[a->mo.entry].aux;

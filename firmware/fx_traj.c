@@ -298,6 +298,70 @@ int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time 
     return OG_OK;
 }
 
+bool og_fx_traj_knot_between(const og_fx_traj *f, og_fx_time t0, og_fx_time t1)
+{
+    if (f->knots == NULL || f->n_knots < 1 || !(t0 < t1)) {
+        return false;
+    }
+    /* The first knot after t0, then whether it is before t1. */
+    int lo = 0, hi = f->n_knots;
+    while (lo < hi) {
+        const int mid = (lo + hi) / 2;
+        if (f->knots[mid].t <= t0) {
+            lo = mid + 1;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo < f->n_knots && f->knots[lo].t < t1;
+}
+
+int og_fx_lead_weights(og_fx_time dt, og_fx_time lead, int k_max, int *k, int32_t w[3])
+{
+    if (dt <= 0 || lead <= 0) {
+        return OG_EINVAL;
+    }
+    /* k periods cover the lead: the nodes k - 2, k - 1, k around it, u = lead / dt - (k - 2). */
+    og_fx_time n = (lead + dt - 1) / dt;
+    n = n < 2 ? 2 : n;
+    if (n > k_max) {
+        return OG_EINVAL;
+    }
+    og_fx_time num = lead - (n - 2) * dt; /* in (0, 2 dt] */
+    og_fx_time den = dt;
+    while (den >= ((og_fx_time)1 << 31)) {
+        den >>= 1;
+        num >>= 1;
+    }
+    /* u in Q30 (at most 2^31), then w0 = (u - 1)(u - 2) / 2, w2 = u (u - 1) / 2. */
+    const int64_t u = (num * ((int64_t)1 << 30) + den / 2) / den;
+    const int64_t one = (int64_t)1 << 30;
+    const int32_t w0 = (int32_t)og_fx_rshift64((u - one) * (u - 2 * one), 31);
+    const int32_t w2 = (int32_t)og_fx_rshift64(u * (u - one), 31);
+    w[0] = w0;
+    w[1] = (int32_t)(one - w0 - w2);
+    w[2] = w2;
+    *k = (int)n;
+    return OG_OK;
+}
+
+/* w[0] a + w[1] b + w[2] c in the values' format. */
+static int32_t interp3(const int32_t w[3], int32_t a, int32_t b, int32_t c)
+{
+    const int64_t s = (int64_t)w[0] * a + (int64_t)w[1] * b + (int64_t)w[2] * c;
+    return og_fx_round32(s, 30);
+}
+
+void og_fx_sample_interp_joint(const int32_t w[3], const og_fx_sample *s0, const og_fx_sample *s1,
+                               const og_fx_sample *s2, og_fx_sample *out)
+{
+    for (int i = 0; i < 3; i++) {
+        out->q[i] = interp3(w, s0->q[i], s1->q[i], s2->q[i]);
+        out->qd[i] = interp3(w, s0->qd[i], s1->qd[i], s2->qd[i]);
+        out->qdd[i] = interp3(w, s0->qdd[i], s1->qdd[i], s2->qdd[i]);
+    }
+}
+
 /* ----- host side: compilation (og_real) ----- */
 
 /* 2^n in og_real, exact (0 <= n <= 62). */

@@ -149,6 +149,25 @@ int og_fx_traj_path_at(const og_fx_traj *f, og_fx_time t, og_fx_len x[3], og_fx_
  * OG_ESINGULAR, OG_EINVAL from og_fx_kin_mgd; cannot happen for a motion the planner accepted). */
 int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time t, og_fx_sample *s);
 
+/* True when a knot of f's speed profile lies strictly between t0 and t1 (og_fx_time, t0 <= t1):
+ * where its path acceleration changes. False for a quintic law. Integer only. */
+bool og_fx_traj_knot_between(const og_fx_traj *f, og_fx_time t0, og_fx_time t1);
+
+/* Weights of the sample at lead after t from the samples at t + (k - 2) dt, t + (k - 1) dt and
+ * t + k dt (quadratic, Lagrange), k = max(2, ceil(lead / dt)): a feedforward sampled at a lead
+ * that is not a whole number of periods from samples taken one per period (motion.h's
+ * og_mot_step_ff_fx). dt (og_fx_time, > 0), lead (og_fx_time, > 0). w (Q1.30, 3) sums to 2^30
+ * exactly; a lead on a node weighs that node 2^30 and the others 0 (the sample exactly). Integer
+ * only. Returns OG_OK, OG_EINVAL (dt or lead not positive, k above k_max; w, k untouched). */
+int og_fx_lead_weights(og_fx_time dt, og_fx_time lead, int k_max, int *k, int32_t w[3]);
+
+/* The joint state q, qd, qdd of out = w[0] s0 + w[1] s1 + w[2] s2 (w Q1.30 as
+ * og_fx_lead_weights'), each rounded and saturated to its format; out's Cartesian fields are
+ * left as they are (the feedforward the servo takes is joint space). out may be any of s0, s1,
+ * s2. Integer only. */
+void og_fx_sample_interp_joint(const int32_t w[3], const og_fx_sample *s0, const og_fx_sample *s1,
+                               const og_fx_sample *s2, og_fx_sample *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -330,6 +330,118 @@ static int sample_entry(const og_mot *mo, const og_machine *m, const og_plan_ent
     return entry_rest(mo, m, e, s);
 }
 
+/* Where on the plan a time falls (plan_point_at): in a motion, at rest (a dwell, a pause, the
+ * END), at a motion's end (at rest there). */
+enum { POINT_MOTION = 0, POINT_REST = 1, POINT_MOTION_END = 2 };
+
+typedef struct plan_point {
+    size_t entry;
+    og_mot_time tau; /* time into entry */
+    int kind;
+} plan_point;
+
+/* The point tau after the start of entry k: past the motions and dwells that are over; a pause,
+ * the END or the last entry holds at rest; while stopping, a motion that does not flow into the
+ * next is not passed (the stop ends at its end). */
+static void plan_point_at(const og_mot *mo, size_t k, og_mot_time tau, bool stopping,
+                          plan_point *pt)
+{
+    for (;;) {
+        const og_plan_entry *e = &mo->plan->entries[k];
+        const og_mot_time duration = entry_duration(e);
+        const bool over = tau >= duration;
+        if (e->kind == OG_PLAN_PAUSE || e->kind == OG_PLAN_END || k + 1 >= mo->plan->count ||
+            (e->kind == OG_PLAN_MOTION && over && stopping && !e->flows)) {
+            pt->kind = e->kind == OG_PLAN_MOTION ? POINT_MOTION_END : POINT_REST;
+            break;
+        }
+        if (!over) {
+            pt->kind = e->kind == OG_PLAN_MOTION ? POINT_MOTION : POINT_REST;
+            break;
+        }
+        tau -= duration;
+        k++;
+    }
+    pt->entry = k;
+    pt->tau = tau;
+}
+
+/* The plan's own state at pt (a motion's end at rest: its end pose). */
+static int point_sample(const og_mot *mo, const og_machine *m, const plan_point *pt,
+                        og_traj_sample *s)
+{
+    const og_plan_entry *e = &mo->plan->entries[pt->entry];
+    if (pt->kind == POINT_REST) {
+        return entry_rest(mo, m, e, s);
+    }
+    const int err = entry_motion(mo, m, e, pt->kind == POINT_MOTION ? pt->tau : entry_duration(e), s);
+    if (err == OG_OK && pt->kind == POINT_MOTION_END) {
+        og_traj_sample_zero_rates(s);
+    }
+    return err;
+}
+
+#ifdef OG_REAL_FIXED
+/* ----- og_mot_step_ff_fx's samples, kept from period to period ----- */
+
+static void ff_clear(og_mot *mo)
+{
+    mo->ff_count = 0;
+}
+
+static unsigned ff_slot(const og_mot *mo, unsigned j)
+{
+    const unsigned i = mo->ff_base + j;
+    return i >= OG_MOT_FF_NODES ? i - OG_MOT_FF_NODES : i;
+}
+
+/* True when node n was sampled at pt (at rest too: the nodes are one period apart in time). */
+static bool node_is(const og_mot_node *n, const plan_point *pt)
+{
+    return n->entry == pt->entry && n->tau == pt->tau && n->kind == pt->kind;
+}
+
+/* Append the sample at pt as the next node (ff_count < OG_MOT_FF_NODES). */
+static int ff_append(og_mot *mo, const plan_point *pt)
+{
+    og_mot_node *n = &mo->ff_node[ff_slot(mo, mo->ff_count)];
+    og_traj_sample s;
+    const int err = point_sample(mo, NULL, pt, &s);
+    if (err != OG_OK) {
+        return err;
+    }
+    n->entry = pt->entry;
+    n->tau = pt->tau;
+    n->kind = pt->kind;
+    n->s = s.fx;
+    mo->ff_count++;
+    mo->ff_taken++;
+    return OG_OK;
+}
+
+/* This period's sample while the plan runs at rate 1: the node an earlier period kept for it
+ * (after dropping the period before's), or a new one, the first of the kept nodes. */
+static int ff_step_sample(og_mot *mo, og_traj_sample *s)
+{
+    const og_plan_entry *e = &mo->plan->entries[mo->entry];
+    const plan_point pt = {mo->entry, mo->tau,
+                           e->kind == OG_PLAN_MOTION ? POINT_MOTION : POINT_REST};
+    if (mo->ff_count >= 2 && node_is(&mo->ff_node[ff_slot(mo, 1)], &pt)) {
+        mo->ff_base = ff_slot(mo, 1);
+        mo->ff_count--;
+    }
+    if (mo->ff_count == 0 || !node_is(&mo->ff_node[mo->ff_base], &pt)) {
+        ff_clear(mo);
+        const int err = ff_append(mo, &pt);
+        if (err != OG_OK) {
+            return err;
+        }
+    }
+    sample_of_fx(&mo->ff_node[mo->ff_base].s, s);
+    return OG_OK;
+}
+#endif
+
 /* Go idle holding the pose of s (at rest). */
 static void go_idle(og_mot *mo, const og_traj_sample *s, enum og_mot_end how)
 {
@@ -353,6 +465,9 @@ static void go_idle(og_mot *mo, const og_traj_sample *s, enum og_mot_end how)
     mo->tau = 0;
     mo->tau_lo_s = 0;
     mo->rate = RATE_ONE;
+#ifdef OG_REAL_FIXED
+    ff_clear(mo);
+#endif
     mo->last_end = how;
     mo->ended++;
 }
@@ -456,6 +571,9 @@ int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real s
     mo->tau = 0;
     mo->tau_lo_s = 0;
     mo->rate = RATE_ONE;
+#ifdef OG_REAL_FIXED
+    ff_clear(mo); /* a new plan: nothing kept from the last one's entries */
+#endif
     mo->state = OG_MOT_RUNNING;
     return OG_OK;
 }
@@ -534,8 +652,10 @@ static void resolve_entries(og_mot *mo, const og_machine *m)
     }
 }
 
-/* og_mot_step on the supervisor's clock (m unused by the fixed build's). */
-static int mot_step(og_mot *mo, const og_machine *m, og_mot_time dt, og_traj_sample *d)
+/* og_mot_step on the supervisor's clock (m unused by the fixed build's); keep (the fixed
+ * build's og_mot_step_ff_fx): this period's sample from the kept nodes while running. */
+static int mot_step(og_mot *mo, const og_machine *m, og_mot_time dt, bool keep,
+                    og_traj_sample *d)
 {
     int err = OG_OK;
     og_traj_sample s;
@@ -563,7 +683,17 @@ static int mot_step(og_mot *mo, const og_machine *m, og_mot_time dt, og_traj_sam
     } else if (mo->state == OG_MOT_PAUSED) {
         err = entry_rest(mo, m, &mo->plan->entries[mo->entry], d);
     } else {
+#ifdef OG_REAL_FIXED
+        if (keep && mo->state == OG_MOT_RUNNING) {
+            err = ff_step_sample(mo, &s);
+        } else {
+            ff_clear(mo);
+            err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau, &s);
+        }
+#else
+        (void)keep;
         err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau, &s);
+#endif
         if (err == OG_OK) {
             const og_mot_rate r = mo->rate;
             const og_mot_rate r_next =
@@ -600,43 +730,14 @@ static int mot_lead(const og_mot *mo, const og_machine *m, og_mot_time lead, og_
     og_mot_rate_dot rd;
     og_mot_time dtau;
     lead_clock(mo->last_rate, mo->last_rate_dot, lead, &r1, &rd, &dtau);
-    og_mot_time tau = mo->last_tau + dtau; /* into entry last_entry */
-
-    /* The entry running at tau: walk past motions and dwells that are over; a pause or the
-     * END holds at rest; a stop never goes past the running motion. */
-    const bool stopping = mo->state == OG_MOT_STOPPING;
-    size_t k = mo->last_entry;
-    for (;;) {
-        const og_plan_entry *e = &mo->plan->entries[k];
-        const og_mot_time duration = entry_duration(e);
-        const bool over = tau >= duration;
-        if (e->kind == OG_PLAN_PAUSE || e->kind == OG_PLAN_END || k + 1 >= mo->plan->count ||
-            (e->kind == OG_PLAN_MOTION && over && stopping && !e->flows)) {
-            og_traj_sample s;
-            int err = e->kind == OG_PLAN_MOTION ? entry_motion(mo, m, e, duration, &s)
-                                                : entry_rest(mo, m, e, &s);
-            if (err != OG_OK) {
-                return err;
-            }
-            if (e->kind == OG_PLAN_MOTION) {
-                og_traj_sample_zero_rates(&s); /* a motion ends at rest: only its end pose */
-            }
-            *ff = s;
-            return OG_OK;
-        }
-        if (!over) {
-            break;
-        }
-        tau -= duration;
-        k++;
-    }
-    const og_plan_entry *e = &mo->plan->entries[k];
+    plan_point pt;
+    plan_point_at(mo, mo->last_entry, mo->last_tau + dtau, mo->state == OG_MOT_STOPPING, &pt);
     og_traj_sample s;
-    int err = sample_entry(mo, m, e, tau, &s);
+    const int err = point_sample(mo, m, &pt, &s);
     if (err != OG_OK) {
         return err;
     }
-    if (e->kind != OG_PLAN_MOTION) {
+    if (pt.kind != POINT_MOTION) {
         *ff = s;
         return OG_OK;
     }
@@ -650,7 +751,7 @@ int og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d)
     if (mo == NULL || d == NULL || dt <= 0) {
         return OG_EINVAL;
     }
-    return mot_step(mo, NULL, dt, d);
+    return mot_step(mo, NULL, dt, false, d);
 }
 
 int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d)
@@ -680,6 +781,88 @@ int og_mot_lead_fx(const og_mot *mo, og_fx_time lead, og_traj_sample *ff)
     return mot_lead(mo, NULL, lead, ff);
 }
 
+int og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample *d,
+                      og_traj_sample *ff)
+{
+    if (mo == NULL || d == NULL || ff == NULL || dt <= 0) {
+        return OG_EINVAL;
+    }
+    /* The lead's nodes and weights, for this dt and lead (none for a lead of 0 or too long). */
+    if (dt != mo->ff_dt || lead != mo->ff_lead) {
+        mo->ff_dt = dt;
+        mo->ff_lead = lead;
+        if (og_fx_lead_weights(dt, lead, OG_MOT_FF_NODES - 1, &mo->ff_k, mo->ff_w) != OG_OK) {
+            mo->ff_k = 0;
+        }
+        mo->ff_near = 0;
+        for (int j = 1; j < 3; j++) {
+            mo->ff_near = mo->ff_w[j] > mo->ff_w[mo->ff_near] ? j : mo->ff_near;
+        }
+        ff_clear(mo);
+    }
+    mo->ff_taken = 0;
+    const bool keep = mo->ff_k > 0;
+    const int err = mot_step(mo, NULL, dt, keep, d);
+    if (err != OG_OK) {
+        *ff = mo->last;
+        return err;
+    }
+    if (!keep || mo->state != OG_MOT_RUNNING || !mo->last_on_plan) {
+        ff_clear(mo);
+        return og_mot_lead_fx(mo, lead, ff);
+    }
+    /* Running at rate 1: the nodes up to k periods ahead (one new one per period once kept),
+     * each where the plan is at j dt after this period's sample. */
+    const og_mot_node *n0 = &mo->ff_node[mo->ff_base];
+    while (mo->ff_count <= (unsigned)mo->ff_k) {
+        plan_point pt;
+        plan_point_at(mo, n0->entry, n0->tau + (og_mot_time)mo->ff_count * dt, false, &pt);
+        const int e = ff_append(mo, &pt);
+        if (e != OG_OK) {
+            ff_clear(mo);
+            *ff = mo->last;
+            return e;
+        }
+    }
+    /* Interpolated only where the lead and the three nodes are in one motion and between two
+     * knots of its profile, where the plan is smooth; across an entry's start or end (a rest,
+     * a jump of the acceleration from or to 0) or a knot (a jump of the path acceleration) the
+     * exact lead, as og_mot_lead_fx has it: the servo's friction and integral restore key on the
+     * feedforward's rates, and a stick-slip at a slow feed on when they start and stop. */
+    const unsigned k = (unsigned)mo->ff_k;
+    const og_mot_node *first = &mo->ff_node[ff_slot(mo, k - 2)];
+    const og_mot_node *last = &mo->ff_node[ff_slot(mo, k)];
+    plan_point at;
+    plan_point_at(mo, n0->entry, n0->tau + lead, false, &at);
+    if (at.kind != POINT_MOTION || first->kind != POINT_MOTION || last->kind != POINT_MOTION ||
+        first->entry != at.entry || last->entry != at.entry ||
+        og_fx_traj_knot_between(&mo->plan->entries[at.entry].fx, first->tau, last->tau)) {
+        return og_mot_lead_fx(mo, lead, ff);
+    }
+    /* The joint state interpolated; the Cartesian one that of the node weighing most (the
+     * lead's own at a whole number of periods; the servo takes none of it). */
+    ff->fx = mo->ff_node[ff_slot(mo, k - 2 + (unsigned)mo->ff_near)].s;
+    ff->fx_ok = true;
+    og_fx_sample_interp_joint(mo->ff_w, &first->s, &mo->ff_node[ff_slot(mo, k - 1)].s, &last->s,
+                              &ff->fx);
+    return OG_OK;
+}
+
+int og_mot_step_ff(og_mot *mo, const og_machine *m, og_real dt_s, og_real lead_s,
+                   og_traj_sample *d, og_traj_sample *ff)
+{
+    og_fx_time dt, lead;
+    if (mo == NULL || m == NULL || d == NULL || ff == NULL || !isfinite(dt_s) || !(dt_s > 0) ||
+        og_fx_traj_time_from_s(dt_s, &dt) != OG_OK || !isfinite(lead_s) || lead_s < 0 ||
+        og_fx_traj_time_from_s(lead_s, &lead) != OG_OK) {
+        return OG_EINVAL;
+    }
+    const int err = og_mot_step_ff_fx(mo, dt, lead, d, ff);
+    og_traj_sample_fill_real(d);
+    og_traj_sample_fill_real(ff);
+    return err;
+}
+
 int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_sample *ff)
 {
     if (mo == NULL || m == NULL || ff == NULL) {
@@ -706,7 +889,7 @@ int og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d
     if (mo == NULL || m == NULL || d == NULL || !isfinite(dt_s) || !(dt_s > 0)) {
         return OG_EINVAL;
     }
-    return mot_step(mo, m, dt_s, d);
+    return mot_step(mo, m, dt_s, false, d);
 }
 
 int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_sample *ff)
@@ -727,6 +910,17 @@ int og_mot_lead(const og_mot *mo, const og_machine *m, og_real lead_s, og_traj_s
 og_real og_mot_last_tau_s(const og_mot *mo)
 {
     return mo != NULL ? mo->last_tau : 0;
+}
+
+int og_mot_step_ff(og_mot *mo, const og_machine *m, og_real dt_s, og_real lead_s,
+                   og_traj_sample *d, og_traj_sample *ff)
+{
+    if (d == NULL || ff == NULL) {
+        return OG_EINVAL;
+    }
+    const int err = og_mot_step(mo, m, dt_s, d);
+    const int lerr = og_mot_lead(mo, m, lead_s, ff);
+    return err != OG_OK ? err : lerr;
 }
 #endif
 

@@ -65,6 +65,20 @@ typedef og_real og_mot_rate;     /* 1 running */
 typedef og_real og_mot_rate_dot; /* 1/s */
 #endif
 
+#ifdef OG_REAL_FIXED
+/* Samples og_mot_step_ff_fx keeps from period to period: this period's and the next ones, up to
+ * a lead of OG_MOT_FF_NODES - 1 periods. */
+#define OG_MOT_FF_NODES 12
+
+/* One sample of the running plan, and where on the plan it was taken. */
+typedef struct og_mot_node {
+    size_t entry;    /* the entry it was sampled in */
+    og_mot_time tau; /* ... at this time into it */
+    int kind;        /* motion.c's point kinds: in the motion, at rest, at the motion's end */
+    og_fx_sample s;
+} og_mot_node;
+#endif
+
 typedef struct og_mot {
     enum og_mot_state state;
     const og_plan *plan; /* the running plan (caller's storage, unchanged while it runs) */
@@ -92,6 +106,17 @@ typedef struct og_mot {
     bool hold_fx_ok;            /* the held pose in the fixed formats too: */
     og_fx_len hold_fx_p[3];     /* hold_p_m */
     og_fx_len hold_fx_q[3];     /* hold_q_m */
+    /* og_mot_step_ff_fx's samples: ff_count of them from ff_node[ff_base] on, one period apart,
+     * the first this period's; the lead's nodes and weights for ff_dt, ff_lead. */
+    og_mot_node ff_node[OG_MOT_FF_NODES];
+    unsigned ff_base;
+    unsigned ff_count;
+    og_fx_time ff_dt;
+    og_fx_time ff_lead;
+    int ff_k;          /* the newest node needed: ff_k periods after this one, 0 when none */
+    int32_t ff_w[3];   /* og_fx_lead_weights' */
+    int ff_near;       /* the node of the largest weight (0, 1, 2: k - 2, k - 1, k) */
+    unsigned ff_taken; /* nodes the last og_mot_step_ff_fx sampled: 1 once kept, k + 1 first */
 #endif
 } og_mot;
 
@@ -150,6 +175,27 @@ int og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d);
  * og_mot_lead. */
 int og_mot_lead_fx(const og_mot *mo, og_fx_time lead, og_traj_sample *ff);
 #endif
+
+#ifdef OG_REAL_FIXED
+/* og_mot_step_fx then og_mot_lead_fx (lead >= 0), the servo cycle's pair, taking one trajectory
+ * sample per period where og_mot_lead_fx takes two: while the plan runs at rate 1, ff is the
+ * quadratic interpolation at lead (og_fx_lead_weights) of the plan's samples k - 2, k - 1 and k
+ * periods after this one, k = max(2, ceil(lead / dt)), which are kept (mo->ff_node) until they
+ * are this period's d: each period samples only k periods ahead. d is og_mot_step_fx's bit for
+ * bit; ff is og_mot_lead_fx's bit for bit for a lead of whole periods (1, 2, ...), within the
+ * interpolation's error otherwise (docs/fixed-point.md); og_mot_lead_fx's own where the clock is
+ * not at rate 1 (stopping, paused, idle), for a lead of 0 or beyond OG_MOT_FF_NODES - 1
+ * periods. The first period of a run (a start, a resume, a new dt or lead) takes its k + 1
+ * samples. Returns as og_mot_step_fx, else as og_mot_lead_fx. */
+int og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample *d,
+                      og_traj_sample *ff);
+#endif
+
+/* The desired state and the feedforward of one servo period, as this build's servo cycle takes
+ * them: og_mot_step (dt_s) then og_mot_lead (lead_s); in the fixed build og_mot_step_ff_fx, d
+ * and ff with their og_real fields filled. Returns og_mot_step's code, else og_mot_lead's. */
+int og_mot_step_ff(og_mot *mo, const og_machine *m, og_real dt_s, og_real lead_s,
+                   og_traj_sample *d, og_traj_sample *ff);
 
 /* Program time into the entry the last sample came from (s): og_mot_step's clock. */
 og_real og_mot_last_tau_s(const og_mot *mo);

@@ -91,7 +91,7 @@ MCU_SRC := $(FIRMWARE_SRC) hal/port.c $(wildcard hal/mcu/*.c) tests/mcu/main.c t
 	tests/mcu/fx_bench.c
 MCU_FX_CHECK := --no-soft-float --entry og_mcu_fx_bench_period --entry og_mcu_fx_bench_parts \
 	--context "the fixed servo path's bench"
-MCU_WRAP := $(patsubst %,-Wl$(MCU_COMMA)--wrap=%,og_mot_step og_mot_step_fx og_servo_cycle \
+MCU_WRAP := $(patsubst %,-Wl$(MCU_COMMA)--wrap=%,og_mot_step_ff og_mot_step_ff_fx og_servo_cycle \
 	og_servo_cycle_fx og_cia402_step og_co_send_rpdos og_kin_mgd)
 MCU_RESULTS := $(OUT)/test-results.txt
 MCU_SETUP := $(if $(STAMP),| $(STAMP))

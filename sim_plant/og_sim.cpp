@@ -190,12 +190,14 @@ SimSummary run_closed_loop(const og_config &cfg, const og::plant::PlantParams &p
                 paused_cycles = 0;
             }
         }
-        if (og_mot_step(&mo, &m, m.servo_period_s, &d) != OG_OK) {
+        // The desired state and the feedforward as og-firmware's cycle has them (motion.h).
+        og_traj_sample ff;
+        if (og_mot_step_ff(&mo, &m, m.servo_period_s,
+                           servo_cfg.feedforward_lead_periods * m.servo_period_s, &d,
+                           &ff) != OG_OK) {
             throw std::runtime_error("og-sim: the plan cannot be sampled at t = " +
                                      std::to_string(t));
         }
-        og_traj_sample ff;
-        og_mot_lead(&mo, &m, servo_cfg.feedforward_lead_periods * m.servo_period_s, &ff);
         paused_cycles += mo.state == OG_MOT_PAUSED ? 1 : 0;
         og_servo_command out;
         int rc = og_servo_cycle(&m, &servo_cfg, &st, &d, &ff, &fb, (og_real)t, m.servo_period_s,

@@ -669,6 +669,107 @@ static void test_fx_time_from_s_is_exact_to_the_unit_and_refuses_what_does_not_f
     assert_int_equal(og_fx_traj_time_from_s(OG_R(2e8), &t), OG_EINVAL);
 }
 
+/* The lead's weights: Lagrange's on three nodes one period apart, summing to 2^30 exactly, a
+ * node's own sample on a whole number of periods (1, 2, 3: that node weighs 2^30, the others
+ * 0), 1.5 periods giving -1/8, 3/4, 3/8 exactly; independent check: the joint state of
+ * quadratics in time sampled at the nodes, interpolated, equals the quadratic at the lead
+ * within one unit of the format, at leads from 0.01 to 10 periods and at 0.25 ms and 100 ms
+ * periods; a lead of 0, a period of 0 and a lead past k_max periods are refused. */
+static void test_fx_lead_weights_interpolate_quadratics_and_give_nodes_exactly(void **st)
+{
+    (void)st;
+    const og_fx_time T = (og_fx_time)1000 << OG_FX_TIME_FRAC; /* 1 ms */
+    int k = -1;
+    int32_t w[3];
+    const int32_t one = (int32_t)1 << 30;
+    assert_int_equal(og_fx_lead_weights(T, 3 * T / 2, 11, &k, w), OG_OK);
+    assert_int_equal(k, 2);
+    assert_true(w[0] == -(one / 8) && w[1] == 3 * (one / 4) && w[2] == 3 * (one / 8));
+    for (int n = 1; n <= 3; n++) {
+        assert_int_equal(og_fx_lead_weights(T, n * T, 11, &k, w), OG_OK);
+        assert_int_equal(k, n < 2 ? 2 : n);
+        const int node = n < 2 ? 1 : 2;
+        for (int j = 0; j < 3; j++) {
+            assert_true(w[j] == (j == node ? one : 0));
+        }
+    }
+    const og_fx_time periods[] = {T / 4, 100 * T};
+    long checked = 0;
+    for (size_t pi = 0; pi < sizeof periods / sizeof periods[0]; pi++) {
+        const og_fx_time dt = periods[pi];
+        for (int hundredths = 1; hundredths <= 1000; hundredths += 7) {
+            const og_fx_time lead = dt * hundredths / 100;
+            assert_int_equal(og_fx_lead_weights(dt, lead, 11, &k, w), OG_OK);
+            assert_true((int64_t)w[0] + w[1] + w[2] == one);
+            assert_true((og_fx_time)(k - 1) * dt < lead || k == 2);
+            assert_true(lead <= (og_fx_time)k * dt);
+            /* x(t) = a + b t + c t^2 per field, t in periods, at t = k - 2, k - 1, k. */
+            og_fx_sample s[3], out;
+            memset(s, 0, sizeof s);
+            memset(&out, 0x55, sizeof out);
+            const double a = 1.0e7, b = -3.0e6, c = 2.5e5;
+            for (int j = 0; j < 3; j++) {
+                const double t = (double)(k - 2 + j);
+                for (int i = 0; i < 3; i++) {
+                    const double x = a * (i + 1) + b * t + c * (i - 1) * t * t;
+                    s[j].q[i] = (int32_t)llround(x);
+                    s[j].qd[i] = (int32_t)llround(-x / 3);
+                    s[j].qdd[i] = (int32_t)llround(x / 7);
+                }
+            }
+            const og_fx_sample before = out;
+            og_fx_sample_interp_joint(w, &s[0], &s[1], &s[2], &out);
+            const double t = (double)lead / (double)dt;
+            for (int i = 0; i < 3; i++) {
+                const double x = a * (i + 1) + b * t + c * (i - 1) * t * t;
+                assert_near((double)out.q[i], x, 1.5);
+                assert_near((double)out.qd[i], -x / 3, 1.5);
+                assert_near((double)out.qdd[i], x / 7, 1.5);
+                assert_true(out.p[i] == before.p[i] && out.pd[i] == before.pd[i] &&
+                            out.pdd[i] == before.pdd[i]);
+            }
+            checked++;
+        }
+    }
+    assert_true(checked > 250);
+    k = -1;
+    assert_int_equal(og_fx_lead_weights(T, 0, 11, &k, w), OG_EINVAL);
+    assert_int_equal(og_fx_lead_weights(0, T, 11, &k, w), OG_EINVAL);
+    assert_int_equal(og_fx_lead_weights(T, 11 * T + 1, 11, &k, w), OG_EINVAL);
+    assert_int_equal(k, -1);
+    assert_int_equal(og_fx_lead_weights(T, 11 * T, 11, &k, w), OG_OK);
+    assert_int_equal(k, 11);
+}
+
+/* A knot strictly between two times: the profile's acceleration changes there; none at the
+ * ends themselves, none for a quintic law or an empty span. */
+static void test_fx_knot_between_finds_knots_strictly_inside_a_span(void **st)
+{
+    (void)st;
+    og_fx_traj_knot k[4];
+    memset(k, 0, sizeof k);
+    for (int i = 0; i < 4; i++) {
+        k[i].t = (og_fx_time)100 * i;
+    }
+    og_fx_traj f;
+    memset(&f, 0, sizeof f);
+    f.kind = OG_TRAJ_LINE;
+    assert_false(og_fx_traj_knot_between(&f, 50, 150)); /* quintic */
+    f.knots = k;
+    f.n_knots = 4;
+    assert_true(og_fx_traj_knot_between(&f, 50, 150));
+    assert_true(og_fx_traj_knot_between(&f, 99, 101));
+    assert_true(og_fx_traj_knot_between(&f, -10, 1));
+    assert_true(og_fx_traj_knot_between(&f, 250, 301));
+    assert_false(og_fx_traj_knot_between(&f, 0, 100));
+    assert_false(og_fx_traj_knot_between(&f, 100, 200));
+    assert_false(og_fx_traj_knot_between(&f, 210, 290));
+    assert_false(og_fx_traj_knot_between(&f, 300, 400));
+    assert_false(og_fx_traj_knot_between(&f, 150, 150));
+    assert_false(og_fx_traj_knot_between(&f, 160, 140));
+    assert_false(og_fx_traj_knot_between(&f, -50, 0));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -688,6 +789,8 @@ int main(void)
         cmocka_unit_test(test_fx_plan_build_compiles_every_entry_as_sampling_compiles_its_traj),
 #endif
         cmocka_unit_test(test_fx_time_from_s_is_exact_to_the_unit_and_refuses_what_does_not_fit),
+        cmocka_unit_test(test_fx_lead_weights_interpolate_quadratics_and_give_nodes_exactly),
+        cmocka_unit_test(test_fx_knot_between_finds_knots_strictly_inside_a_span),
     };
     return cmocka_run_group_tests_name("fx_traj", tests, NULL, NULL);
 }

@@ -5,6 +5,7 @@
  * plan; bad calls refused. */
 #include "og_test.h"
 
+#include "firmware/blend.h"
 #include "firmware/fx_traj.h"
 #include "firmware/gcode.h"
 #include "firmware/kinematics.h"
@@ -569,6 +570,149 @@ static void test_fx_samples_are_carried_as_the_compiled_entry_gives_them(void **
     assert_real_is_fx(&d);
     assert_int_equal(carried, 400);
 }
+
+/* Two supervisors on one program, one stepped by og_mot_step_fx + og_mot_lead_fx, the other by
+ * og_mot_step_ff_fx, both resumed at its M0, then stopped in its second rapid, then run on a
+ * joint move back to the start (a new plan at entry 0, time 0 again: nothing kept may be taken
+ * for it). d is the same bit for bit every period; ff too where the clock does not run at rate
+ * 1, where the nodes are not in one motion between two knots of its profile, and at a lead of
+ * 1, 2 or 3 periods everywhere (the lead's node is its own sample). Elsewhere, at 1.5 periods,
+ * the interpolation's joint state against the exact one (its error is about T^3 |x'''| / 16: on
+ * the 10 mm rapid of 58 ms, measured q 1.7e-7 m, qd 1.9e-5 m/s, qdd 6.8e-4 m/s^2) within q
+ * 4e-7 m, qd 4e-5 m/s, qdd 2e-3 m/s^2 (0.03 N on the heaviest axis). Each period at rate 1
+ * samples one new node, the first of a run its k + 1. */
+/* A program planned with G64 runs blended (as tests/firmware/test_blend.c builds them). */
+#define BLEND_KNOTS (2 * MAX_BLOCKS * (OG_BLEND_KNOTS + 1) + 2)
+typedef struct blended {
+    program p;
+    og_traj_knot knots[BLEND_KNOTS];
+    og_real qp[BLEND_KNOTS][3], qpp[BLEND_KNOTS][3], vlim[BLEND_KNOTS];
+    og_blend_piece pieces[2 * MAX_BLOCKS + 2];
+    og_fx_traj_knot fx_knots[BLEND_KNOTS];
+} blended;
+
+static void plan_blended(const og_machine *m, blended *bp, const char *text)
+{
+    og_gcode_error e;
+    program *p = &bp->p;
+    memset(p, 0, sizeof(*p));
+    assert_int_equal(og_gcode_parse(text, strlen(text), NULL, NULL, p->b, MAX_BLOCKS, &p->n, &e),
+                     OG_OK);
+    og_plan_init(&p->plan, p->storage, MAX_BLOCKS + 1);
+    og_blend_work w = {bp->qp, bp->qpp, bp->vlim, BLEND_KNOTS};
+    og_plan_set_blend(&p->plan, bp->knots, BLEND_KNOTS, &w, bp->pieces, 2 * MAX_BLOCKS + 2);
+    og_plan_set_fx_knots(&p->plan, bp->fx_knots, BLEND_KNOTS);
+    assert_int_equal(og_plan_build(m, p->b, p->n, &p->plan, NULL), OG_OK);
+    assert_true(p->plan.fx_ok);
+}
+
+static void run_step_ff_against_step_and_lead(const og_machine *m, double lead_periods,
+                                              bool exact)
+{
+    static blended bp;
+    const og_plan *plan = &bp.p.plan;
+    plan_blended(m, &bp,
+              "G0 X10\nG4 P0.05\nG64 G1 X-20 Y15 F3000\nG1 X-10 Y-20\nM0\nG0 X20 Y10\n"
+              "G1 X-20 Z-15 F2000\nM2\n");
+    og_mot a, b;
+    idle_at_iso(m, &a);
+    idle_at_iso(m, &b);
+    const og_fx_time T = (og_fx_time)1000 << OG_FX_TIME_FRAC;
+    const og_fx_time lead = (og_fx_time)(lead_periods * (double)T + 0.5);
+    og_plan_entry back_storage[2];
+    og_plan back;
+    int phase = 0; /* 0 the program, 1 stopping, 2 the joint move back, 3 done */
+    long running = 0, one_sample = 0, fills = 0, guard = 0;
+    double worst[3] = {0, 0, 0}; /* q, qd, qdd */
+    long exact_periods = 0, profile_periods = 0;
+    assert_int_equal(og_mot_start(&a, m, plan, 1e-6), OG_OK);
+    assert_int_equal(og_mot_start(&b, m, plan, 1e-6), OG_OK);
+    while (phase < 3 && guard++ < 200000) {
+        og_traj_sample da, fa, db, fb;
+        if (a.state == OG_MOT_PAUSED) {
+            assert_int_equal(og_mot_resume(&a), OG_OK);
+            assert_int_equal(og_mot_resume(&b), OG_OK);
+        }
+        if (phase == 0 && a.entry == 6 && a.tau > 20 * T) {
+            assert_int_equal(og_mot_stop(&a), OG_OK);
+            assert_int_equal(og_mot_stop(&b), OG_OK);
+            phase = 1;
+        }
+        assert_int_equal(og_mot_step_fx(&a, T, &da), OG_OK);
+        assert_int_equal(og_mot_lead_fx(&a, lead, &fa), OG_OK);
+        assert_int_equal(og_mot_step_ff_fx(&b, T, lead, &db, &fb), OG_OK);
+        assert_int_equal(a.state, b.state);
+        assert_true(da.fx_ok == db.fx_ok && fa.fx_ok == fb.fx_ok);
+        assert_memory_equal(&da.fx, &db.fx, sizeof da.fx);
+        const bool interp = b.state == OG_MOT_RUNNING;
+        bool smooth = false; /* the three nodes in one motion, between two of its knots */
+        if (interp) {
+            const og_mot_node *n0 = &b.ff_node[(b.ff_base + (unsigned)b.ff_k - 2u) % OG_MOT_FF_NODES];
+            const og_mot_node *n2 = &b.ff_node[(b.ff_base + (unsigned)b.ff_k) % OG_MOT_FF_NODES];
+            const og_plan_entry *e = &b.plan->entries[n0->entry];
+            smooth = n0->entry == n2->entry && n0->kind == 0 && n2->kind == 0 &&
+                     e->kind == OG_PLAN_MOTION &&
+                     !og_fx_traj_knot_between(&e->fx, n0->tau, n2->tau);
+            profile_periods += smooth && e->fx.knots != NULL;
+        }
+        if (exact || !smooth) {
+            assert_memory_equal(&fa.fx, &fb.fx, sizeof fa.fx);
+            exact_periods += interp;
+        } else {
+            for (int i = 0; i < 3; i++) {
+                const int32_t got[3] = {fb.fx.q[i], fb.fx.qd[i], fb.fx.qdd[i]};
+                const int32_t want[3] = {fa.fx.q[i], fa.fx.qd[i], fa.fx.qdd[i]};
+                const int frac[3] = {OG_FX_LEN_FRAC, OG_FX_VEL_FRAC, OG_FX_ACC_FRAC};
+                const double tol[3] = {4e-7, 4e-5, 2e-3};
+                for (int v = 0; v < 3; v++) {
+                    const double err = fabs(og_fx_to_real(got[v] - want[v], frac[v]));
+                    assert_true(err <= tol[v]);
+                    worst[v] = fmax(worst[v], err);
+                }
+            }
+        }
+        if (interp) {
+            running++;
+            one_sample += b.ff_taken == 1;
+            fills += b.ff_taken == (unsigned)b.ff_k + 1u;
+            assert_true(b.ff_taken >= 1 && b.ff_taken <= (unsigned)b.ff_k + 1u);
+        }
+        if (a.state == OG_MOT_IDLE && phase == 1) {
+            og_real q_end[3];
+            for (int i = 0; i < 3; i++) {
+                q_end[i] = og_fx_to_real(plan->entries[0].fx_hold_q[i], OG_FX_LEN_FRAC);
+            }
+            assert_int_equal(og_mot_plan_joint_move(m, a.hold_q_m, q_end, 1, &back, back_storage,
+                                                    2, NULL),
+                             OG_OK);
+            assert_int_equal(og_mot_start(&a, m, &back, 1e-6), OG_OK);
+            assert_int_equal(og_mot_start(&b, m, &back, 1e-6), OG_OK);
+            phase = 2;
+        } else if (a.state == OG_MOT_IDLE && phase == 2) {
+            phase = 3;
+        }
+    }
+    assert_int_equal(phase, 3);
+    printf("  lead %.1f periods: %ld periods at rate 1, %ld with one new sample, %ld fills, "
+           "%ld exact across an entry's start or end or a knot; interpolated (%ld periods in "
+           "profiles) - exact: q %.3g m, qd %.3g m/s, qdd %.3g m/s^2\n",
+           lead_periods, running, one_sample, fills, exact_periods, profile_periods, worst[0],
+           worst[1], worst[2]);
+    assert_true(exact || profile_periods > 100);
+    /* One fill per start and resume (the program, its resume, the joint move back). */
+    assert_true(fills >= 3 && fills <= 4);
+    assert_true(one_sample + fills == running);
+}
+
+static void test_fx_step_ff_gives_the_step_bit_for_bit_and_the_lead_within_interpolation(void **st)
+{
+    (void)st;
+    og_machine m = machine();
+    run_step_ff_against_step_and_lead(&m, 1.5, false);
+    run_step_ff_against_step_and_lead(&m, 1.0, true);
+    run_step_ff_against_step_and_lead(&m, 2.0, true);
+    run_step_ff_against_step_and_lead(&m, 3.0, true);
+}
 #endif
 
 int main(void)
@@ -588,6 +732,7 @@ int main(void)
         cmocka_unit_test(test_bad_calls_are_refused_and_change_nothing),
 #ifdef OG_REAL_FIXED
         cmocka_unit_test(test_fx_samples_are_carried_as_the_compiled_entry_gives_them),
+        cmocka_unit_test(test_fx_step_ff_gives_the_step_bit_for_bit_and_the_lead_within_interpolation),
 #endif
     };
     return cmocka_run_group_tests_name("motion", tests, NULL, NULL);

@@ -9,6 +9,7 @@
 
 #define KNOTS (OG_BLEND_KNOTS + 1) /* the compiled motion's knots, as motion.c has them */
 #define OFFSET_SPAN 7              /* feedback position offsets -3..3 increments */
+#define NODES 12                   /* kept samples, as motion.h's OG_MOT_FF_NODES */
 
 /* The timed sequence's parts (og_mcu_fx_bench_period). */
 enum { SPLIT_SAMPLES, SPLIT_FEEDBACK, SPLIT_CTL, SPLIT_N };
@@ -37,6 +38,8 @@ typedef struct fx_bench_model {
     og_fx_traj_knot knots[KNOTS];
     og_fx_time period; /* T, Q16 us */
     og_fx_time lead;   /* the feedforward's lead, feedforward_lead_periods T, Q16 us */
+    int k;             /* its newest node, k periods ahead, and the nodes' weights */
+    int32_t w[3];      /* (og_fx_lead_weights) */
     int64_t inc_per_m; /* encoder increments per metre, rounded: the bench's feedback */
 } fx_bench_model;
 
@@ -45,8 +48,10 @@ typedef struct fx_bench_state {
     og_fx_ctl_state ctl;
     int32_t fb_inc[3];   /* the drives' position actual (0x6064), increments */
     int32_t fb_inc_s[3]; /* velocity actual (0x606C), increments/s */
-    og_fx_sample d;      /* the reference at t_k */
-    og_fx_sample ff;     /* the feedforward at t_k + lead */
+    og_fx_sample node[NODES]; /* the samples at periods j, kept at j mod (k + 1) */
+    bool kept;                /* node holds the k + 1 periods from the last one's on */
+    og_fx_sample d;           /* the reference at t_k */
+    og_fx_sample ff;          /* the feedforward at t_k + lead: its joint state */
     og_fx_len q[3];      /* the feedback converted */
     og_fx_vel qd[3];
     og_fx_ctl_output out;
@@ -62,9 +67,9 @@ typedef struct fx_stats {
 /* The timed function and the finer split: external and never inlined, so that the image holds
  * each under its own name for check-image --entry. */
 __attribute__((noinline)) int og_mcu_fx_bench_period(const fx_bench_model *m, fx_bench_state *s,
-                                                     og_fx_time t, uint32_t insn[SPLIT_N]);
+                                                     uint32_t k, uint32_t insn[SPLIT_N]);
 __attribute__((noinline)) void og_mcu_fx_bench_parts(const fx_bench_model *m,
-                                                     const fx_bench_state *s, og_fx_time t,
+                                                     const fx_bench_state *s, uint32_t k,
                                                      uint32_t insn[PART_N]);
 
 static fx_bench_model model;
@@ -101,16 +106,37 @@ static uint32_t stats_mean(const fx_stats *s)
     return s->n ? (uint32_t)((s->sum + s->n / 2) / s->n) : 0;
 }
 
-/* One servo period of the fixed path at time t (Q16 us from the path's start), as the fixed
- * build's servo cycle runs it: the reference and feedforward samples, the feedback's
- * conversions, the law. insn[] gets each part's instructions. Returns OG_OK or the first code
- * that is not. */
-int og_mcu_fx_bench_period(const fx_bench_model *m, fx_bench_state *s, og_fx_time t,
+/* Sample of period j + ahead, into its node. */
+static int take_node(const fx_bench_model *m, fx_bench_state *s, uint32_t j)
+{
+    return og_fx_traj_sample(&m->kin, &m->traj, (og_fx_time)j * m->period,
+                             &s->node[j % (uint32_t)(m->k + 1)]);
+}
+
+/* One servo period k of the fixed path, as the fixed build's servo cycle runs it
+ * (og_mot_step_ff_fx): the sample k periods ahead (all k + 1 the first time), the reference
+ * kept from an earlier period, the feedforward interpolated (sampled at the lead where the
+ * newest node is past the path's end, as the app samples it across an entry's end); the
+ * feedback's conversions, the law. insn[] gets each part's instructions. Returns OG_OK or the first code that is not. */
+int og_mcu_fx_bench_period(const fx_bench_model *m, fx_bench_state *s, uint32_t k,
                            uint32_t insn[SPLIT_N])
 {
     const uint32_t t0 = og_mcu_insn_stamp();
-    const int rd = og_fx_traj_sample(&m->kin, &m->traj, t, &s->d);
-    const int rf = og_fx_traj_sample(&m->kin, &m->traj, t + m->lead, &s->ff);
+    const uint32_t n = (uint32_t)m->k + 1u, kk = (uint32_t)m->k;
+    int rd = OG_OK;
+    for (uint32_t j = s->kept ? kk : 0; j <= kk && rd == OG_OK; j++) {
+        rd = take_node(m, s, k + j);
+    }
+    s->kept = rd == OG_OK;
+    s->d = s->node[k % n];
+    int rf = OG_OK;
+    if ((og_fx_time)(k + kk) * m->period <= m->traj.t_f) {
+        og_fx_sample_interp_joint(m->w, &s->node[(k + kk - 2) % n], &s->node[(k + kk - 1) % n],
+                                  &s->node[(k + kk) % n], &s->ff);
+    } else {
+        /* The newest node past the path's end (the app's plan is at rest there): exact. */
+        rf = og_fx_traj_sample(&m->kin, &m->traj, (og_fx_time)k * m->period + m->lead, &s->ff);
+    }
     const uint32_t t1 = og_mcu_insn_stamp();
     for (int i = 0; i < 3; i++) {
         s->q[i] = og_fx_drive_inc_to_len(&m->ctl.drive, s->fb_inc[i]);
@@ -132,12 +158,13 @@ int og_mcu_fx_bench_period(const fx_bench_model *m, fx_bench_state *s, og_fx_tim
     return rd != OG_OK ? rd : (rf != OG_OK ? rf : rc);
 }
 
-/* The pieces of the period just run, timed apart on its inputs (all pure functions: the law's
- * state is not touched): the path part of both samples (the rest of a sample is its
- * og_fx_kin_cart_to_joint) and their MGI, og_fx_ctl_step's MGD, J, dynamic terms, friction and
+/* The pieces of period k just run, timed apart on its inputs (all pure functions: the law's
+ * state is not touched): the path part of its new sample (the rest of the samples part is the
+ * sample's og_fx_kin_cart_to_joint and the feedforward's interpolation) and that sample's MGI,
+ * og_fx_ctl_step's MGD, J, dynamic terms, friction and
  * the three torque conversions (the rest of the step is the law: errors, integral, PID, A w,
  * saturation); one og_fx_isqrt64 (the MGI's first root) and one og_fx_div (p_1 / q_1, Q28). */
-void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, og_fx_time t,
+void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, uint32_t k,
                            uint32_t insn[PART_N])
 {
     og_fx_len x[3], pose[3], qi[3];
@@ -149,11 +176,11 @@ void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, og_
     bool sat;
 
     const uint32_t t0 = og_mcu_insn_stamp();
-    (void)og_fx_traj_path_at(&m->traj, t, x, xd, xdd);
-    (void)og_fx_traj_path_at(&m->traj, t + m->lead, x, xd, xdd);
+    const uint32_t ahead = k + (uint32_t)m->k;
+    const og_fx_sample *newest = &s->node[ahead % (uint32_t)(m->k + 1)];
+    (void)og_fx_traj_path_at(&m->traj, (og_fx_time)ahead * m->period, x, xd, xdd);
     const uint32_t t1 = og_mcu_insn_stamp();
-    (void)og_fx_kin_mgi(&m->kin, s->d.p, qi);
-    (void)og_fx_kin_mgi(&m->kin, s->ff.p, qi);
+    (void)og_fx_kin_mgi(&m->kin, newest->p, qi);
     const uint32_t t1m = og_mcu_insn_stamp();
     (void)og_fx_kin_mgd(&m->kin, s->q, pose);
     const uint32_t t2 = og_mcu_insn_stamp();
@@ -230,6 +257,9 @@ static const char *setup(const og_machine *mach, const og_servo_config *c, uint3
         return "fx bench: the thesis path does not compile";
     }
     model.period = (og_fx_time)model.ctl.period_us << OG_FX_TIME_FRAC;
+    if (og_fx_lead_weights(model.period, model.lead, NODES - 1, &model.k, model.w) != OG_OK) {
+        return "fx bench: the feedforward's lead is 0 or beyond its kept samples";
+    }
     model.inc_per_m = (int64_t)(mach->encoder_inc_per_m + OG_R(0.5));
     *periods = (uint32_t)(path.t_f_s / mach->servo_period_s + OG_R(0.5)) + 1u;
 
@@ -249,10 +279,9 @@ const char *og_mcu_fx_bench_run(const og_machine *mach, const og_servo_config *c
         return err;
     }
     for (uint32_t k = 0; k < periods; k++) {
-        const og_fx_time t = (og_fx_time)k * model.period;
         uint32_t s[SPLIT_N], p[PART_N];
-        const int rc = og_mcu_fx_bench_period(&model, &st, t, s);
-        og_mcu_fx_bench_parts(&model, &st, t, p);
+        const int rc = og_mcu_fx_bench_period(&model, &st, k, s);
+        og_mcu_fx_bench_parts(&model, &st, k, p);
         if (rc != OG_OK) {
             first_error = errors++ == 0 ? rc : first_error;
         }

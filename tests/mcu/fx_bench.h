@@ -4,8 +4,11 @@
  * cycle runs it (docs/mcu.md, "The fixed-point servo path"):
  *
  *   per period k of the thesis circle (compiled once, og_fx_traj_compile, before timing):
- *   og_fx_traj_sample at t_k (the reference) and at t_k + feedforward_lead_periods T (the
- *   feedforward); og_fx_drive_inc_to_len and og_fx_drive_inc_s_to_vel of the three encoder
+ *   og_fx_traj_sample at t_k + K T, kept (the reference at t_k is the one taken K periods
+ *   before), and the feedforward at t_k + feedforward_lead_periods T interpolated from the
+ *   samples at t_k + (K - 2) T, (K - 1) T, K T (og_fx_sample_interp_joint), as motion.c's
+ *   og_mot_step_ff_fx keeps and interpolates them (K = 2 for the lead of 1.5 periods; the
+ *   first period takes its K + 1 samples); og_fx_drive_inc_to_len and og_fx_drive_inc_s_to_vel of the three encoder
  *   feedbacks; og_fx_ctl_step (MGD, J, the dynamic terms, friction, the law, the torque
  *   conversion).
  *

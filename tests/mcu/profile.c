@@ -23,8 +23,10 @@ volatile float og_prof_canary_f;
 #endif
 
 /* The real functions (the linker's names for the wrapped symbols) and their wrappers. */
-int __real_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
-int __wrap_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d);
+int __real_og_mot_step_ff(og_mot *mo, const og_machine *m, og_real dt_s, og_real lead_s,
+                          og_traj_sample *d, og_traj_sample *ff);
+int __wrap_og_mot_step_ff(og_mot *mo, const og_machine *m, og_real dt_s, og_real lead_s,
+                          og_traj_sample *d, og_traj_sample *ff);
 int __real_og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                           const og_traj_sample *d, const og_traj_sample *ff,
                           const og_servo_feedback *fb, og_real t_s, og_real dt_s,
@@ -72,11 +74,13 @@ static void leave(enum og_prof_part p, uint32_t stamp)
     }
 }
 
-/* Each wrapper: count the real function's call into its part. */
-int __wrap_og_mot_step(og_mot *mo, const og_machine *m, og_real dt_s, og_traj_sample *d)
+/* Each wrapper: count the real function's call into its part. The motion step with its
+ * feedforward (the desired state and the lead's). */
+int __wrap_og_mot_step_ff(og_mot *mo, const og_machine *m, og_real dt_s, og_real lead_s,
+                          og_traj_sample *d, og_traj_sample *ff)
 {
     const uint32_t t = enter();
-    const int r = __real_og_mot_step(mo, m, dt_s, d);
+    const int r = __real_og_mot_step_ff(mo, m, dt_s, lead_s, d, ff);
     leave(OG_PROF_MOTION, t);
     return r;
 }
@@ -97,13 +101,16 @@ int __wrap_og_servo_cycle(const og_machine *m, const og_servo_config *c, og_serv
 }
 
 #ifdef OG_REAL_FIXED
-/* The fixed build's motion step, on the supervisor's integer clock. */
-int __real_og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d);
-int __wrap_og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d);
-int __wrap_og_mot_step_fx(og_mot *mo, og_fx_time dt, og_traj_sample *d)
+/* The fixed build's motion step with its feedforward, on the supervisor's integer clock. */
+int __real_og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample *d,
+                             og_traj_sample *ff);
+int __wrap_og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample *d,
+                             og_traj_sample *ff);
+int __wrap_og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample *d,
+                             og_traj_sample *ff)
 {
     const uint32_t t = enter();
-    const int r = __real_og_mot_step_fx(mo, dt, d);
+    const int r = __real_og_mot_step_ff_fx(mo, dt, lead, d, ff);
     leave(OG_PROF_MOTION, t);
     return r;
 }

@@ -1,5 +1,5 @@
 /* profile.h - where og_app_cycle's instructions go: the functions it calls are wrapped at link
- * time (-Wl,--wrap=og_mot_step,...: the mcu-split image of mk/mcu.mk) and each wrapper adds the
+ * time (-Wl,--wrap=og_mot_step_ff,...: the mcu-split image of mk/mcu.mk) and each wrapper adds the
  * instructions of its call to og_prof_insn[part]; a wrapped call nested in another one is counted
  * in the outer one only. main reads and clears the counts every servo period. A wrapper costs
  * about 20 instructions of its own, inside the cycle's count. */
@@ -13,7 +13,7 @@ extern "C" {
 #endif
 
 enum og_prof_part {
-    OG_PROF_MOTION = 0, /* og_mot_step: the desired state */
+    OG_PROF_MOTION = 0, /* og_mot_step_ff: the desired state and the feedforward */
     OG_PROF_SERVO,      /* og_servo_cycle: feedback, supervision, computed torque */
     OG_PROF_CIA402,     /* og_cia402_step, three drives */
     OG_PROF_RPDO,       /* og_co_send_rpdos */
