@@ -245,10 +245,43 @@ uint32_t og_co_map_entry_value(const og_co_map_entry *e)
     return ((uint32_t)e->index << 16) | ((uint32_t)e->sub << 8) | e->bits;
 }
 
-/* Mask of the low bits (1..32) of a 64-bit word. */
-static uint64_t low_mask(unsigned bits)
+/* The low bits (1..32) of a 32-bit word. */
+static uint32_t low_bits32(uint32_t u, unsigned bits)
 {
-    return (UINT64_C(1) << bits) - 1u;
+    return bits >= 32 ? u : u & ((UINT32_C(1) << bits) - 1u);
+}
+
+/* The data bytes as a 64-bit little-endian word in two halves: bits 0..31 in lo, 32..63 in hi
+ * (32-bit shifts only: a 64-bit one is several instructions on a 32-bit core). */
+typedef struct pdo_word {
+    uint32_t lo, hi;
+} pdo_word;
+
+/* Bits [off, off + bits) of w, 1 <= bits <= 32, off + bits <= 64. */
+static uint32_t word_get(const pdo_word *w, unsigned off, unsigned bits)
+{
+    uint32_t u;
+    if (off >= 32) {
+        u = w->hi >> (off - 32);
+    } else if (off + bits > 32) {
+        u = (w->lo >> off) | (w->hi << (32 - off)); /* off > 0: bits <= 32 */
+    } else {
+        u = w->lo >> off;
+    }
+    return low_bits32(u, bits);
+}
+
+/* Put u (its low bits, 1 <= bits <= 32, nothing above them) at [off, off + bits) of w. */
+static void word_put(pdo_word *w, unsigned off, unsigned bits, uint32_t u)
+{
+    if (off >= 32) {
+        w->hi |= u << (off - 32);
+        return;
+    }
+    w->lo |= u << off;
+    if (off + bits > 32) {
+        w->hi |= u >> (32 - off);
+    }
 }
 
 int og_co_pdo_encode(const og_co_pdo_map *m, uint8_t node, const int64_t *values, og_co_frame *f)
@@ -256,26 +289,34 @@ int og_co_pdo_encode(const og_co_pdo_map *m, uint8_t node, const int64_t *values
     if (og_co_pdo_check(m) != OG_OK || !node_ok(node)) {
         return OG_EINVAL;
     }
+    return og_co_pdo_encode_checked(m, node, values, f);
+}
+
+int og_co_pdo_encode_checked(const og_co_pdo_map *m, uint8_t node, const int64_t *values,
+                             og_co_frame *f)
+{
+    const unsigned total = pdo_bits(m);
     /* Range-check everything first so that *f is untouched on error. */
     for (unsigned i = 0; i < m->n_entries; i++) {
         const og_co_map_entry *e = &m->entry[i];
-        int64_t lo = e->is_signed ? -((int64_t)1 << (e->bits - 1)) : 0;
-        int64_t hi = e->is_signed ? ((int64_t)1 << (e->bits - 1)) - 1 : ((int64_t)1 << e->bits) - 1;
+        const int64_t lo = e->is_signed ? -(int64_t)(UINT32_C(1) << (e->bits - 1)) : 0;
+        const int64_t hi = e->is_signed ? (int64_t)((UINT32_C(1) << (e->bits - 1)) - 1u)
+                                        : (int64_t)low_bits32(UINT32_MAX, e->bits);
         if (values[i] < lo || values[i] > hi) {
             return OG_CO_EVALUE;
         }
     }
-    uint64_t acc = 0;
+    pdo_word w = {0, 0};
     unsigned off = 0;
     for (unsigned i = 0; i < m->n_entries; i++) {
         const og_co_map_entry *e = &m->entry[i];
-        acc |= ((uint64_t)values[i] & low_mask(e->bits)) << off;
+        word_put(&w, off, e->bits, low_bits32((uint32_t)values[i], e->bits));
         off += e->bits;
     }
-    uint8_t len = og_co_pdo_len(m);
+    const uint8_t len = (uint8_t)((total + 7u) / 8u);
     frame_init(f, (uint32_t)m->cob_base + node, len);
     for (unsigned b = 0; b < len; b++) {
-        f->data[b] = (uint8_t)((acc >> (8 * b)) & 0xFFu);
+        f->data[b] = (uint8_t)((b < 4 ? w.lo >> (8 * b) : w.hi >> (8 * (b - 4))) & 0xFFu);
     }
     return OG_OK;
 }
@@ -285,26 +326,36 @@ int og_co_pdo_decode(const og_co_pdo_map *m, uint8_t node, const og_co_frame *f,
     if (og_co_pdo_check(m) != OG_OK || !node_ok(node)) {
         return OG_EINVAL;
     }
+    return og_co_pdo_decode_checked(m, node, f, values);
+}
+
+int og_co_pdo_decode_checked(const og_co_pdo_map *m, uint8_t node, const og_co_frame *f,
+                             int64_t *values)
+{
+    const unsigned total = pdo_bits(m);
     if (f->id != (uint32_t)m->cob_base + node || (f->flags & (OG_CO_FLAG_RTR | OG_CO_FLAG_ERR))) {
         return OG_CO_ECOBID;
     }
-    uint8_t len = og_co_pdo_len(m);
+    const uint8_t len = (uint8_t)((total + 7u) / 8u);
     if (f->len != len) {
         return OG_CO_ELEN;
     }
-    uint64_t acc = 0;
+    pdo_word w = {0, 0};
     for (unsigned b = 0; b < len; b++) {
-        acc |= (uint64_t)f->data[b] << (8 * b);
+        if (b < 4) {
+            w.lo |= (uint32_t)f->data[b] << (8 * b);
+        } else {
+            w.hi |= (uint32_t)f->data[b] << (8 * (b - 4));
+        }
     }
     unsigned off = 0;
     for (unsigned i = 0; i < m->n_entries; i++) {
         const og_co_map_entry *e = &m->entry[i];
-        uint64_t u = (acc >> off) & low_mask(e->bits);
-        int64_t v = (int64_t)u;
-        if (e->is_signed && (u >> (e->bits - 1)) != 0) {
-            v -= (int64_t)1 << e->bits;
-        }
-        values[i] = v;
+        const uint32_t u = word_get(&w, off, e->bits);
+        /* A signed entry sign-extended: its bits above the entry's set. */
+        const bool negative = e->is_signed && (u >> (e->bits - 1)) != 0;
+        values[i] = negative ? (int64_t)(int32_t)(u | ~low_bits32(UINT32_MAX, e->bits))
+                             : (int64_t)u;
         off += e->bits;
     }
     return OG_OK;

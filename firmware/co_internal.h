@@ -54,6 +54,14 @@ static inline bool node_ok(uint8_t node)
     return node >= 1 && node <= 127;
 }
 
+/* og_co_pdo_encode and og_co_pdo_decode for a mapping and a node already checked (a validated
+ * og_co_cfg's, og_co_cfg_validate): the master's servo-period path, without checking the
+ * mapping again for every node and frame. Return as those, less OG_EINVAL. */
+int og_co_pdo_encode_checked(const og_co_pdo_map *m, uint8_t node, const int64_t *values,
+                             og_co_frame *f);
+int og_co_pdo_decode_checked(const og_co_pdo_map *m, uint8_t node, const og_co_frame *f,
+                             int64_t *values);
+
 /* Append one write to out[*n] if there is room. */
 static inline bool add_write(og_co_sdo_write *out, size_t cap, size_t *n, uint16_t index,
                              uint8_t sub, uint8_t size, uint32_t value)

@@ -239,7 +239,7 @@ static int rx_tpdo(const og_co_cfg *cfg, og_co_node *n, uint8_t node_id, const o
         }
         *matched = true;
         int64_t v[OG_CO_MAX_ENTRIES];
-        int rc = og_co_pdo_decode(p, node_id, f, v);
+        int rc = og_co_pdo_decode_checked(p, node_id, f, v);
         if (rc != OG_OK) {
             n->rx_bad++;
             return rc;
@@ -422,7 +422,7 @@ int og_co_send_rpdos(const og_co_cfg *cfg, og_co_master *m, uint32_t now_us,
                 v[k] = rpdo_value(p->entry[k].index, i, torque_permille, controlword);
             }
             og_co_frame f;
-            int rc = og_co_pdo_encode(p, cfg->node_id[i], v, &f);
+            int rc = og_co_pdo_encode_checked(p, cfg->node_id[i], v, &f);
             if (rc == OG_OK && !og_co_pdo_is_sync(p)) {
                 bool changed = !n->rpdo_sent[s] || memcmp(f.data, n->rpdo_last[s], f.len) != 0;
                 bool allowed = !n->rpdo_sent[s] ||

@@ -261,6 +261,75 @@ static void test_generic_mapping_packs_bit_fields_lsb_first(void **state)
     assert_int_equal(og_co_pdo_check(&bad), OG_EINVAL);
 }
 
+/* Random mappings (1..8 entries of 1..32 bits, up to 64 in all, fields across bit 32 among
+ * them) and values at and between their ends: the frame's bytes are those of a bit-by-bit
+ * packing written here (bit j of the value at bit off + j of the data, least significant
+ * first), and decoding gives the values back; one past either end is refused. */
+static void test_pdo_packing_equals_a_bit_by_bit_reference_over_random_mappings(void **state)
+{
+    (void)state;
+    uint32_t seed = 12345u;
+    long across = 0;
+    for (int trial = 0; trial < 2000; trial++) {
+        og_co_pdo_map m = {.name = "rand", .dir = OG_CO_TPDO, .num = 1, .cob_base = 0x180,
+                           .trans_type = 1};
+        unsigned total = 0;
+        while (m.n_entries < OG_CO_MAX_ENTRIES) {
+            seed = seed * 1103515245u + 12345u;
+            const unsigned bits = 1u + (seed >> 16) % 32u;
+            if (total + bits > 64) {
+                break;
+            }
+            seed = seed * 1103515245u + 12345u;
+            m.entry[m.n_entries].index = 0x2000;
+            m.entry[m.n_entries].sub = m.n_entries;
+            m.entry[m.n_entries].bits = (uint8_t)bits;
+            m.entry[m.n_entries].is_signed = ((seed >> 16) & 1u) != 0;
+            across += total < 32 && total + bits > 32;
+            total += bits;
+            m.n_entries++;
+        }
+        assert_int_equal(og_co_pdo_check(&m), OG_OK);
+        int64_t in[OG_CO_MAX_ENTRIES], out[OG_CO_MAX_ENTRIES];
+        uint8_t want[8] = {0};
+        unsigned off = 0;
+        for (unsigned i = 0; i < m.n_entries; i++) {
+            const og_co_map_entry *e = &m.entry[i];
+            const int64_t lo = e->is_signed ? -((int64_t)1 << (e->bits - 1)) : 0;
+            const int64_t hi = e->is_signed ? ((int64_t)1 << (e->bits - 1)) - 1
+                                            : ((int64_t)1 << e->bits) - 1;
+            seed = seed * 1103515245u + 12345u;
+            const unsigned pick = (seed >> 16) % 4u;
+            seed = seed * 1103515245u + 12345u;
+            const uint64_t r = ((uint64_t)seed << 16) ^ (seed >> 3);
+            in[i] = pick == 0 ? lo : (pick == 1 ? hi : lo + (int64_t)(r % (uint64_t)(hi - lo + 1)));
+            for (unsigned j = 0; j < e->bits; j++) {
+                const unsigned bit = (unsigned)(((uint64_t)in[i] >> j) & 1u);
+                want[(off + j) / 8] |= (uint8_t)(bit << ((off + j) % 8));
+            }
+            off += e->bits;
+        }
+        og_co_frame f;
+        assert_int_equal(og_co_pdo_encode(&m, 5, in, &f), OG_OK);
+        assert_int_equal(f.id, 0x185);
+        assert_int_equal(f.len, (total + 7) / 8);
+        assert_memory_equal(f.data, want, f.len);
+        assert_int_equal(og_co_pdo_decode(&m, 5, &f, out), OG_OK);
+        assert_memory_equal(out, in, m.n_entries * sizeof in[0]);
+        /* One past an end of the first entry: refused, the frame untouched. */
+        const og_co_frame before = f;
+        const og_co_map_entry *e0 = &m.entry[0];
+        const int64_t keep = in[0];
+        in[0] = e0->is_signed ? ((int64_t)1 << (e0->bits - 1)) : ((int64_t)1 << e0->bits);
+        assert_int_equal(og_co_pdo_encode(&m, 5, in, &f), OG_CO_EVALUE);
+        in[0] = e0->is_signed ? -((int64_t)1 << (e0->bits - 1)) - 1 : -1;
+        assert_int_equal(og_co_pdo_encode(&m, 5, in, &f), OG_CO_EVALUE);
+        in[0] = keep;
+        assert_memory_equal(&f, &before, sizeof f);
+    }
+    assert_true(across > 200);
+}
+
 /* ---- output buffer --------------------------------------------------------------------------- */
 
 static void test_a_full_output_buffer_drops_and_counts(void **state)
@@ -292,6 +361,7 @@ int main(void)
         cmocka_unit_test(test_tpdo2_carries_statusword_and_signed_mode_display_in_3_bytes),
         cmocka_unit_test(test_pdo_encode_refuses_values_outside_the_mapped_type),
         cmocka_unit_test(test_generic_mapping_packs_bit_fields_lsb_first),
+        cmocka_unit_test(test_pdo_packing_equals_a_bit_by_bit_reference_over_random_mappings),
         cmocka_unit_test(test_a_full_output_buffer_drops_and_counts),
     };
     return cmocka_run_group_tests_name("co_codec", tests, NULL, NULL);
