@@ -175,7 +175,8 @@ int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_
     if (og_fx_traj_time_from_s(m->servo_period_s, &a->period_fx) != OG_OK ||
         og_fx_traj_time_from_s(p->servo.feedforward_lead_periods * m->servo_period_s,
                                &a->lead_fx) != OG_OK ||
-        a->period_fx <= 0 || a->lead_fx < 0) {
+        a->period_fx <= 0 || a->lead_fx < 0 ||
+        (a->period_us = og_servo_period_us(m->servo_period_s)) == 0) {
         return OG_EINVAL;
     }
     bool fits = true;
@@ -679,8 +680,7 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
 #ifdef OG_REAL_FIXED
         /* The motion supervisor's fixed-point samples as they are (motion.h). */
         og_servo_cycle_fx(m, &p->servo, &a->ss, &a->d, &a->ff, a->d.fx_ok ? &a->d.fx : NULL,
-                          a->ff.fx_ok ? &a->ff.fx : NULL, &a->fb, t_s, m->servo_period_s,
-                          &a->cmd);
+                          a->ff.fx_ok ? &a->ff.fx : NULL, &a->fb, t_s, a->period_us, &a->cmd);
 #else
         og_servo_cycle(m, &p->servo, &a->ss, &a->d, &a->ff, &a->fb, t_s, m->servo_period_s,
                        &a->cmd);

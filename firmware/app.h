@@ -136,6 +136,7 @@ typedef struct og_app {
      * fields as they were: og_app_view gives them filled). */
     og_fx_time period_fx;          /* the servo period and the feedforward's lead for the */
     og_fx_time lead_fx;            /* ... supervisor's integer clock (og_mot_step_fx) */
+    uint32_t period_us;            /* the period for og_servo_cycle_fx (og_servo_period_us) */
     og_fx_len in_position_fx;      /* in_position_m, in_position_m_s */
     og_fx_vel in_position_v_fx;
     og_fx_len p_fx[3];             /* p_m */

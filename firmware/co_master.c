@@ -409,21 +409,31 @@ int og_co_send_rpdos(const og_co_cfg *cfg, og_co_master *m, uint32_t now_us,
         if (p->dir != OG_CO_RPDO) {
             continue;
         }
+        bool uses_torque = false, uses_cw = false;
         for (unsigned k = 0; k < p->n_entries; k++) {
             bool torque = p->entry[k].index == 0x6071;
             if ((torque && torque_permille == NULL) || (!torque && controlword == NULL)) {
                 return OG_EINVAL;
             }
+            uses_torque = uses_torque || torque;
+            uses_cw = uses_cw || !torque;
         }
+        const bool event = !og_co_pdo_is_sync(p);
         for (int i = 0; i < cfg->n_nodes; i++) {
             og_co_node *n = &m->node[i];
+            /* An event RPDO whose values are those last sent: its data is too. */
+            if (event && n->rpdo_sent[s] &&
+                (!uses_torque || torque_permille[i] == n->rpdo_last_torque[s]) &&
+                (!uses_cw || controlword[i] == n->rpdo_last_controlword[s])) {
+                continue;
+            }
             int64_t v[OG_CO_MAX_ENTRIES];
             for (unsigned k = 0; k < p->n_entries; k++) {
                 v[k] = rpdo_value(p->entry[k].index, i, torque_permille, controlword);
             }
             og_co_frame f;
             int rc = og_co_pdo_encode_checked(p, cfg->node_id[i], v, &f);
-            if (rc == OG_OK && !og_co_pdo_is_sync(p)) {
+            if (rc == OG_OK && event) {
                 bool changed = !n->rpdo_sent[s] || memcmp(f.data, n->rpdo_last[s], f.len) != 0;
                 bool allowed = !n->rpdo_sent[s] ||
                                (uint32_t)(now_us - n->rpdo_t_us[s]) >= p->inhibit_100us * 100u;
@@ -436,6 +446,8 @@ int og_co_send_rpdos(const og_co_cfg *cfg, og_co_master *m, uint32_t now_us,
             }
             if (rc == OG_OK) {
                 memcpy(n->rpdo_last[s], f.data, 8);
+                n->rpdo_last_torque[s] = uses_torque ? torque_permille[i] : 0;
+                n->rpdo_last_controlword[s] = uses_cw ? controlword[i] : 0;
                 n->rpdo_sent[s] = true;
                 n->rpdo_t_us[s] = now_us;
             } else if (first == OG_OK) {

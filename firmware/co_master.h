@@ -126,8 +126,11 @@ typedef struct og_co_node {
     uint8_t nmt_cmd;                /* last NMT command sent to it (0: none) */
     bool configured;                /* its configuration script completed */
     bool rebooted;                  /* latched: boot-up received after it was configured */
-    /* RPDOs last sent, for on-change transmission */
+    /* RPDOs last sent, for on-change transmission: the data, and the values they were packed
+     * from (an unchanged value is not packed again to be compared) */
     uint8_t rpdo_last[OG_CO_MAX_PDOS][8];
+    int16_t rpdo_last_torque[OG_CO_MAX_PDOS];
+    uint16_t rpdo_last_controlword[OG_CO_MAX_PDOS];
     bool rpdo_sent[OG_CO_MAX_PDOS];
     uint32_t rpdo_t_us[OG_CO_MAX_PDOS];
 } og_co_node;

@@ -250,8 +250,7 @@ static bool desired_fx(const og_traj_sample *d, const og_traj_sample *ff, const 
     return ok;
 }
 
-/* The period dt_s in whole microseconds, 0 when it is not one the law can run at. */
-static uint32_t period_us_of(og_real dt_s)
+uint32_t og_servo_period_us(og_real dt_s)
 {
     const og_real us = dt_s * OG_R(1e6) + OG_R(0.5);
     return us >= 1 && us < OG_R(4294967295.0) ? (uint32_t)us : 0;
@@ -281,7 +280,8 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
                    const og_traj_sample *d, const og_traj_sample *ff, const og_servo_feedback *fb,
                    og_real t_s, og_real dt_s, og_servo_command *cmd)
 {
-    const int rc = og_servo_cycle_fx(m, c, s, d, ff, NULL, NULL, fb, t_s, dt_s, cmd);
+    const int rc =
+        og_servo_cycle_fx(m, c, s, d, ff, NULL, NULL, fb, t_s, og_servo_period_us(dt_s), cmd);
     og_servo_command_fill_real(cmd);
     return rc;
 }
@@ -289,7 +289,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
 int og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                       const og_traj_sample *d, const og_traj_sample *ff, const og_fx_sample *d_fx,
                       const og_fx_sample *ff_fx, const og_servo_feedback *fb, og_real t_s,
-                      og_real dt_s, og_servo_command *cmd)
+                      uint32_t period_us, og_servo_command *cmd)
 #else
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                    const og_traj_sample *d, const og_traj_sample *ff, const og_servo_feedback *fb,
@@ -399,7 +399,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
 #ifdef OG_REAL_FIXED
         og_fx_ctl_output fo;
         const int rc = og_fx_ctl_step(&c->fx.kin, &c->fx.dyn, &c->fx.ctl, &s->fx_ctl, q_d, qd_d,
-                                      qd_ff, qdd_ff, fq, fqd, period_us_of(dt_s), &fo);
+                                      qd_ff, qdd_ff, fq, fqd, period_us, &fo);
         for (int i = 0; i < 3; i++) {
             cmd->force_fx[i] = fo.force[i];
             cmd->force_raw_fx[i] = fo.force_raw[i];

@@ -176,13 +176,18 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
 /* og_servo_cycle with the desired states also in the fixed formats, taken as they are instead
  * of converted from d and ff's og_real fields (exact in double, rounded in float): d_fx for d,
  * ff_fx for ff (og_mot_step's and og_mot_lead's og_traj_sample.fx where fx_ok); either may be
- * NULL (then converted; ff NULL: d_fx for both). cmd gets the fixed values only (real_ok false,
- * og_servo_command_fill_real), but where the fixed parameters were not prepared. Returns as
- * og_servo_cycle. */
+ * NULL (then converted; ff NULL: d_fx for both); and the period in whole microseconds,
+ * period_us (og_servo_period_us of og_servo_cycle's dt_s; the law refuses another than its
+ * parameters'). cmd gets the fixed values only (real_ok false, og_servo_command_fill_real),
+ * but where the fixed parameters were not prepared. Returns as og_servo_cycle. */
 int og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                       const og_traj_sample *d, const og_traj_sample *ff, const og_fx_sample *d_fx,
                       const og_fx_sample *ff_fx, const og_servo_feedback *fb, og_real t_s,
-                      og_real dt_s, og_servo_command *cmd);
+                      uint32_t period_us, og_servo_command *cmd);
+
+/* The period dt_s (s) in whole microseconds, rounded; 0 when it is not one the fixed law can
+ * run at (not positive, not finite, 2^32 us or more). */
+uint32_t og_servo_period_us(og_real dt_s);
 #endif
 
 #ifdef OG_REAL_FIXED

@@ -331,8 +331,8 @@ static void test_cycle_fx_takes_the_fixed_samples_as_they_are(void **state)
     og_servo_init(&s1);
     og_servo_init(&s2);
     assert_int_equal(og_servo_cycle(&m, &cfg, &s1, &d, NULL, &fb, 0, m.servo_period_s, &c1), OG_OK);
-    assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s2, &d, &d, &fx, &fx, &fb, 0, m.servo_period_s,
-                                       &c2),
+    assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s2, &d, &d, &fx, &fx, &fb, 0,
+                                       og_servo_period_us(m.servo_period_s), &c2),
                      OG_OK);
     /* The fixed values only, until asked for og_real. */
     assert_false(c2.real_ok);
@@ -354,13 +354,13 @@ static void test_cycle_fx_takes_the_fixed_samples_as_they_are(void **state)
     og_servo_init(&s3);
     og_servo_init(&s4);
     assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s3, &d, &d, &moved, &fx, &fb, 0,
-                                       m.servo_period_s, &c3),
+                                       og_servo_period_us(m.servo_period_s), &c3),
                      OG_OK);
     og_servo_command_fill_real(&c3);
     assert_near(c3.ctl.error_m[0] - c1.ctl.error_m[0], 10e-6, 1e-8);
     assert_true(c3.ctl.error_m[1] == c1.ctl.error_m[1]);
     assert_int_equal(og_servo_cycle_fx(&m, &cfg, &s4, &d, &d, &fx, &pushed, &fb, 0,
-                                       m.servo_period_s, &c4),
+                                       og_servo_period_us(m.servo_period_s), &c4),
                      OG_OK);
     og_servo_command_fill_real(&c4);
     assert_true(c4.ctl.force_n[0] > c1.ctl.force_n[0] + OG_R(50.0));
