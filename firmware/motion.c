@@ -81,34 +81,44 @@ static void sample_of_fx(const og_fx_sample *fs, og_traj_sample *s)
 }
 
 /* At rest where entry e holds: its compiled pose and joints. */
+static int fx_rest(const og_plan_entry *e, og_fx_sample *fs)
+{
+    if (!e->fx_ok) {
+        return OG_EINVAL;
+    }
+    memset(fs, 0, sizeof *fs);
+    for (int i = 0; i < 3; i++) {
+        fs->p[i] = e->fx_hold_p[i];
+        fs->q[i] = e->fx_hold_q[i];
+    }
+    return OG_OK;
+}
+
+/* Entry e's motion at t into it, from its form compiled at plan time. */
+static int fx_motion(const og_mot *mo, const og_plan_entry *e, og_mot_time t, og_fx_sample *fs)
+{
+    return e->fx_ok ? og_fx_traj_sample(&mo->fx_kin, &e->fx, t, fs) : OG_EINVAL;
+}
+
 static int entry_rest(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
                       og_traj_sample *s)
 {
     (void)mo;
     (void)m;
-    if (!e->fx_ok) {
-        return OG_EINVAL;
-    }
     og_fx_sample fs;
-    memset(&fs, 0, sizeof fs);
-    for (int i = 0; i < 3; i++) {
-        fs.p[i] = e->fx_hold_p[i];
-        fs.q[i] = e->fx_hold_q[i];
+    const int err = fx_rest(e, &fs);
+    if (err == OG_OK) {
+        sample_of_fx(&fs, s);
     }
-    sample_of_fx(&fs, s);
-    return OG_OK;
+    return err;
 }
 
-/* Entry e's motion at t into it, from its form compiled at plan time. */
 static int entry_motion(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
                         og_mot_time t, og_traj_sample *s)
 {
     (void)m;
-    if (!e->fx_ok) {
-        return OG_EINVAL;
-    }
     og_fx_sample fs;
-    const int err = og_fx_traj_sample(&mo->fx_kin, &e->fx, t, &fs);
+    const int err = fx_motion(mo, e, t, &fs);
     if (err == OG_OK) {
         sample_of_fx(&fs, s);
     }
@@ -366,10 +376,37 @@ static void plan_point_at(const og_mot *mo, size_t k, og_mot_time tau, bool stop
     pt->tau = tau;
 }
 
+#ifdef OG_REAL_FIXED
+/* The plan's own state at pt in the fixed formats (a motion's end at rest: its end pose). */
+static int point_fx(const og_mot *mo, const plan_point *pt, og_fx_sample *fs)
+{
+    const og_plan_entry *e = &mo->plan->entries[pt->entry];
+    if (pt->kind == POINT_REST) {
+        return fx_rest(e, fs);
+    }
+    const int err = fx_motion(mo, e, pt->kind == POINT_MOTION ? pt->tau : e->fx_duration, fs);
+    if (err == OG_OK && pt->kind == POINT_MOTION_END) {
+        for (int i = 0; i < 3; i++) {
+            fs->pd[i] = fs->pdd[i] = fs->qd[i] = fs->qdd[i] = 0;
+        }
+    }
+    return err;
+}
+#endif
+
 /* The plan's own state at pt (a motion's end at rest: its end pose). */
 static int point_sample(const og_mot *mo, const og_machine *m, const plan_point *pt,
                         og_traj_sample *s)
 {
+#ifdef OG_REAL_FIXED
+    (void)m;
+    og_fx_sample fs;
+    const int err = point_fx(mo, pt, &fs);
+    if (err == OG_OK) {
+        sample_of_fx(&fs, s);
+    }
+    return err;
+#else
     const og_plan_entry *e = &mo->plan->entries[pt->entry];
     if (pt->kind == POINT_REST) {
         return entry_rest(mo, m, e, s);
@@ -379,6 +416,7 @@ static int point_sample(const og_mot *mo, const og_machine *m, const plan_point 
         og_traj_sample_zero_rates(s);
     }
     return err;
+#endif
 }
 
 #ifdef OG_REAL_FIXED
@@ -401,19 +439,17 @@ static bool node_is(const og_mot_node *n, const plan_point *pt)
     return n->entry == pt->entry && n->tau == pt->tau && n->kind == pt->kind;
 }
 
-/* Append the sample at pt as the next node (ff_count < OG_MOT_FF_NODES). */
+/* Append the sample at pt as the next node (ff_count < OG_MOT_FF_NODES), sampled into it. */
 static int ff_append(og_mot *mo, const plan_point *pt)
 {
     og_mot_node *n = &mo->ff_node[ff_slot(mo, mo->ff_count)];
-    og_traj_sample s;
-    const int err = point_sample(mo, NULL, pt, &s);
+    const int err = point_fx(mo, pt, &n->s);
     if (err != OG_OK) {
         return err;
     }
     n->entry = pt->entry;
     n->tau = pt->tau;
     n->kind = pt->kind;
-    n->s = s.fx;
     mo->ff_count++;
     mo->ff_taken++;
     return OG_OK;
