@@ -264,7 +264,8 @@ static void test_generic_mapping_packs_bit_fields_lsb_first(void **state)
 /* Random mappings (1..8 entries of 1..32 bits, up to 64 in all, fields across bit 32 among
  * them) and values at and between their ends: the frame's bytes are those of a bit-by-bit
  * packing written here (bit j of the value at bit off + j of the data, least significant
- * first), and decoding gives the values back; one past either end is refused. */
+ * first), and decoding gives the values back, whatever the bytes past the frame's length hold;
+ * one past either end is refused. */
 static void test_pdo_packing_equals_a_bit_by_bit_reference_over_random_mappings(void **state)
 {
     (void)state;
@@ -314,8 +315,11 @@ static void test_pdo_packing_equals_a_bit_by_bit_reference_over_random_mappings(
         assert_int_equal(f.id, 0x185);
         assert_int_equal(f.len, (total + 7) / 8);
         assert_memory_equal(f.data, want, f.len);
+        /* The bytes past the length are not the PDO's: whatever a driver left there. */
+        memset(&f.data[f.len], 0xA5, sizeof f.data - f.len);
         assert_int_equal(og_co_pdo_decode(&m, 5, &f, out), OG_OK);
         assert_memory_equal(out, in, m.n_entries * sizeof in[0]);
+        memset(&f.data[f.len], 0, sizeof f.data - f.len);
         /* One past an end of the first entry: refused, the frame untouched. */
         const og_co_frame before = f;
         const og_co_map_entry *e0 = &m.entry[0];
