@@ -340,12 +340,9 @@ int og_co_pdo_decode_checked(const og_co_pdo_map *m, uint8_t node, const og_co_f
     if (f->len != len) {
         return OG_CO_ELEN;
     }
-    /* The bytes in two words, those past len (not sent) masked off. */
-    pdo_word w = {get_u32(&f->data[0]), get_u32(&f->data[4])};
-    if (len < 8) {
-        w.hi &= len <= 4 ? 0u : (UINT32_C(1) << (8 * (len - 4))) - 1u;
-        w.lo &= len >= 4 ? UINT32_MAX : (UINT32_C(1) << (8 * len)) - 1u;
-    }
+    /* The bytes in two words; those past len (not sent) are never read: the entries' bits all
+     * lie below 8 len. */
+    const pdo_word w = {get_u32(&f->data[0]), get_u32(&f->data[4])};
     unsigned off = 0;
     for (unsigned i = 0; i < m->n_entries; i++) {
         const og_co_map_entry *e = &m->entry[i];
