@@ -23,6 +23,13 @@ static uint32_t cycles_of(const og_machine *m, og_real t_s)
     return n < (og_real)1 ? 1u : (uint32_t)n;
 }
 
+/* The time of controller cycle `cycle` (s), for a fault's record: computed where one is raised
+ * (in the fixed build no float runs every period for it). */
+static og_real cycle_time_s(const og_machine *m, uint32_t cycle)
+{
+    return (og_real)cycle * m->servo_period_s;
+}
+
 void og_app_params_defaults(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
                             og_app_params *p)
 {
@@ -409,42 +416,47 @@ bool og_app_background(const og_machine *m, const og_app_params *p, og_app *a)
         }
         set_error(a, "the approach to the start is not legal: ", msg);
         og_servo_raise(&a->ss, OG_SERVO_CONTROL, -1, (og_real)err,
-                       (og_real)a->cycles * m->servo_period_s);
+                       cycle_time_s(m, a->cycles));
     }
     return true;
 }
 
 /* Faults the master found (communication, timing, bus, stop request), raised into the servo
  * before the drives' state machines step, so that the quick stop goes out in this cycle. */
-static void supervise_comm(const og_app_params *p, og_app *a, og_real t_s)
+static void supervise_comm(const og_machine *m, const og_app_params *p, og_app *a, uint32_t cycle)
 {
+    og_servo_state *ss = &a->ss;
     for (int i = 0; i < OG_APP_AXES; i++) {
         const og_co_node *n = &a->m.node[i];
         if (n->hb.lost || n->rebooted) {
-            og_servo_raise(&a->ss, OG_SERVO_HEARTBEAT_LOST, i, 0, t_s);
+            og_servo_raise(ss, OG_SERVO_HEARTBEAT_LOST, i, 0, cycle_time_s(m, cycle));
         } else if (n->emcy.fault) {
-            og_servo_raise(&a->ss, OG_SERVO_EMCY, i, (og_real)n->emcy.fault_emcy.code, t_s);
+            og_servo_raise(ss, OG_SERVO_EMCY, i, (og_real)n->emcy.fault_emcy.code,
+                           cycle_time_s(m, cycle));
         } else if (n->tpdo_missing) {
-            og_servo_raise(&a->ss, OG_SERVO_TPDO_MISSING, i, (og_real)n->tpdo_missed, t_s);
+            og_servo_raise(ss, OG_SERVO_TPDO_MISSING, i, (og_real)n->tpdo_missed,
+                           cycle_time_s(m, cycle));
         }
     }
     if (a->skipped_now >= p->overrun_fault_periods) {
-        og_servo_raise(&a->ss, OG_SERVO_OVERRUN, -1, (og_real)a->skipped_now, t_s);
+        og_servo_raise(ss, OG_SERVO_OVERRUN, -1, (og_real)a->skipped_now, cycle_time_s(m, cycle));
     }
     if (a->bus_fault) {
-        og_servo_raise(&a->ss, OG_SERVO_BUS, -1, (og_real)a->bus_state, t_s);
+        og_servo_raise(ss, OG_SERVO_BUS, -1, (og_real)a->bus_state, cycle_time_s(m, cycle));
     }
     if (a->stop_requested) {
-        og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, (og_real)a->stop_value, t_s);
+        og_servo_raise(ss, OG_SERVO_STOP_REQUEST, -1, (og_real)a->stop_value,
+                       cycle_time_s(m, cycle));
     }
 }
 
 /* A drive that left Operation enabled, faulted or changed mode (seen by its state machine). */
-static void supervise_drives(og_app *a, og_real t_s)
+static void supervise_drives(const og_machine *m, og_app *a, uint32_t cycle)
 {
     for (int i = 0; i < OG_APP_AXES; i++) {
         if (a->c4out[i].events & (OG_CIA402_EV_LEFT_OE | OG_CIA402_EV_FAULT | OG_CIA402_EV_MODE)) {
-            og_servo_raise(&a->ss, OG_SERVO_STATUSWORD, i, (og_real)a->m.node[i].statusword, t_s);
+            og_servo_raise(&a->ss, OG_SERVO_STATUSWORD, i, (og_real)a->m.node[i].statusword,
+                           cycle_time_s(m, cycle));
         }
     }
 }
@@ -557,7 +569,7 @@ static void enable_timeout(const og_app_params *p, og_app *a)
 }
 
 /* Phase sequencing at the end of a cycle. */
-static void sequence(const og_machine *m, const og_app_params *p, og_app *a, og_real t_s,
+static void sequence(const og_machine *m, const og_app_params *p, og_app *a, uint32_t cycle,
                      uint32_t now_us, og_co_tx *tx)
 {
     a->phase_cycles++;
@@ -580,7 +592,8 @@ static void sequence(const og_machine *m, const og_app_params *p, og_app *a, og_
         enter(a, OG_APP_HOLD, now_us);
     } else if (a->phase == OG_APP_HOLD && pc >= p->hold_cycles) {
         if (og_mot_start(&a->mo, m, plan_of(p, a), p->start_tol_m) != OG_OK) {
-            og_servo_raise(&a->ss, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_s);
+            og_servo_raise(&a->ss, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL,
+                           cycle_time_s(m, cycle));
         }
         enter(a, OG_APP_RUN, now_us);
     } else if (a->phase == OG_APP_RUN) {
@@ -594,7 +607,7 @@ static void sequence(const og_machine *m, const og_app_params *p, og_app *a, og_
             if (over) {
                 /* Cut short while moving: stop as on an operator's stop request. */
                 if (a->mo.state != OG_MOT_IDLE) {
-                    og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, 0, t_s);
+                    og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, 0, cycle_time_s(m, cycle));
                 }
                 enter(a, OG_APP_STOP, now_us);
             }
@@ -644,17 +657,18 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
 
     /* Supervision, then the drives' state machines: a fault seen here sends the quick stop of
      * every drive in this cycle. */
-    const og_real t_s = (og_real)a->cycles * m->servo_period_s;
+    const uint32_t cycle = a->cycles; /* a fault's time: cycle_time_s */
     const bool supervised = a->phase != OG_APP_STOP && a->enabled;
     if (supervised) {
-        supervise_comm(p, a, t_s);
+        supervise_comm(m, p, a, cycle);
     } else if (a->phase == OG_APP_ENABLE && a->stop_requested) {
-        og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, (og_real)a->stop_value, t_s);
+        og_servo_raise(&a->ss, OG_SERVO_STOP_REQUEST, -1, (og_real)a->stop_value,
+                       cycle_time_s(m, cycle));
     }
     const bool faulted_before = a->ss.faulted;
     step_drives(p, a, now_us);
     if (supervised) {
-        supervise_drives(a, t_s);
+        supervise_drives(m, a, cycle);
     }
 
     /* Desired state: the motion supervisor (holding, approach, path, program, MDI); while
@@ -680,10 +694,11 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
 #ifdef OG_REAL_FIXED
         /* The motion supervisor's fixed-point samples as they are (motion.h). */
         og_servo_cycle_fx(m, &p->servo, &a->ss, &a->d, &a->ff, a->d.fx_ok ? &a->d.fx : NULL,
-                          a->ff.fx_ok ? &a->ff.fx : NULL, &a->fb, t_s, a->period_us, &a->cmd);
+                          a->ff.fx_ok ? &a->ff.fx : NULL, &a->fb, (og_fx_time)cycle * a->period_fx,
+                          a->period_us, &a->cmd);
 #else
-        og_servo_cycle(m, &p->servo, &a->ss, &a->d, &a->ff, &a->fb, t_s, m->servo_period_s,
-                       &a->cmd);
+        og_servo_cycle(m, &p->servo, &a->ss, &a->d, &a->ff, &a->fb, cycle_time_s(m, cycle),
+                       m->servo_period_s, &a->cmd);
 #endif
     }
     /* A fault latched in this cycle after the drives stepped (a drive's own state change, the
@@ -723,7 +738,7 @@ void og_app_cycle(const og_machine *m, const og_app_params *p, og_app *a, uint32
 #endif
     a->cycles++;
     a->run_cycles += a->phase == OG_APP_RUN;
-    sequence(m, p, a, t_s, now_us, tx);
+    sequence(m, p, a, cycle, now_us, tx);
 }
 
 /* True when line (len bytes) is the request word w, blanks around it allowed. */

@@ -3,6 +3,9 @@
 
 #include "drive.h"
 #include "dynamics.h"
+#ifdef OG_REAL_FIXED
+#include "fx_traj.h"
+#endif
 
 #include <stddef.h>
 
@@ -87,7 +90,9 @@ void og_servo_init(og_servo_state *s)
     s->fault_time_s = 0;
     s->fault_value = 0;
     s->cycles = 0;
+#ifndef OG_REAL_FIXED
     s->max_following_error_m = 0;
+#endif
     s->stop_ready = false;
     for (int i = 0; i < 3; i++) {
         s->stop_gravity_n[i] = s->stop_damping_n_s_m[i] = 0;
@@ -116,6 +121,15 @@ void og_servo_raise(og_servo_state *s, enum og_servo_fault f, int axis, og_real 
     og_ctl_fault(&s->ctl, OG_EFAULT);
 #ifdef OG_REAL_FIXED
     og_fx_ctl_fault(&s->fx_ctl, OG_EFAULT);
+#endif
+}
+
+og_real og_servo_max_following_error_m(const og_servo_state *s)
+{
+#ifdef OG_REAL_FIXED
+    return og_fx_to_real(s->max_following_error_fx, OG_FX_LEN_FRAC);
+#else
+    return s->max_following_error_m;
 #endif
 }
 
@@ -276,24 +290,31 @@ void og_servo_command_fill_real(og_servo_command *cmd)
     cmd->real_ok = true;
 }
 
+/* The cycle's time for a fault's record (s): in the fixed build converted from its og_fx_time
+ * only when a fault is raised. */
+#define CYCLE_T_S (og_fx_to_real(t, OG_FX_TIME_FRAC) * OG_R(1e-6))
+
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                    const og_traj_sample *d, const og_traj_sample *ff, const og_servo_feedback *fb,
                    og_real t_s, og_real dt_s, og_servo_command *cmd)
 {
+    og_fx_time t = 0;
+    (void)og_fx_traj_time_from_s(t_s, &t); /* beyond 1.4e8 s: 0, the record's time only */
     const int rc =
-        og_servo_cycle_fx(m, c, s, d, ff, NULL, NULL, fb, t_s, og_servo_period_us(dt_s), cmd);
+        og_servo_cycle_fx(m, c, s, d, ff, NULL, NULL, fb, t, og_servo_period_us(dt_s), cmd);
     og_servo_command_fill_real(cmd);
     return rc;
 }
 
 int og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                       const og_traj_sample *d, const og_traj_sample *ff, const og_fx_sample *d_fx,
-                      const og_fx_sample *ff_fx, const og_servo_feedback *fb, og_real t_s,
+                      const og_fx_sample *ff_fx, const og_servo_feedback *fb, og_fx_time t,
                       uint32_t period_us, og_servo_command *cmd)
 #else
 int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                    const og_traj_sample *d, const og_traj_sample *ff, const og_servo_feedback *fb,
                    og_real t_s, og_real dt_s, og_servo_command *cmd)
+#define CYCLE_T_S t_s
 #endif
 {
     s->cycles++;
@@ -312,7 +333,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     og_fx_acc qdd_ff[3];
     const bool fx_ready = c->fx.ready;
     if (!fx_ready) {
-        og_servo_raise(s, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_s);
+        og_servo_raise(s, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, CYCLE_T_S);
     }
 #endif
 
@@ -327,7 +348,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
             s->tpdo_missing[i]++;
             s->tpdo_lost++;
             if (s->tpdo_missing[i] >= c->tpdo_missing_max || !s->have_feedback[i]) {
-                og_servo_raise(s, OG_SERVO_TPDO_MISSING, i, (og_real)s->tpdo_missing[i], t_s);
+                og_servo_raise(s, OG_SERVO_TPDO_MISSING, i, (og_real)s->tpdo_missing[i], CYCLE_T_S);
             }
         }
 #ifdef OG_REAL_FIXED
@@ -353,7 +374,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
 
 #ifdef OG_REAL_FIXED
     if (!desired_fx(d, ff, d_fx, ff_fx, q_d, qd_d, qd_ff, qdd_ff)) {
-        og_servo_raise(s, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, t_s);
+        og_servo_raise(s, OG_SERVO_CONTROL, -1, (og_real)OG_EINVAL, CYCLE_T_S);
     }
 #endif
 
@@ -361,16 +382,15 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     if (!s->faulted) {
         for (int i = 0; i < 3; i++) {
 #ifdef OG_REAL_FIXED
-            /* In og_real only for the record: a new largest error, the fault. */
+            /* In og_real only for the fault's record. */
             const int64_t ed = (int64_t)q_d[i] - fq[i];
             const int64_t ea = ed < 0 ? -ed : ed;
             if (ea > s->max_following_error_fx) {
                 s->max_following_error_fx = ea;
-                s->max_following_error_m = og_fx_to_real(ea, OG_FX_LEN_FRAC);
             }
             if (ea > c->fx.following_error_max) {
                 og_servo_raise(s, OG_SERVO_FOLLOWING_ERROR, i, og_fx_to_real(ea, OG_FX_LEN_FRAC),
-                               t_s);
+                               CYCLE_T_S);
                 break;
             }
 #else
@@ -379,7 +399,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
                 s->max_following_error_m = e;
             }
             if (e > c->following_error_max_m) {
-                og_servo_raise(s, OG_SERVO_FOLLOWING_ERROR, i, e, t_s);
+                og_servo_raise(s, OG_SERVO_FOLLOWING_ERROR, i, e, CYCLE_T_S);
                 break;
             }
 #endif
@@ -420,7 +440,7 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
 #endif
         if (rc != OG_OK && !s->faulted) {
             og_servo_raise(s, fault_code == OG_EFORCE ? OG_SERVO_FORCE : OG_SERVO_CONTROL, -1,
-                           (og_real)fault_code, t_s);
+                           (og_real)fault_code, CYCLE_T_S);
         }
     } else if (!s->faulted) {
         for (int i = 0; i < 3; i++) {
@@ -462,6 +482,8 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
     cmd->quick_stop = s->faulted;
     return s->faulted ? OG_EFAULT : OG_OK;
 }
+
+#undef CYCLE_T_S
 
 const char *og_servo_fault_name(enum og_servo_fault f)
 {

@@ -129,7 +129,9 @@ typedef struct og_servo_state {
     og_real fault_time_s;
     og_real fault_value;       /* e.g. the following error (m) that tripped */
     unsigned long cycles;
-    og_real max_following_error_m;
+#ifndef OG_REAL_FIXED
+    og_real max_following_error_m; /* the largest so far: og_servo_max_following_error_m */
+#endif
     /* the safe stop, computed once when the fault latched */
     bool stop_ready;
     og_real stop_gravity_n[3];
@@ -142,7 +144,7 @@ typedef struct og_servo_state {
     og_fx_force stop_gravity_fx[3];  /* the safe stop's gravity and damping, fixed point */
     og_fx_force stop_damping_fx[3];  /* N s/m, Q16 */
     og_fx_force last_force_fx[3];
-    int64_t max_following_error_fx; /* max_following_error_m in og_fx_len units */
+    int64_t max_following_error_fx; /* the largest so far, og_fx_len units */
 #endif
 } og_servo_state;
 
@@ -176,13 +178,14 @@ int og_servo_cycle(const og_machine *m, const og_servo_config *c, og_servo_state
 /* og_servo_cycle with the desired states also in the fixed formats, taken as they are instead
  * of converted from d and ff's og_real fields (exact in double, rounded in float): d_fx for d,
  * ff_fx for ff (og_mot_step's and og_mot_lead's og_traj_sample.fx where fx_ok); either may be
- * NULL (then converted; ff NULL: d_fx for both); and the period in whole microseconds,
- * period_us (og_servo_period_us of og_servo_cycle's dt_s; the law refuses another than its
- * parameters'). cmd gets the fixed values only (real_ok false, og_servo_command_fill_real),
+ * NULL (then converted; ff NULL: d_fx for both); the cycle's time t as og_fx_time (Q47.16 us,
+ * og_servo_cycle's t_s: a fault's record, converted only when one is raised) and the period in
+ * whole microseconds, period_us (og_servo_period_us of og_servo_cycle's dt_s; the law refuses
+ * another than its parameters'): no float on the way. cmd gets the fixed values only (real_ok false, og_servo_command_fill_real),
  * but where the fixed parameters were not prepared. Returns as og_servo_cycle. */
 int og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                       const og_traj_sample *d, const og_traj_sample *ff, const og_fx_sample *d_fx,
-                      const og_fx_sample *ff_fx, const og_servo_feedback *fb, og_real t_s,
+                      const og_fx_sample *ff_fx, const og_servo_feedback *fb, og_fx_time t,
                       uint32_t period_us, og_servo_command *cmd);
 
 /* The period dt_s (s) in whole microseconds, rounded; 0 when it is not one the fixed law can
@@ -199,6 +202,10 @@ void og_servo_command_fill_real(og_servo_command *cmd);
  * first fault is kept; later ones are ignored. */
 void og_servo_raise(og_servo_state *s, enum og_servo_fault f, int axis, og_real value,
                     og_real t_s);
+
+/* The largest following error the cycle saw since og_servo_init (m): in the fixed build
+ * converted here from its fixed value, not every time it grows. */
+og_real og_servo_max_following_error_m(const og_servo_state *s);
 
 /* Clear a latched fault (operator reset after the cause is gone). */
 void og_servo_reset(og_servo_state *s);

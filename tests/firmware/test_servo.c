@@ -126,7 +126,7 @@ static void test_following_error_over_the_limit_latches_naming_axis_and_value(vo
     assert_int_equal(s.fault_axis, 2);
     /* Quantized to the 1.04 um increment. */
     assert_near(s.fault_value, 1.5e-3, 1.1e-6);
-    assert_near(s.max_following_error_m, 1.5e-3, 1.1e-6);
+    assert_near(og_servo_max_following_error_m(&s), 1.5e-3, 1.1e-6);
 }
 
 static void test_fault_raised_outside_keeps_the_first_and_reset_clears_it(void **state)

@@ -405,7 +405,7 @@ static void report(uint32_t insn_per_tick_milli, const char *error, bool ok)
     put_key(&b, "max_following_error_um");
     og_sb_putr(&b, (og_real)fe_run_max_m * OG_R(1e6));
     put_key(&b, "max_following_error_all_um");
-    og_sb_putr(&b, app.ss.max_following_error_m * OG_R(1e6));
+    og_sb_putr(&b, og_servo_max_following_error_m(&app.ss) * OG_R(1e6));
     put_key(&b, "path_end_reached");
     og_sb_puts(&b, path_end_reached ? "true" : "false");
     put_u(&b, "path_end_cycle", path_end_cycle);

@@ -119,21 +119,21 @@ int __wrap_og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj
 int __real_og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                              const og_traj_sample *d, const og_traj_sample *ff,
                              const og_fx_sample *d_fx, const og_fx_sample *ff_fx,
-                             const og_servo_feedback *fb, og_real t_s, uint32_t period_us,
+                             const og_servo_feedback *fb, og_fx_time t_fx, uint32_t period_us,
                              og_servo_command *cmd);
 int __wrap_og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                              const og_traj_sample *d, const og_traj_sample *ff,
                              const og_fx_sample *d_fx, const og_fx_sample *ff_fx,
-                             const og_servo_feedback *fb, og_real t_s, uint32_t period_us,
+                             const og_servo_feedback *fb, og_fx_time t_fx, uint32_t period_us,
                              og_servo_command *cmd);
 int __wrap_og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_servo_state *s,
                              const og_traj_sample *d, const og_traj_sample *ff,
                              const og_fx_sample *d_fx, const og_fx_sample *ff_fx,
-                             const og_servo_feedback *fb, og_real t_s, uint32_t period_us,
+                             const og_servo_feedback *fb, og_fx_time t_fx, uint32_t period_us,
                              og_servo_command *cmd)
 {
     const uint32_t t = enter();
-    const int r = __real_og_servo_cycle_fx(m, c, s, d, ff, d_fx, ff_fx, fb, t_s, period_us, cmd);
+    const int r = __real_og_servo_cycle_fx(m, c, s, d, ff, d_fx, ff_fx, fb, t_fx, period_us, cmd);
     leave(OG_PROF_SERVO, t);
     return r;
 }
