@@ -455,6 +455,32 @@ static int ff_append(og_mot *mo, const plan_point *pt)
     return OG_OK;
 }
 
+/* At a run's start (og_mot_start, og_mot_resume: at rest, in the period before the run's
+ * first), the nodes of its first k periods but the last, for the lead og_mot_step_ff_fx last
+ * ran with: the run's first period then samples only k periods ahead, as every later one. first:
+ * the sample at the start when the caller took it (NULL: taken here). Nothing kept when the
+ * lead is not known yet or a sample fails (the first period then takes all k + 1). */
+static void ff_prefill(og_mot *mo, const og_fx_sample *first)
+{
+    ff_clear(mo);
+    for (int j = 0; j < mo->ff_k; j++) {
+        plan_point pt;
+        plan_point_at(mo, mo->entry, mo->tau + (og_mot_time)j * mo->ff_dt, false, &pt);
+        if (j == 0 && first != NULL && pt.entry == mo->entry && pt.tau == mo->tau &&
+            pt.kind != POINT_MOTION_END) {
+            og_mot_node *n = &mo->ff_node[mo->ff_base];
+            n->entry = pt.entry;
+            n->tau = pt.tau;
+            n->kind = pt.kind;
+            n->s = *first;
+            mo->ff_count = 1;
+        } else if (ff_append(mo, &pt) != OG_OK) {
+            ff_clear(mo);
+            return;
+        }
+    }
+}
+
 /* This period's sample while the plan runs at rate 1: the node an earlier period kept for it
  * (after dropping the period before's), or a new one, the first of the kept nodes. */
 static int ff_step_sample(og_mot *mo, og_traj_sample *s)
@@ -607,10 +633,12 @@ int og_mot_start(og_mot *mo, const og_machine *m, const og_plan *plan, og_real s
     mo->tau = 0;
     mo->tau_lo_s = 0;
     mo->rate = RATE_ONE;
-#ifdef OG_REAL_FIXED
-    ff_clear(mo); /* a new plan: nothing kept from the last one's entries */
-#endif
     mo->state = OG_MOT_RUNNING;
+#ifdef OG_REAL_FIXED
+    /* A new plan: nothing kept from the last one's entries; its first periods' nodes, the
+     * start's own sample (the entry's at time 0) first. */
+    ff_prefill(mo, &s0.fx);
+#endif
     return OG_OK;
 }
 
@@ -635,6 +663,9 @@ int og_mot_resume(og_mot *mo)
     }
     mo->entry++;
     mo->state = OG_MOT_RUNNING;
+#ifdef OG_REAL_FIXED
+    ff_prefill(mo, NULL);
+#endif
     return OG_OK;
 }
 

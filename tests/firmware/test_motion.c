@@ -580,7 +580,8 @@ static void test_fx_samples_are_carried_as_the_compiled_entry_gives_them(void **
  * the interpolation's joint state against the exact one (its error is about T^3 |x'''| / 16: on
  * the 10 mm rapid of 58 ms, measured q 1.7e-7 m, qd 1.9e-5 m/s, qdd 6.8e-4 m/s^2) within q
  * 4e-7 m, qd 4e-5 m/s, qdd 2e-3 m/s^2 (0.03 N on the heaviest axis). Each period at rate 1
- * samples one new node, the first of a run its k + 1. */
+ * samples one new node, the first of a run too: og_mot_start and og_mot_resume keep the run's
+ * first k (the start's own sample among them). */
 /* A program planned with G64 runs blended (as tests/firmware/test_blend.c builds them). */
 #define BLEND_KNOTS (2 * MAX_BLOCKS * (OG_BLEND_KNOTS + 1) + 2)
 typedef struct blended {
@@ -625,8 +626,14 @@ static void run_step_ff_against_step_and_lead(const og_machine *m, double lead_p
     long running = 0, one_sample = 0, fills = 0, guard = 0;
     double worst[3] = {0, 0, 0}; /* q, qd, qdd */
     long exact_periods = 0, profile_periods = 0;
+    /* One idle period first (as the controller holds before a program): b knows the lead when
+     * the plan starts, and og_mot_start keeps its first nodes. */
+    og_traj_sample d0, f0;
+    assert_int_equal(og_mot_step_fx(&a, T, &d0), OG_OK);
+    assert_int_equal(og_mot_step_ff_fx(&b, T, lead, &d0, &f0), OG_OK);
     assert_int_equal(og_mot_start(&a, m, plan, 1e-6), OG_OK);
     assert_int_equal(og_mot_start(&b, m, plan, 1e-6), OG_OK);
+    assert_int_equal(b.ff_count, (unsigned)b.ff_k);
     while (phase < 3 && guard++ < 200000) {
         og_traj_sample da, fa, db, fb;
         if (a.state == OG_MOT_PAUSED) {
@@ -699,15 +706,41 @@ static void run_step_ff_against_step_and_lead(const og_machine *m, double lead_p
            lead_periods, running, one_sample, fills, exact_periods, profile_periods, worst[0],
            worst[1], worst[2]);
     assert_true(exact || profile_periods > 100);
-    /* One fill per start and resume (the program, its resume, the joint move back). */
-    assert_true(fills >= 3 && fills <= 4);
-    assert_true(one_sample + fills == running);
+    /* The starts and the resume kept their first nodes: no period takes more than one. */
+    assert_int_equal(fills, 0);
+    assert_true(one_sample == running);
+}
+
+/* A plan started before og_mot_step_ff_fx ever ran (the lead unknown to og_mot_start): its
+ * first period takes all k + 1 nodes, then one per period, d bit for bit as og_mot_step_fx's
+ * and ff as og_mot_lead_fx's at a lead of 2 periods. */
+static void run_step_ff_started_cold(const og_machine *m)
+{
+    static program p;
+    plan_text(m, &p, thesis_program);
+    og_mot a, b;
+    idle_at_iso(m, &a);
+    idle_at_iso(m, &b);
+    const og_fx_time T = (og_fx_time)1000 << OG_FX_TIME_FRAC;
+    assert_int_equal(og_mot_start(&a, m, &p.plan, 1e-6), OG_OK);
+    assert_int_equal(og_mot_start(&b, m, &p.plan, 1e-6), OG_OK);
+    assert_int_equal(b.ff_count, 0);
+    for (int n = 0; n < 200; n++) {
+        og_traj_sample da, fa, db, fb;
+        assert_int_equal(og_mot_step_fx(&a, T, &da), OG_OK);
+        assert_int_equal(og_mot_lead_fx(&a, 2 * T, &fa), OG_OK);
+        assert_int_equal(og_mot_step_ff_fx(&b, T, 2 * T, &db, &fb), OG_OK);
+        assert_memory_equal(&da.fx, &db.fx, sizeof da.fx);
+        assert_memory_equal(&fa.fx, &fb.fx, sizeof fa.fx);
+        assert_int_equal(b.ff_taken, n == 0 ? 3u : 1u);
+    }
 }
 
 static void test_fx_step_ff_gives_the_step_bit_for_bit_and_the_lead_within_interpolation(void **st)
 {
     (void)st;
     og_machine m = machine();
+    run_step_ff_started_cold(&m);
     run_step_ff_against_step_and_lead(&m, 1.5, false);
     run_step_ff_against_step_and_lead(&m, 1.0, true);
     run_step_ff_against_step_and_lead(&m, 2.0, true);

@@ -114,7 +114,8 @@ static int take_node(const fx_bench_model *m, fx_bench_state *s, uint32_t j)
 }
 
 /* One servo period k of the fixed path, as the fixed build's servo cycle runs it
- * (og_mot_step_ff_fx): the sample k periods ahead (all k + 1 the first time), the reference
+ * (og_mot_step_ff_fx): the sample k periods ahead (the first k are taken before, as
+ * og_mot_start keeps them; all k + 1 if they were not), the reference
  * kept from an earlier period, the feedforward interpolated (sampled at the lead where the
  * newest node is past the path's end, as the app samples it across an entry's end); the
  * feedback's conversions, the law. insn[] gets each part's instructions. Returns OG_OK or the first code that is not. */
@@ -267,6 +268,13 @@ static const char *setup(const og_machine *mach, const og_servo_config *c, uint3
     if (og_fx_traj_sample(&model.kin, &model.traj, 0, &st.d) != OG_OK) {
         return "fx bench: the path's start has no joint state";
     }
+    /* The nodes of the first k periods but the last, as og_mot_start keeps them. */
+    for (uint32_t j = 0; j < (uint32_t)model.k; j++) {
+        if (take_node(&model, &st, j) != OG_OK) {
+            return "fx bench: the path's first periods have no joint state";
+        }
+    }
+    st.kept = true;
     feedback(&model, &st, 0);
     return "";
 }

@@ -8,7 +8,8 @@
  *   before), and the feedforward at t_k + feedforward_lead_periods T interpolated from the
  *   samples at t_k + (K - 2) T, (K - 1) T, K T (og_fx_sample_interp_joint), as motion.c's
  *   og_mot_step_ff_fx keeps and interpolates them (K = 2 for the lead of 1.5 periods; the
- *   first period takes its K + 1 samples); og_fx_drive_inc_to_len and og_fx_drive_inc_s_to_vel of the three encoder
+ *   first K are taken before the first period, as og_mot_start keeps them; where the newest
+ *   is past the path's end, the feedforward sampled at its lead); og_fx_drive_inc_to_len and og_fx_drive_inc_s_to_vel of the three encoder
  *   feedbacks; og_fx_ctl_step (MGD, J, the dynamic terms, friction, the law, the torque
  *   conversion).
  *
