@@ -17,9 +17,10 @@ static unsigned depth; /* wrapped calls in progress */
 volatile double og_prof_canary;
 #endif
 #ifdef OG_MCU_CANARY_FLOAT
-/* A deliberate float inside the cycle (the canary of the fixed-point image, in the CiA 402 step,
- * which every servo path calls): check-image --no-soft-float must name it. */
-volatile float og_prof_canary_f;
+/* The fixed image's canaries: a deliberate double inside its cycle (in the fixed servo cycle's
+ * wrapper; the image's check refuses soft double) and a float in the fixed servo path's bench
+ * (tests/mcu/fx_bench.c; that path's check refuses soft float too): each check must name its. */
+volatile double og_prof_canary_fx;
 #endif
 
 /* The real functions (the linker's names for the wrapped symbols) and their wrappers. */
@@ -133,6 +134,9 @@ int __wrap_og_servo_cycle_fx(const og_machine *m, const og_servo_config *c, og_s
                              og_servo_command *cmd)
 {
     const uint32_t t = enter();
+#ifdef OG_MCU_CANARY_FLOAT
+    og_prof_canary_fx = og_prof_canary_fx * 0.5 + (double)period_us;
+#endif
     const int r = __real_og_servo_cycle_fx(m, c, s, d, ff, d_fx, ff_fx, fb, t_fx, period_us, cmd);
     leave(OG_PROF_SERVO, t);
     return r;
@@ -145,9 +149,6 @@ uint16_t __wrap_og_cia402_step(const og_cia402_cfg *cfg, og_cia402 *s, uint16_t 
                                og_cia402_out *out)
 {
     const uint32_t t = enter();
-#ifdef OG_MCU_CANARY_FLOAT
-    og_prof_canary_f = og_prof_canary_f * 0.5f + (float)now_us;
-#endif
     const uint16_t r = __real_og_cia402_step(cfg, s, statusword, mode_display, req, now_us, out);
     leave(OG_PROF_CIA402, t);
     return r;
