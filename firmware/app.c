@@ -164,8 +164,13 @@ int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_
                  og_co_tx *tx)
 {
     memset(a, 0, sizeof(*a));
-    if (og_co_cfg_validate(&p->co) != OG_OK || p->co.sync_period_us == 0 ||
-        !(m->servo_period_s > 0)) {
+    /* Each refusal says what it refused (a->refused, og_app_refusal_name). */
+    if (og_co_cfg_validate(&p->co) != OG_OK || p->co.sync_period_us == 0) {
+        a->refused = OG_APP_REFUSED_CANOPEN;
+        return OG_EINVAL;
+    }
+    if (!(m->servo_period_s > 0)) {
+        a->refused = OG_APP_REFUSED_PERIOD;
         return OG_EINVAL;
     }
     a->tpdo1_slot = -1;
@@ -175,6 +180,7 @@ int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_
         }
     }
     if (a->tpdo1_slot < 0) {
+        a->refused = OG_APP_REFUSED_TPDO1;
         return OG_EINVAL;
     }
 #ifdef OG_REAL_FIXED
@@ -184,12 +190,14 @@ int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_
                                &a->lead_fx) != OG_OK ||
         a->period_fx <= 0 || a->lead_fx < 0 ||
         (a->period_us = og_servo_period_us(m->servo_period_s)) == 0) {
+        a->refused = OG_APP_REFUSED_FX_CLOCK;
         return OG_EINVAL;
     }
     bool fits = true;
     a->in_position_fx = og_fx_from_real(p->in_position_m, OG_FX_LEN_FRAC, &fits);
     a->in_position_v_fx = og_fx_from_real(p->in_position_m_s, OG_FX_VEL_FRAC, &fits);
     if (!fits) {
+        a->refused = OG_APP_REFUSED_FX_IN_POSITION;
         return OG_EINVAL;
     }
 #endif

@@ -95,6 +95,16 @@ typedef struct og_app_reply {
 } og_app_reply;
 
 /* The controller's state. Read-only for ports, except through the functions below. */
+/* What og_app_start refused (og_app_refusal_name words it). */
+enum og_app_refusal {
+    OG_APP_REFUSED_NONE = 0,
+    OG_APP_REFUSED_CANOPEN,        /* p->co not valid (og_co_cfg_validate) */
+    OG_APP_REFUSED_PERIOD,         /* the servo period not positive */
+    OG_APP_REFUSED_TPDO1,          /* no TPDO1 among p->co's PDOs */
+    OG_APP_REFUSED_FX_CLOCK,       /* fixed build: period or lead outside the integer clock */
+    OG_APP_REFUSED_FX_IN_POSITION, /* fixed build: in-position tolerances outside their formats */
+};
+
 typedef struct og_app {
     enum og_app_phase phase;
     uint32_t phase_cycles;         /* cycles since the phase began */
@@ -159,6 +169,7 @@ typedef struct og_app {
     /* end */
     int exit_code;                 /* 0 completed, 1 fault or error */
     char error[200];               /* why it ended with exit code 1 ("" otherwise) */
+    enum og_app_refusal refused;   /* what og_app_start refused (OG_APP_REFUSED_NONE) */
 } og_app;
 
 /* The status of the '?' MDI request: the port formats it. */
@@ -181,8 +192,13 @@ typedef struct og_app_status {
 void og_app_params_defaults(const og_machine *m, og_real omega_rad_s, og_real sat_budget_s,
                             og_app_params *p);
 
+/* What og_app_start refused, in words (never NULL): for the port's message. */
+const char *og_app_refusal_name(enum og_app_refusal r);
+
 /* Start a run at now_us: NMT reset communication to every drive into tx. Returns OG_OK,
- * OG_EINVAL (p->co invalid, no TPDO1 in p->co, a zero period) or OG_CO_ETXFULL. */
+ * OG_EINVAL (p->co invalid, no TPDO1 in p->co, a period not positive; in the fixed build a
+ * period or lead outside its clock, in-position tolerances outside their formats: a->refused
+ * says which) or OG_CO_ETXFULL. */
 int og_app_start(const og_machine *m, const og_app_params *p, og_app *a, uint32_t now_us,
                  og_co_tx *tx);
 

@@ -622,7 +622,7 @@ int main(int argc, char **argv)
     const double cpu_s = hal_periodic_cpu_s();
     const og_app *app = &f.app;
     if (exit_code < 0) {
-        die("%s", "the controller refused its parameters");
+        die("the controller refused its parameters: %s", og_app_refusal_name(app->refused));
         exit_code = 1;
     } else if (exit_code != 0) {
         exit_code = 1;

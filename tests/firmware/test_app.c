@@ -601,6 +601,54 @@ static void test_app_starts_with_the_longest_period_and_lead_the_config_allows(v
     }
 }
 
+/* A refused start says what it refused (og-firmware prints og_app_refusal_name): the CANopen
+ * configuration, a period not positive, no TPDO1; in the fixed build an in-position tolerance
+ * outside its format. */
+static void test_app_start_refusals_name_what_they_refuse(void **state)
+{
+    (void)state;
+    static og_app a;
+    static og_co_tx tx;
+    og_machine m;
+    og_app_params p;
+    og_machine_defaults(&m);
+    og_app_params_defaults(&m, 50, (og_real)0.05, &p);
+
+    og_app_params bad = p;
+    bad.co.n_nodes = 0;
+    assert_int_equal(og_app_start(&m, &bad, &a, 0, &tx), OG_EINVAL);
+    assert_int_equal(a.refused, OG_APP_REFUSED_CANOPEN);
+    assert_non_null(strstr(og_app_refusal_name(a.refused), "CANopen configuration is not valid"));
+
+    og_machine m0 = m;
+    m0.servo_period_s = -OG_R(0.001);
+    assert_int_equal(og_app_start(&m0, &p, &a, 0, &tx), OG_EINVAL);
+    assert_int_equal(a.refused, OG_APP_REFUSED_PERIOD);
+    assert_string_equal(og_app_refusal_name(a.refused), "the servo period is not positive");
+
+    bad = p;
+    for (int k = 0; k < bad.co.n_pdos; k++) {
+        if (bad.co.pdo[k] == &og_co_tpdo1_pos_vel) {
+            bad.co.pdo[k] = bad.co.pdo[bad.co.n_pdos - 1];
+            bad.co.n_pdos--;
+            break;
+        }
+    }
+    assert_int_equal(og_app_start(&m, &bad, &a, 0, &tx), OG_EINVAL);
+    assert_int_equal(a.refused, OG_APP_REFUSED_TPDO1);
+    assert_non_null(strstr(og_app_refusal_name(a.refused), "no TPDO1"));
+#ifdef OG_REAL_FIXED
+    bad = p;
+    bad.in_position_m = OG_R(5.0);
+    assert_int_equal(og_app_start(&m, &bad, &a, 0, &tx), OG_EINVAL);
+    assert_int_equal(a.refused, OG_APP_REFUSED_FX_IN_POSITION);
+    assert_non_null(strstr(og_app_refusal_name(a.refused), "in-position tolerances"));
+#endif
+    og_co_tx_clear(&tx);
+    assert_int_equal(og_app_start(&m, &p, &a, 0, &tx), OG_OK);
+    assert_int_equal(a.refused, OG_APP_REFUSED_NONE);
+}
+
 static void test_app_plant_killed_stops_every_drive_within_3_periods(void **state)
 {
     (void)state;
@@ -878,6 +926,7 @@ int main(void)
         cmocka_unit_test(test_app_bus_off_stops_every_drive_in_its_cycle),
         cmocka_unit_test(test_app_bus_off_taken_in_the_tpdo_wait_stops_every_drive_in_that_cycle),
         cmocka_unit_test(test_app_starts_with_the_longest_period_and_lead_the_config_allows),
+        cmocka_unit_test(test_app_start_refusals_name_what_they_refuse),
         cmocka_unit_test(test_app_plant_killed_stops_every_drive_within_3_periods),
         cmocka_unit_test(test_app_plant_stalled_stops_every_drive_within_3_periods),
         cmocka_unit_test(test_app_forged_position_jump_stops_every_drive_in_the_next_cycle),
