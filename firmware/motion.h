@@ -178,15 +178,19 @@ int og_mot_lead_fx(const og_mot *mo, og_fx_time lead, og_traj_sample *ff);
 
 #ifdef OG_REAL_FIXED
 /* og_mot_step_fx then og_mot_lead_fx (lead >= 0), the servo cycle's pair, taking one trajectory
- * sample per period where og_mot_lead_fx takes two: while the plan runs at rate 1, ff is the
- * quadratic interpolation at lead (og_fx_lead_weights) of the plan's samples k - 2, k - 1 and k
- * periods after this one, k = max(2, ceil(lead / dt)), which are kept (mo->ff_node) until they
- * are this period's d: each period samples only k periods ahead. d is og_mot_step_fx's bit for
- * bit; ff is og_mot_lead_fx's bit for bit for a lead of whole periods (1, 2, ...), within the
- * interpolation's error otherwise (docs/fixed-point.md); og_mot_lead_fx's own where the clock is
+ * sample per period where those take two: while the plan runs at rate 1, ff's joint state is
+ * the quadratic interpolation at lead (og_fx_lead_weights) of the plan's samples k - 2, k - 1
+ * and k periods after this one, k = max(2, ceil(lead / dt)), which are kept (mo->ff_node) until
+ * they are this period's d: each period samples only k periods ahead (its Cartesian state is the
+ * node's of the largest weight). d is og_mot_step_fx's bit for bit; ff is og_mot_lead_fx's bit
+ * for bit for a lead of whole periods (1, 2, ...), within the interpolation's error otherwise
+ * (docs/fixed-point.md); og_mot_lead_fx's own where the three nodes and the lead are not in one
+ * motion between two knots of its profile (an entry's start or end, a knot), where the clock is
  * not at rate 1 (stopping, paused, idle), for a lead of 0 or beyond OG_MOT_FF_NODES - 1
- * periods. The first period of a run (a start, a resume, a new dt or lead) takes its k + 1
- * samples. Returns as og_mot_step_fx, else as og_mot_lead_fx. */
+ * periods. og_mot_start and og_mot_resume keep a run's first k nodes for the lead last given
+ * here; a run started before any call, or with a new dt or lead, takes its k + 1 samples in its
+ * first period. mo->ff_taken counts the nodes each call sampled. Returns as og_mot_step_fx,
+ * else as og_mot_lead_fx. */
 int og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample *d,
                       og_traj_sample *ff);
 #endif
