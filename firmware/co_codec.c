@@ -295,7 +295,6 @@ int og_co_pdo_encode(const og_co_pdo_map *m, uint8_t node, const int64_t *values
 int og_co_pdo_encode_checked(const og_co_pdo_map *m, uint8_t node, const int64_t *values,
                              og_co_frame *f)
 {
-    const unsigned total = pdo_bits(m);
     /* Range-check everything first so that *f is untouched on error. */
     for (unsigned i = 0; i < m->n_entries; i++) {
         const og_co_map_entry *e = &m->entry[i];
@@ -313,7 +312,7 @@ int og_co_pdo_encode_checked(const og_co_pdo_map *m, uint8_t node, const int64_t
         word_put(&w, off, e->bits, low_bits32((uint32_t)values[i], e->bits));
         off += e->bits;
     }
-    const uint8_t len = (uint8_t)((total + 7u) / 8u);
+    const uint8_t len = og_co_pdo_len(m);
     frame_init(f, (uint32_t)m->cob_base + node, len);
     for (unsigned b = 0; b < len; b++) {
         f->data[b] = (uint8_t)((b < 4 ? w.lo >> (8 * b) : w.hi >> (8 * (b - 4))) & 0xFFu);
@@ -332,11 +331,10 @@ int og_co_pdo_decode(const og_co_pdo_map *m, uint8_t node, const og_co_frame *f,
 int og_co_pdo_decode_checked(const og_co_pdo_map *m, uint8_t node, const og_co_frame *f,
                              int64_t *values)
 {
-    const unsigned total = pdo_bits(m);
     if (f->id != (uint32_t)m->cob_base + node || (f->flags & (OG_CO_FLAG_RTR | OG_CO_FLAG_ERR))) {
         return OG_CO_ECOBID;
     }
-    const uint8_t len = (uint8_t)((total + 7u) / 8u);
+    const uint8_t len = og_co_pdo_len(m);
     if (f->len != len) {
         return OG_CO_ELEN;
     }

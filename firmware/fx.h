@@ -59,6 +59,14 @@ typedef struct og_fx_sample {
     og_fx_acc qdd[3];
 } og_fx_sample;
 
+/* s brought to rest where it is: its rates zero, its pose and joints kept. */
+static inline void og_fx_sample_zero_rates(og_fx_sample *s)
+{
+    for (int i = 0; i < 3; i++) {
+        s->pd[i] = s->pdd[i] = s->qd[i] = s->qdd[i] = 0;
+    }
+}
+
 /* Narrow x to int32_t, saturating at INT32_MIN / INT32_MAX. */
 static inline int32_t og_fx_sat32(int64_t x)
 {

@@ -386,9 +386,7 @@ static int point_fx(const og_mot *mo, const plan_point *pt, og_fx_sample *fs)
     }
     const int err = fx_motion(mo, e, pt->kind == POINT_MOTION ? pt->tau : e->fx_duration, fs);
     if (err == OG_OK && pt->kind == POINT_MOTION_END) {
-        for (int i = 0; i < 3; i++) {
-            fs->pd[i] = fs->pdd[i] = fs->qd[i] = fs->qdd[i] = 0;
-        }
+        og_fx_sample_zero_rates(fs);
     }
     return err;
 }
@@ -411,7 +409,8 @@ static int point_sample(const og_mot *mo, const og_machine *m, const plan_point 
     if (pt->kind == POINT_REST) {
         return entry_rest(mo, m, e, s);
     }
-    const int err = entry_motion(mo, m, e, pt->kind == POINT_MOTION ? pt->tau : entry_duration(e), s);
+    const og_mot_time t = pt->kind == POINT_MOTION ? pt->tau : entry_duration(e);
+    const int err = entry_motion(mo, m, e, t, s);
     if (err == OG_OK && pt->kind == POINT_MOTION_END) {
         og_traj_sample_zero_rates(s);
     }
@@ -439,13 +438,18 @@ static bool node_is(const og_mot_node *n, const plan_point *pt)
     return n->entry == pt->entry && n->tau == pt->tau && n->kind == pt->kind;
 }
 
-/* Append the sample at pt as the next node (ff_count < OG_MOT_FF_NODES), sampled into it. */
-static int ff_append(og_mot *mo, const plan_point *pt)
+/* Append the sample at pt as the next node (ff_count < OG_MOT_FF_NODES): have when the caller
+ * took it already, else sampled into the node. */
+static int ff_append(og_mot *mo, const plan_point *pt, const og_fx_sample *have)
 {
     og_mot_node *n = &mo->ff_node[ff_slot(mo, mo->ff_count)];
-    const int err = point_fx(mo, pt, &n->s);
-    if (err != OG_OK) {
-        return err;
+    if (have != NULL) {
+        n->s = *have;
+    } else {
+        const int err = point_fx(mo, pt, &n->s);
+        if (err != OG_OK) {
+            return err;
+        }
     }
     n->entry = pt->entry;
     n->tau = pt->tau;
@@ -466,15 +470,9 @@ static void ff_prefill(og_mot *mo, const og_fx_sample *first)
     for (int j = 0; j < mo->ff_k; j++) {
         plan_point pt;
         plan_point_at(mo, mo->entry, mo->tau + (og_mot_time)j * mo->ff_dt, false, &pt);
-        if (j == 0 && first != NULL && pt.entry == mo->entry && pt.tau == mo->tau &&
-            pt.kind != POINT_MOTION_END) {
-            og_mot_node *n = &mo->ff_node[mo->ff_base];
-            n->entry = pt.entry;
-            n->tau = pt.tau;
-            n->kind = pt.kind;
-            n->s = *first;
-            mo->ff_count = 1;
-        } else if (ff_append(mo, &pt) != OG_OK) {
+        const bool is_first = j == 0 && first != NULL && pt.entry == mo->entry &&
+                              pt.tau == mo->tau && pt.kind != POINT_MOTION_END;
+        if (ff_append(mo, &pt, is_first ? first : NULL) != OG_OK) {
             ff_clear(mo);
             return;
         }
@@ -494,7 +492,7 @@ static int ff_step_sample(og_mot *mo, og_traj_sample *s)
     }
     if (mo->ff_count == 0 || !node_is(&mo->ff_node[mo->ff_base], &pt)) {
         ff_clear(mo);
-        const int err = ff_append(mo, &pt);
+        const int err = ff_append(mo, &pt, NULL);
         if (err != OG_OK) {
             return err;
         }
@@ -884,7 +882,7 @@ int og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample
     while (mo->ff_count <= (unsigned)mo->ff_k) {
         plan_point pt;
         plan_point_at(mo, n0->entry, n0->tau + (og_mot_time)mo->ff_count * dt, false, &pt);
-        const int e = ff_append(mo, &pt);
+        const int e = ff_append(mo, &pt, NULL);
         if (e != OG_OK) {
             ff_clear(mo);
             *ff = mo->last;

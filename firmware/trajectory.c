@@ -1095,10 +1095,10 @@ void og_traj_sample_zero_rates(og_traj_sample *s)
 {
     for (int i = 0; i < 3; i++) {
         s->pd_m_s[i] = s->pdd_m_s2[i] = s->qd_m_s[i] = s->qdd_m_s2[i] = 0;
-#ifdef OG_REAL_FIXED
-        s->fx.pd[i] = s->fx.pdd[i] = s->fx.qd[i] = s->fx.qdd[i] = 0;
-#endif
     }
+#ifdef OG_REAL_FIXED
+    og_fx_sample_zero_rates(&s->fx);
+#endif
 }
 
 #ifdef OG_REAL_FIXED
