@@ -89,6 +89,10 @@ void og_fx_ctl_init(og_fx_ctl_state *s)
         s->hold_q[i] = 0;
         s->last_q[i] = 0;
         s->last_gravity[i] = 0;
+        s->last_pose[i] = 0;
+        for (int c = 0; c < 3; c++) {
+            s->last_j[i][c] = 0;
+        }
     }
     s->sat_periods = 0;
     s->faulted = false;
@@ -231,6 +235,35 @@ static void law(const og_fx_ctl_params *p, const og_fx_dyn_terms *t, const int64
     force_of(t, w, bias, raw);
 }
 
+/* The MGD of the measured q: from the last measured pose carried forward by its J,
+ * p_last + J (q - q_last) (Q28 x Q29 >> 28, truncated: only a start; within about
+ * |J|^2 |dq|^2 / L of the answer, microns at a period's travel), by og_fx_kin_mgd_near; the
+ * closed form when there is none. */
+static int measured_pose(const og_fx_kin_model *kin, const og_fx_ctl_state *s,
+                         const og_fx_len q[3], og_fx_len pose[3])
+{
+    if (!s->have_last_q) {
+        return og_fx_kin_mgd(kin, q, pose);
+    }
+    /* Past 2^-6 m (16 mm) of travel the pose itself is the start (og_fx_kin_mgd_near falls
+     * back on the closed form); within it each product is below 2^54 and their sum fits. */
+    const int32_t lim = (int32_t)1 << (OG_FX_LEN_FRAC - 6);
+    int32_t dq[3];
+    og_fx_len guess[3];
+    bool near = true;
+    for (int i = 0; i < 3; i++) {
+        const int64_t d = (int64_t)q[i] - s->last_q[i];
+        near = near && d <= lim && d >= -lim;
+        dq[i] = (int32_t)(near ? d : 0);
+    }
+    for (int r = 0; r < 3; r++) {
+        const int64_t dp = (int64_t)s->last_j[r][0] * dq[0] + (int64_t)s->last_j[r][1] * dq[1] +
+                           (int64_t)s->last_j[r][2] * dq[2];
+        guess[r] = og_fx_add(s->last_pose[r], (int32_t)(dp >> OG_FX_RATIO_FRAC));
+    }
+    return og_fx_kin_mgd_near(kin, q, guess, pose);
+}
+
 int og_fx_ctl_step(const og_fx_kin_model *kin, const og_fx_dyn_model *dyn,
                    const og_fx_ctl_params *p, og_fx_ctl_state *s, const og_fx_len q_d[3],
                    const og_fx_vel qd_d[3], const og_fx_vel qd_ff[3], const og_fx_acc qdd_ff[3],
@@ -246,11 +279,11 @@ int og_fx_ctl_step(const og_fx_kin_model *kin, const og_fx_dyn_model *dyn,
 
     s->steps++;
 
-    /* The measured position is usable when it has an MGD and J: remember it and its gravity
-     * force (the safe stop falls back on them). The terms at (q, qd) serve the law and the
-     * safe stop alike. */
-    const bool q_ok =
-        (err = og_fx_kin_mgd(kin, q, pose)) == OG_OK && (err = og_fx_kin_jac(pose, q, j)) == OG_OK;
+    /* The measured position is usable when it has an MGD and J: remember it, them and its
+     * gravity force (the safe stop falls back on them; the next step's MGD starts from the
+     * pose and J). The terms at (q, qd) serve the law and the safe stop alike. */
+    const bool q_ok = (err = measured_pose(kin, s, q, pose)) == OG_OK &&
+                      (err = og_fx_kin_jac(pose, q, j)) == OG_OK;
     out->pose_ok = q_ok;
     for (int i = 0; i < 3; i++) {
         out->pose[i] = q_ok ? pose[i] : 0;
@@ -259,6 +292,10 @@ int og_fx_ctl_step(const og_fx_kin_model *kin, const og_fx_dyn_model *dyn,
         terms_err = og_fx_dyn_terms_from_jac(dyn, q, pose, qd, j, &t);
         for (int i = 0; i < 3; i++) {
             s->last_q[i] = q[i];
+            s->last_pose[i] = pose[i];
+            for (int c = 0; c < 3; c++) {
+                s->last_j[i][c] = j[i][c];
+            }
         }
         if (terms_err == OG_OK) {
             for (int i = 0; i < 3; i++) {

@@ -75,6 +75,8 @@ typedef struct og_fx_ctl_state {
     bool have_hold;
     og_fx_len last_q[3];         /* last measured position that had an MGD and J */
     og_fx_force last_gravity[3]; /* the gravity force there */
+    og_fx_len last_pose[3];      /* its MGD and J: the next step's MGD starts from them */
+    og_fx_ratio last_j[3][3];
     bool have_last_q;
     bool moving[3];                 /* the axis's desired motion ran at the last step */
     bool have_motion_end[3];        /* a motion of the axis has ended: motion_end_integral set */

@@ -244,27 +244,112 @@ static int32_t half_residual_q40(const int32_t u[3], int64_t l2)
     return over ? -h : h;
 }
 
-int og_fx_kin_mgd(const og_fx_kin_model *k, const og_fx_len q[3], og_fx_len p[3])
+/* The MGD's domain: Below L/8 (0.2 m under the joint range) the closed form's fixed formats lose
+ * the precision the Newton step needs (OG_EINVAL). Spheres i and j (centres q_i e_i, q_j e_j,
+ * radius L) meet only if q_i^2 + q_j^2 <= 4 L^2, exact in uint64_t (each square < 2^62,
+ * 4 L^2 < 2^62): past it the double model finds a negative discriminant too (OG_EUNREACHABLE);
+ * within it every q_i <= 2L, which bounds the closed form. */
+static int mgd_domain(const og_fx_kin_model *k, const og_fx_len q[3])
 {
-    const int64_t l2 = k->leg_length_sq;
-    int32_t x[3], t[3], w[3], p0[3];
-
-    /* Below L/8 (0.2 m under the joint range) the closed form's fixed formats lose the
-     * precision the Newton step needs: outside the domain. */
     for (int i = 0; i < 3; i++) {
         if (q[i] < k->leg_length / 8) {
             return OG_EINVAL;
         }
     }
-    /* Spheres i and j (centres q_i e_i, q_j e_j, radius L) meet only if q_i^2 + q_j^2 <= 4 L^2,
-     * exact in uint64_t (each square < 2^62, 4 L^2 < 2^62). Past it the double model finds a
-     * negative discriminant too; within it every q_i <= 2L, which bounds the closed form. */
     for (int i = 0; i < 3; i++) {
         const int j = (i + 1) % 3;
         const uint64_t s = (uint64_t)((int64_t)q[i] * q[i]) + (uint64_t)((int64_t)q[j] * q[j]);
-        if (s > (uint64_t)l2 * 4) {
+        if (s > (uint64_t)k->leg_length_sq * 4) {
             return OG_EUNREACHABLE;
         }
+    }
+    return OG_OK;
+}
+
+/* Newton's step on f_i = |p - q_i e_i|^2 - L^2 from p0: U dp = -f / 2 with the rows
+ * u_i = p0 - q_i e_i, dp = cof^T (-f / 2) / det U; with second, when dp is 15 um or more, the
+ * step is taken again with -f / 2 - |dp|^2 / 2 (f is exactly quadratic: f_i(p0 + dp) = f_i(p0) + 2 u_i dp + |dp|^2, the
+ * same |dp|^2 in every row), which leaves an error of order |dp|^3 / L^2 instead of |dp|^2 / L,
+ * and the result must meet the constraints four times closer (a unit or two of Q2.29 off).
+ * Cofactors in Q29 (at most L^2 for consistent rows), det in Q56; the sums of cof times -f / 2
+ * (Q40, <= 2^29; below 3 2^60 in Q69) narrowed to Q50 after the closed form (saturating only
+ * past 2^-19 m^4, far beyond its few 1e-7 m), to Q40 with second (from a start millimetres
+ * away: the clamp of -f / 2 at 2^-11 m^2 keeps them below 2^-12 m^4, and Q40 still resolves
+ * 1e-10 m of dp), (Q50 or Q40 / Q56) -> Q29. Then the result is refused when it still misses
+ * a constraint by more than residual_tol. Returns OG_OK, OG_ESINGULAR (a zero det: the legs
+ * coplanar; or the miss). */
+static int newton(const og_fx_kin_model *k, const og_fx_len q[3], const int32_t p0[3],
+                  bool second, og_fx_len p[3])
+{
+    const int64_t l2 = k->leg_length_sq;
+    int32_t u[3][3], cof[3][3], rhs[3], dp[3], p1[3];
+
+    leg_vectors(p0, q, u);
+    for (int i = 0; i < 3; i++) {
+        rhs[i] = half_residual_q40(u[i], l2);
+    }
+    const int64_t det = cofactors(u, LEN, cof);
+    if (det == 0) {
+        return OG_ESINGULAR;
+    }
+    const fx_recip rdet = recip64(det);
+    const int sum_frac = second ? 40 : 50;
+    for (int pass = 0; pass < (second ? 2 : 1); pass++) {
+        if (pass == 1) {
+            /* Within 2^-16 m (15 um) the first pass's error, |dp|^2 / L, is below half a
+             * unit of Q2.29: no second pass. */
+            const int32_t lim = (int32_t)1 << (LEN - 16);
+            if (dp[0] <= lim && dp[0] >= -lim && dp[1] <= lim && dp[1] >= -lim && dp[2] <= lim &&
+                dp[2] >= -lim) {
+                break;
+            }
+            /* |dp|^2 / 2: Q58 >> 19 -> Q40, bounded as the rows' -f / 2 are. */
+            uint64_t d2 = 0;
+            for (int c = 0; c < 3; c++) {
+                d2 += (uint64_t)((int64_t)dp[c] * dp[c]);
+            }
+            const uint64_t h = (d2 + (1u << 18)) >> 19;
+            const int32_t half = h >= (uint64_t)1 << 29 ? (int32_t)1 << 29 : (int32_t)h;
+            for (int i = 0; i < 3; i++) {
+                rhs[i] = og_fx_sub(rhs[i], half);
+            }
+        }
+        for (int c = 0; c < 3; c++) {
+            int64_t sum = 0;
+            for (int j = 0; j < 3; j++) {
+                sum += (int64_t)cof[j][c] * rhs[j];
+            }
+            dp[c] = div_recip(og_fx_round32(sum, 69 - sum_frac), rdet, sum_frac - 56 - LEN);
+        }
+    }
+    for (int c = 0; c < 3; c++) {
+        p1[c] = og_fx_add(p0[c], dp[c]);
+    }
+
+    /* Refuse a result that still misses a constraint: near the merge of the branches, q far
+     * outside the machine's scale where the closed form's formats lose their precision, or a
+     * start too far away. */
+    leg_vectors(p1, q, u);
+    for (int i = 0; i < 3; i++) {
+        const uint64_t n2 = norm2(u[i]);
+        const uint64_t miss = n2 >= (uint64_t)l2 ? n2 - (uint64_t)l2 : (uint64_t)l2 - n2;
+        if (miss > (uint64_t)(second ? k->residual_tol / 4 : k->residual_tol)) {
+            return OG_ESINGULAR;
+        }
+    }
+    for (int i = 0; i < 3; i++) {
+        p[i] = p1[i];
+    }
+    return OG_OK;
+}
+
+int og_fx_kin_mgd(const og_fx_kin_model *k, const og_fx_len q[3], og_fx_len p[3])
+{
+    int32_t x[3], t[3], w[3], p0[3];
+
+    const int dom = mgd_domain(k, q);
+    if (dom != OG_OK) {
+        return dom;
     }
 
     /* Closed form, in units of L: x_i = q_i / L (Q30, in [1/8, 2); the top saturates by one
@@ -272,7 +357,7 @@ int og_fx_kin_mgd(const og_fx_kin_model *k, const og_fx_len q[3], og_fx_len p[3]
      * p_i = (s + w_i) / (2 x_i) with s = |p|^2 / L^2; s = sum p_i^2 times 4 t_0 t_1 t_2 is
      * A s^2 + 2 B s + C = 0 with c_i = t_j t_k, A = sum c_i, B = t_0 t_1 t_2 - A,
      * C = sum c_i w_i^2 (the double model's qa, qb / 2, qc scaled by 4 t_0 t_1 t_2). With
-     * t_i + t_j <= 4 (the check above): c_i <= 4 (Q29), t_0 t_1 t_2 <= 8, A <= 12,
+     * t_i + t_j <= 4 (the domain): c_i <= 4 (Q29), t_0 t_1 t_2 <= 8, A <= 12,
      * -12 <= B < 0 (1/t_i + 1/t_j >= 1), c_i |w_i| <= 4 (Q29), c_i w_i^2 <= 5.07, C <= 15.2:
      * the sums fit Q58 and Q27 holds A, B and C. The closed form needs only about 1e-6 of
      * relative precision: the Newton step squares its error. */
@@ -325,46 +410,24 @@ int og_fx_kin_mgd(const og_fx_kin_model *k, const og_fx_len q[3], og_fx_len p[3]
         p0[i] = og_fx_round32((int64_t)pn * k->leg_length, 30);
     }
 
-    /* One Newton step on f_i = |p - q_i e_i|^2 - L^2: U dp = -f / 2 with the rows
-     * u_i = p - q_i e_i, dp = cof^T (-f / 2) / det U. It corrects a few 1e-7 m, so U^-1 needs
-     * little precision: cofactors in Q29 (at most L^2 for consistent rows), det in Q56; the
-     * sums of cof times -f / 2 (Q40, <= 2^29; below 3 2^60 in Q69) narrowed to Q50 (saturating
-     * only past 2^-19 m^4, far beyond a working closed form), (Q50 / Q56) -> Q29. A zero det
-     * (the legs coplanar) is singular; a nearly zero one leaves a miss the residual check
-     * refuses. */
-    int32_t u[3][3], cof[3][3], rhs[3];
-    leg_vectors(p0, q, u);
-    for (int i = 0; i < 3; i++) {
-        rhs[i] = half_residual_q40(u[i], l2);
-    }
-    const int64_t det = cofactors(u, LEN, cof);
-    if (det == 0) {
-        return OG_ESINGULAR;
-    }
-    const fx_recip rdet = recip64(det);
-    int32_t p1[3];
-    for (int c = 0; c < 3; c++) {
-        int64_t sum = 0;
-        for (int j = 0; j < 3; j++) {
-            sum += (int64_t)cof[j][c] * rhs[j];
-        }
-        p1[c] = og_fx_add(p0[c], div_recip(og_fx_round32(sum, 19), rdet, 50 - 56 - LEN));
-    }
+    /* One Newton step: it corrects a few 1e-7 m, so U^-1 needs little precision. */
+    return newton(k, q, p0, false, p);
+}
 
-    /* Refuse a result that still misses a constraint: near the merge of the branches, or q far
-     * outside the machine's scale where the closed form's formats lose their precision. */
-    leg_vectors(p1, q, u);
-    for (int i = 0; i < 3; i++) {
-        const uint64_t n2 = norm2(u[i]);
-        const uint64_t miss = n2 >= (uint64_t)l2 ? n2 - (uint64_t)l2 : (uint64_t)l2 - n2;
-        if (miss > (uint64_t)k->residual_tol) {
-            return OG_ESINGULAR;
-        }
+int og_fx_kin_mgd_near(const og_fx_kin_model *k, const og_fx_len q[3], const og_fx_len p_near[3],
+                       og_fx_len p[3])
+{
+    const int dom = mgd_domain(k, q);
+    if (dom != OG_OK) {
+        return dom;
     }
-    for (int i = 0; i < 3; i++) {
-        p[i] = p1[i];
+    /* From a start within a few tenths of a millimetre the two passes land within a unit or
+     * two of the closed form (the servo's starts are microns away); the residual check refuses
+     * a start too far for them, and the closed form takes over. */
+    if (newton(k, q, p_near, true, p) == OG_OK) {
+        return OG_OK;
     }
-    return OG_OK;
+    return og_fx_kin_mgd(k, q, p);
 }
 
 /* 1 / (p_i - q_i) per row, refusing p_i = q_i and a row of J^-1 with an entry of magnitude 8 or

@@ -41,6 +41,16 @@ int og_fx_kin_mgi(const og_fx_kin_model *k, const og_fx_len p[3], og_fx_len q[3]
  * a constraint by more than residual_tol). */
 int og_fx_kin_mgd(const og_fx_kin_model *k, const og_fx_len q[3], og_fx_len p[3]);
 
+/* The MGD from a pose p_near close to the answer (the servo's: the last period's, carried
+ * forward by J): Newton's step on the three spheres (with its second-order term from 15 um
+ * away), the closed form of og_fx_kin_mgd only when that misses a constraint by more than a
+ * quarter of residual_tol (p_near a few tenths of a millimetre away or more). Same domain and
+ * return codes as og_fx_kin_mgd, its answer to 1 unit of Q2.29 from starts within 30 um, 4
+ * within 2 mm; without the closed form's square root and two divisions (on the Cortex-M3 the
+ * servo period takes about 500 instructions fewer). */
+int og_fx_kin_mgd_near(const og_fx_kin_model *k, const og_fx_len q[3], const og_fx_len p_near[3],
+                       og_fx_len p[3]);
+
 /* J^-1 = dq/dp at a consistent (p, q): row i = (p - q_i e_i)^T / (p_i - q_i).
  * Returns OG_OK, OG_ESINGULAR (p_i = q_i, or an entry past Q3.28: |p_k| >= 8 |p_i - q_i|). */
 int og_fx_kin_jac_inv(const og_fx_len p[3], const og_fx_len q[3], og_fx_ratio jinv[3][3]);

@@ -433,8 +433,11 @@ static void quintic(double tau, double r[3])
 
 /* Track the joint quintic of test_control.c (about 0.2 m per joint in 1 s, across the
  * workspace) with the fixed controller on plant = m; returns the largest |e| over the move and
- * 0.3 s after it, *worst_force_n the largest force difference to og_ctl_step. */
-static double track_quintic(const og_machine *m, double *worst_force_n)
+ * 0.3 s after it, *worst_force_n the largest force difference to og_ctl_step,
+ * *worst_pose_units the largest difference of its measured pose to og_fx_kin_mgd's (units of
+ * Q2.29, at most 1 asserted). */
+static double track_quintic(const og_machine *m, double *worst_force_n,
+                            double *worst_pose_units)
 {
     pair pr;
     plant pl;
@@ -458,6 +461,18 @@ static double track_quintic(const og_machine *m, double *worst_force_n)
         }
         pair_step_plant(&pr, &pl, q_d, qd_d, qd_d, qdd_d);
         assert_int_equal(pr.frc, OG_OK);
+        /* The measured pose (from the last one carried forward, og_fx_kin_mgd_near) is the
+         * closed form's to the unit of Q2.29. */
+        og_fx_len fq[3], closed[3];
+        for (int i = 0; i < 3; i++) {
+            fq[i] = qfx(pl.x[i], OG_FX_LEN_FRAC);
+        }
+        assert_int_equal(og_fx_kin_mgd(&pr.kin, fq, closed), OG_OK);
+        assert_true(pr.fout.pose_ok);
+        for (int i = 0; i < 3; i++) {
+            const int64_t d = (int64_t)pr.fout.pose[i] - closed[i];
+            *worst_pose_units = fmax(*worst_pose_units, (double)(d < 0 ? -d : d));
+        }
         for (int i = 0; i < 3; i++) {
             assert_false(pr.fout.saturated[i]);
             worst = fmax(worst, fabs(dfx(pr.fout.error[i], 29)));
@@ -465,6 +480,7 @@ static double track_quintic(const og_machine *m, double *worst_force_n)
         plant_advance(m, &pl, pr.fout.force);
     }
     *worst_force_n = pr.worst_force_n;
+    assert_true(*worst_pose_units <= 1);
     return worst;
 }
 
@@ -476,9 +492,11 @@ static void test_fx_quintic_move_is_tracked_within_microns(void **state)
     og_machine m;
     double df;
     model_machine(&m);
-    double worst = track_quintic(&m, &df);
-    print_message("fixed: largest tracking error %.3g m, force within %.3g N of og_ctl_step\n",
-                  worst, df);
+    double pose_units = 0;
+    double worst = track_quintic(&m, &df, &pose_units);
+    print_message("fixed: largest tracking error %.3g m, force within %.3g N of og_ctl_step, "
+                  "measured pose within %.0f unit of the closed form\n",
+                  worst, df, pose_units);
     assert_true(worst < 2e-6);
 }
 
@@ -490,7 +508,8 @@ static void test_fx_quintic_move_with_coulomb_is_tracked_within_3_microns(void *
     og_machine m;
     double df;
     og_machine_defaults(&m);
-    double worst = track_quintic(&m, &df);
+    double pose_units = 0;
+    double worst = track_quintic(&m, &df, &pose_units);
     print_message("fixed, Coulomb: largest tracking error %.3g m, force within %.3g N of "
                   "og_ctl_step\n",
                   worst, df);

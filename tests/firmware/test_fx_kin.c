@@ -168,6 +168,8 @@ static sweep sweep_models(uint64_t seed, double grow_m)
 #define TOL_QD OG_TOL(3e-8, 1e-6)   /* m/s: 2 units of Q5.26 (the issue asked 1e-6) */
 #define TOL_QDD OG_TOL(2e-6, 2e-5)  /* m/s^2: 2 units of Q11.20 (the issue asked 1e-4) */
 #define TOL_BIAS OG_TOL(2e-6, 1e-5) /* m/s^2 */
+#define TOL_NEAR ldexp(4.0, -LEN) /* m: fixed arithmetic only, the same in every build */
+#define TOL_NEAR_SERVO ldexp(1.0, -LEN) /* from starts of 30 um or less (the servo's) */
 
 static void check_sweep(const char *what, sweep w)
 {
@@ -417,6 +419,86 @@ static void test_fx_mgd_agrees_with_og_real_over_the_joint_range_and_10_mm_past_
     assert_true(n_ok > 1000);
     assert_true(worst <= TOL_MGD);
     assert_true(worst_j <= TOL_J);
+}
+
+/* og_fx_kin_mgd_near over the joint range and 10 mm past it: from starts 1 um to 2 mm from the
+ * answer (Newton's two passes) it gives the closed form's pose to within 4 units of Q2.29
+ * (TOL_NEAR; 1 unit from 30 um or less, as the servo's starts are) and agrees with og_real as og_fx_kin_mgd does; from starts too far for them (5 cm
+ * away, or the ends of the format) too, the closed form taking over; where
+ * og_fx_kin_mgd refuses q, it returns the same code and leaves p alone. */
+static void test_fx_mgd_near_gives_the_closed_form_from_any_start_and_its_codes(void **state)
+{
+    (void)state;
+    og_fx_kin_model k;
+    og_machine m = machine(&k);
+    og_rng rng;
+    og_rng_seed(&rng, 173);
+    static const double offset_m[] = {1e-6, 3e-5, 3e-4, 1e-3, 2e-3};
+    enum { N_OFF = sizeof(offset_m) / sizeof(offset_m[0]) };
+    double worst[N_OFF] = {0}, worst_ref = 0, worst_far = 0;
+    int n_ok = 0, n_err = 0;
+    for (int n = 0; n < N_RANDOM; n++) {
+        og_real qr[3], pr[3], v[3];
+        int32_t qf[3], pc[3], pn[3], start[3];
+        for (int i = 0; i < 3; i++) {
+            qr[i] = (og_real)og_rng_uniform(&rng, (double)m.q_min_m[i] - 0.010,
+                                            (double)m.q_max_m[i] + 0.010);
+        }
+        to_fx(qr, LEN, qf);
+        to_real(qf, LEN, qr);
+        const int ec = og_fx_kin_mgd(&k, qf, pc);
+        if (ec != OG_OK) {
+            const int32_t untouched[3] = {11, 12, 13};
+            int32_t p[3] = {11, 12, 13};
+            assert_int_equal(og_fx_kin_mgd_near(&k, qf, untouched, p), ec);
+            assert_memory_equal(p, untouched, sizeof(p));
+            n_err++;
+            continue;
+        }
+        n_ok++;
+        assert_int_equal(og_kin_mgd(&m, qr, pr), OG_OK);
+        for (int o = 0; o < N_OFF; o++) {
+            random_vector(&rng, offset_m[o], v);
+            /* on the sphere of that radius: the vector's own length is up to r */
+            double nv = 0;
+            for (int i = 0; i < 3; i++) {
+                nv += (double)v[i] * (double)v[i];
+            }
+            for (int i = 0; i < 3; i++) {
+                start[i] = pc[i] + (int32_t)lround((double)v[i] / sqrt(nv) * offset_m[o] *
+                                                   ldexp(1.0, LEN));
+            }
+            assert_int_equal(og_fx_kin_mgd_near(&k, qf, start, pn), OG_OK);
+            for (int i = 0; i < 3; i++) {
+                worst[o] = fmax(worst[o], fabs(fxd((int64_t)pn[i] - pc[i], LEN)));
+            }
+            worst_ref = fmax(worst_ref, vec_err(pn, LEN, pr));
+        }
+        /* Far starts (5 cm, the ends of the format): the same pose, by the closed form where
+         * Newton's passes miss. */
+        random_vector(&rng, 1.0, v);
+        for (int i = 0; i < 3; i++) {
+            start[i] = pc[i] + (int32_t)lround((double)v[i] * 0.05 * ldexp(1.0, LEN));
+        }
+        const int32_t ends[2][3] = {{INT32_MAX, INT32_MIN, INT32_MAX}, {0, 0, 0}};
+        for (int e = 0; e < 3; e++) {
+            assert_int_equal(og_fx_kin_mgd_near(&k, qf, e < 2 ? ends[e] : start, pn), OG_OK);
+            for (int i = 0; i < 3; i++) {
+                worst_far = fmax(worst_far, fabs(fxd((int64_t)pn[i] - pc[i], LEN)));
+            }
+        }
+    }
+    for (int o = 0; o < N_OFF; o++) {
+        print_message("start %.0e m away: within %.2g m (%.2f units of Q2.29) of the closed form\n",
+                      offset_m[o], worst[o], worst[o] * ldexp(1.0, LEN));
+        assert_true(worst[o] <= (offset_m[o] <= 3e-5 ? TOL_NEAR_SERVO : TOL_NEAR));
+    }
+    print_message("far starts: within %.2g m; %d points on the branch, %d refused alike; against "
+                  "og_real within %.4f increment\n",
+                  worst_far, n_ok, n_err, worst_ref / INC);
+    assert_true(worst_far <= TOL_NEAR);
+    assert_true(n_ok > 1000 && n_err > 0);
+    assert_true(worst_ref <= TOL_MGD);
 }
 
 /* (B^2 - A C) / B^2 of the MGD's quadratic at q, in double (the closed form of fx_kin.c, in
@@ -729,6 +811,7 @@ int main(void)
         cmocka_unit_test(test_fx_jacobians_and_bias_reject_singular_configurations),
         cmocka_unit_test(test_fx_mgd_agrees_with_og_real_over_the_joint_range_and_10_mm_past_it),
         cmocka_unit_test(test_fx_mgd_is_right_or_refuses_for_any_joints_up_to_twice_the_leg),
+        cmocka_unit_test(test_fx_mgd_near_gives_the_closed_form_from_any_start_and_its_codes),
         cmocka_unit_test(test_fx_jacobians_and_bias_are_right_or_refuse_over_the_whole_format),
         cmocka_unit_test(test_fx_mgi_and_cart_to_joint_are_right_or_refuse_over_the_whole_format),
     };

@@ -15,7 +15,8 @@
 enum { SPLIT_SAMPLES, SPLIT_FEEDBACK, SPLIT_CTL, SPLIT_N };
 
 /* The finer split (og_mcu_fx_bench_parts), measured; sample_joint and law are derived. One
- * og_fx_isqrt64 and one og_fx_div, the integer primitives the kinematics call most, apart. */
+ * og_fx_isqrt64 and one og_fx_div, the integer primitives the kinematics call most, and the
+ * closed-form MGD (the law's when it has no last pose to start from), apart. */
 enum {
     PART_PATH,
     PART_MGI,
@@ -26,6 +27,7 @@ enum {
     PART_TORQUE,
     PART_ISQRT,
     PART_DIV,
+    PART_MGD_CLOSED,
     PART_N
 };
 
@@ -162,9 +164,11 @@ int og_mcu_fx_bench_period(const fx_bench_model *m, fx_bench_state *s, uint32_t 
 /* The pieces of period k just run, timed apart on its inputs (all pure functions: the law's
  * state is not touched): the path part of its new sample (the rest of the samples part is the
  * sample's og_fx_kin_cart_to_joint and the feedforward's interpolation) and that sample's MGI,
- * og_fx_ctl_step's MGD, J, dynamic terms, friction and
- * the three torque conversions (the rest of the step is the law: errors, integral, PID, A w,
- * saturation); one og_fx_isqrt64 (the MGI's first root) and one og_fx_div (p_1 / q_1, Q28). */
+ * og_fx_ctl_step's MGD (og_fx_kin_mgd_near from the pose the step kept: one Newton pass, as
+ * from the step's own start microns away), J, dynamic terms, friction and the three torque
+ * conversions (the rest of the step is the law: errors, integral, PID, A w, saturation); one
+ * og_fx_isqrt64 (the MGI's first root), one og_fx_div (p_1 / q_1, Q28) and the closed-form
+ * MGD. */
 void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, uint32_t k,
                            uint32_t insn[PART_N])
 {
@@ -183,7 +187,7 @@ void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, uin
     const uint32_t t1 = og_mcu_insn_stamp();
     (void)og_fx_kin_mgi(&m->kin, newest->p, qi);
     const uint32_t t1m = og_mcu_insn_stamp();
-    (void)og_fx_kin_mgd(&m->kin, s->q, pose);
+    (void)og_fx_kin_mgd_near(&m->kin, s->q, s->ctl.last_pose, pose);
     const uint32_t t2 = og_mcu_insn_stamp();
     (void)og_fx_kin_jac(pose, s->q, j);
     const uint32_t t3 = og_mcu_insn_stamp();
@@ -203,6 +207,8 @@ void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, uin
     const uint32_t t8 = og_mcu_insn_stamp();
     sink[1] = og_fx_div(num, s->q[0]);
     const uint32_t t9 = og_mcu_insn_stamp();
+    (void)og_fx_kin_mgd(&m->kin, s->q, pose);
+    const uint32_t t10 = og_mcu_insn_stamp();
     insn[PART_PATH] = between(t0, t1);
     insn[PART_MGI] = between(t1, t1m);
     insn[PART_MGD] = between(t1m, t2);
@@ -212,6 +218,7 @@ void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, uin
     insn[PART_TORQUE] = between(t5, t6);
     insn[PART_ISQRT] = between(t7, t8);
     insn[PART_DIV] = between(t8, t9);
+    insn[PART_MGD_CLOSED] = between(t9, t10);
 }
 
 /* a - b, 0 when quantisation makes it negative. */
@@ -359,6 +366,7 @@ void og_mcu_fx_bench_json(og_sbuf *b)
     og_sb_puts(b, "}, \"one_call\": {");
     put_stats(b, "isqrt64", &part[PART_ISQRT], true);
     put_stats(b, "div", &part[PART_DIV], false);
+    put_stats(b, "mgd_closed_form", &part[PART_MGD_CLOSED], false);
     og_sb_putc(b, '}');
     put_u(b, "saturated_periods", saturated_periods);
     put_u(b, "errors", errors);
