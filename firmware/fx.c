@@ -105,6 +105,15 @@ static const uint32_t rsqrt_seed[24] = {
 
 uint32_t og_fx_isqrt64(uint64_t x)
 {
+    uint32_t m;
+    int sh;
+    return og_fx_isqrt64_recip(x, &m, &sh);
+}
+
+uint32_t og_fx_isqrt64_recip(uint64_t x, uint32_t *r_m, int *r_sh)
+{
+    *r_m = 0;
+    *r_sh = 0;
     if (x == 0) {
         return 0;
     }
@@ -122,6 +131,10 @@ uint32_t og_fx_isqrt64(uint64_t x)
     }
     /* g = u r / 2^30 ~ sqrt(y) within some 30 units; one correction by the residual
      * d = y - g^2 (g + d / (2 g), 1 / (2 g) = r / 2^63) leaves it within one. */
+    /* 1 / sqrt(x) = 2^(e/2) / (2^16 sqrt(u)) = r / 2^(62 - e/2), r in (2^30, 2^31]: halved
+     * (rounded) into (2^29, 2^30]. */
+    *r_m = (r >> 1) + (r & 1u);
+    *r_sh = 61 - e / 2;
     uint64_t g = ((uint64_t)u * r) >> 30;
     if (g > UINT32_MAX) {
         g = UINT32_MAX;

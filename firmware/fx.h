@@ -135,6 +135,11 @@ int32_t og_fx_div(int64_t num, int32_t den);
 /* floor(sqrt(x)) of an unsigned 64-bit integer: the square root of Q2f is Qf. */
 uint32_t og_fx_isqrt64(uint64_t x);
 
+/* og_fx_isqrt64(x), and 1 / sqrt(x) as *r_m / 2^*r_sh (r_m in [2^29, 2^30], relative error
+ * below 2^-28) from the same Newton iteration: a root's reciprocal without a division. x > 0
+ * (x = 0: root 0, *r_m = 0). */
+uint32_t og_fx_isqrt64_recip(uint64_t x, uint32_t *r_m, int *r_sh);
+
 /* sin and cos of angle a (2^32 per turn) in Q1.30, within 2 units of the last place (1.9e-9). */
 void og_fx_sincos(og_fx_turn a, og_fx_unit *s, og_fx_unit *c);
 

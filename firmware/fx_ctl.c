@@ -129,13 +129,9 @@ void og_fx_ctl_fault(og_fx_ctl_state *s, int code)
     }
 }
 
-/* round(a b / 2^shift) (shift 3..62) bounded by +-WIDE_MAX: one 32 x 32 multiplication while a
- * fits int32_t, the 96-bit product on the magnitudes beyond. */
-static int64_t mul_wide(int64_t a, int32_t b, int shift)
+/* mul_wide's a beyond int32_t: the 96-bit product on the magnitudes. */
+static int64_t mul_wide_beyond(int64_t a, int32_t b, int shift)
 {
-    if (a >= INT32_MIN && a <= INT32_MAX) {
-        return og_fx_rshift64((int64_t)(int32_t)a * b, shift);
-    }
     const bool neg = (a < 0) != (b < 0);
     const uint64_t ua = a < 0 ? (uint64_t)0 - (uint64_t)a : (uint64_t)a;
     const uint32_t ub = b < 0 ? (uint32_t)0 - (uint32_t)b : (uint32_t)b;
@@ -144,6 +140,17 @@ static int64_t mul_wide(int64_t a, int32_t b, int shift)
         y = (uint64_t)WIDE_MAX;
     }
     return neg ? -(int64_t)y : (int64_t)y;
+}
+
+/* round(a b / 2^shift) (shift 3..62) bounded by +-WIDE_MAX: one 32 x 32 multiplication while a
+ * fits int32_t (inline: the law's 18 products, 9 of them by a constant shift, every period),
+ * the 96-bit product beyond. */
+static inline int64_t mul_wide(int64_t a, int32_t b, int shift)
+{
+    if (a >= INT32_MIN && a <= INT32_MAX) {
+        return og_fx_rshift64((int64_t)(int32_t)a * b, shift);
+    }
+    return mul_wide_beyond(a, b, shift);
 }
 
 /* g x in Q20 (og_fx_acc), bounded by +-WIDE_MAX. */

@@ -85,7 +85,18 @@ int32_t og_fx_drive_scale_apply(const og_fx_drive_scale *s, int32_t x)
     /* On the magnitude (|INT32_MIN| = 2^31 fits uint32_t): rounding half up there is rounding
      * half away from zero. */
     const uint32_t ax = x < 0 ? (uint32_t)0 - (uint32_t)x : (uint32_t)x;
-    const uint64_t y = og_fx_drive_mulshift(s->mul, ax, s->shift);
+    uint64_t y;
+    if (s->shift >= 33 && s->shift <= 95) {
+        /* mul ax = A 2^32 + B with A = mul_hi ax < 2^61 and B = mul_lo ax < 2^63; the half
+         * 2^(shift - 1) is a multiple of 2^32, so B's low word cannot carry into the result:
+         * (A + B / 2^32 + 2^(shift - 33)) >> (shift - 32), below 2^63, is the exact rounding
+         * (the machine's four scales all shift by 33..95: two multiplications, no 96-bit sum). */
+        const uint64_t a = (s->mul >> 32) * (uint64_t)ax;
+        const uint64_t b = (s->mul & 0xffffffffu) * (uint64_t)ax;
+        y = (a + (b >> 32) + ((uint64_t)1 << (s->shift - 33))) >> (s->shift - 32);
+    } else {
+        y = og_fx_drive_mulshift(s->mul, ax, s->shift);
+    }
 
     if (x < 0) {
         return y >= (uint64_t)1 << 31 ? INT32_MIN : -(int32_t)y;

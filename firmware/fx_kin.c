@@ -4,10 +4,10 @@
  * back, saturated where a value can leave its format (the comments say where and why not).
  * Each division is one og_fx_div: an exactly rounded quotient, or a reciprocal with 30
  * significant bits (recip64) shared by the products that need it; square roots go through
- * og_fx_isqrt64. Per call (og_fx_div / og_fx_isqrt64): MGI 0 / 3, MGD 3 / 1, J^-1 3 / 0,
- * J 1 / 0, the acceleration bias 3 / 0, cart_to_joint 3 / 3. On the Cortex-M3 (QEMU,
- * instructions per call over the cube): og_fx_div ~90, og_fx_isqrt64 ~515; MGI ~1650,
- * MGD ~2110, J^-1 ~660, J ~1000, bias ~460, cart_to_joint ~2860 (~2470 without qdd).
+ * og_fx_isqrt64. Per call (og_fx_div / og_fx_isqrt64): MGI 0 / 3, MGD 3 / 1 (og_fx_kin_mgd_near
+ * from a near start 1 / 0), J^-1 3 / 0, J 1 / 0, the acceleration bias 3 / 0, cart_to_joint
+ * 0 / 3 (its rows' reciprocals come with the roots, og_fx_isqrt64_recip). The Cortex-M3's
+ * figures per servo period: make mcu-bench (docs/mcu.md).
  */
 #include "fx_kin.h"
 
@@ -125,6 +125,20 @@ static int32_t isqrt_round(uint64_t x)
     return (int32_t)r;
 }
 
+/* isqrt_round(x), and -1 / sqrt(x) in the fx_recip form (og_fx_isqrt64_recip: within 2^-28,
+ * recip64's 1.5 2^-30 about twice over). x > 0. */
+static int32_t isqrt_round_neg_recip(uint64_t x, fx_recip *nr)
+{
+    uint32_t m;
+    int sh;
+    uint64_t r = og_fx_isqrt64_recip(x, &m, &sh);
+    if (x - r * r > r) {
+        r++;
+    }
+    *nr = (fx_recip){-(int32_t)m, sh};
+    return (int32_t)r;
+}
+
 int og_fx_kin_model_init(const og_machine *m, og_fx_kin_model *k)
 {
     bool ok = true;
@@ -142,17 +156,27 @@ int og_fx_kin_model_init(const og_machine *m, og_fx_kin_model *k)
     return OG_OK;
 }
 
-/* The three leg roots sqrt(L^2 - p_j^2 - p_k^2) in Q29, or OG_EUNREACHABLE. L^2 - p_j^2 - p_k^2
- * is exact in Q58: L^2 < 2^60 and each square is at most 2^62, so it stays above -2^63. */
-static int mgi_roots(const og_fx_kin_model *k, const og_fx_len p[3], int32_t root[3])
+/* The three legs' L^2 - p_j^2 - p_k^2 in Q58, or OG_EUNREACHABLE when one is negative: exact,
+ * L^2 < 2^60 and each square is at most 2^62, so it stays above -2^63. */
+static int mgi_radicands(const og_fx_kin_model *k, const og_fx_len p[3], int64_t r[3])
 {
-    int64_t r[3];
     for (int i = 0; i < 3; i++) {
         const int j = (i + 1) % 3, l = (i + 2) % 3;
         r[i] = k->leg_length_sq - (int64_t)p[j] * p[j] - (int64_t)p[l] * p[l];
         if (r[i] < 0) {
             return OG_EUNREACHABLE;
         }
+    }
+    return OG_OK;
+}
+
+/* The three leg roots sqrt(L^2 - p_j^2 - p_k^2) in Q29 (rounded), or OG_EUNREACHABLE. */
+static int mgi_roots(const og_fx_kin_model *k, const og_fx_len p[3], int32_t root[3])
+{
+    int64_t r[3];
+    const int err = mgi_radicands(k, p, r);
+    if (err != OG_OK) {
+        return err;
     }
     for (int i = 0; i < 3; i++) {
         root[i] = isqrt_round((uint64_t)r[i]);
@@ -268,9 +292,10 @@ static int mgd_domain(const og_fx_kin_model *k, const og_fx_len q[3])
 
 /* Newton's step on f_i = |p - q_i e_i|^2 - L^2 from p0: U dp = -f / 2 with the rows
  * u_i = p0 - q_i e_i, dp = cof^T (-f / 2) / det U; with second, when dp is 15 um or more, the
- * step is taken again with -f / 2 - |dp|^2 / 2 (f is exactly quadratic: f_i(p0 + dp) = f_i(p0) + 2 u_i dp + |dp|^2, the
- * same |dp|^2 in every row), which leaves an error of order |dp|^3 / L^2 instead of |dp|^2 / L,
- * and the result must meet the constraints four times closer (a unit or two of Q2.29 off).
+ * step is taken again with -f / 2 - |dp|^2 / 2 (f is exactly quadratic:
+ * f_i(p0 + dp) = f_i(p0) + 2 u_i dp + |dp|^2, the same |dp|^2 in every row), which leaves an
+ * error of order |dp|^3 / L^2 instead of |dp|^2 / L, and the result must meet the constraints
+ * four times closer (a unit or two of Q2.29 off).
  * Cofactors in Q29 (at most L^2 for consistent rows), det in Q56; the sums of cof times -f / 2
  * (Q40, <= 2^29; below 3 2^60 in Q69) narrowed to Q50 after the closed form (saturating only
  * past 2^-19 m^4, far beyond its few 1e-7 m), to Q40 with second (from a start millimetres
@@ -430,14 +455,13 @@ int og_fx_kin_mgd_near(const og_fx_kin_model *k, const og_fx_len q[3], const og_
     return og_fx_kin_mgd(k, q, p);
 }
 
-/* 1 / (p_i - q_i) per row, refusing p_i = q_i and a row of J^-1 with an entry of magnitude 8 or
- * more (|p_k| >= 8 |p_i - q_i|: exact in int64_t). */
-static int row_recips(const og_fx_len p[3], const og_fx_len q[3], fx_recip r[3])
+/* J^-1's rows at (p, q) refused: p_i = q_i, or an entry of magnitude 8 or more
+ * (|p_k| >= 8 |p_i - q_i|: exact in int64_t). */
+static int row_check(const og_fx_len p[3], const og_fx_len q[3])
 {
-    int64_t d[3];
     for (int i = 0; i < 3; i++) {
-        d[i] = (int64_t)p[i] - q[i];
-        const int64_t ad = d[i] < 0 ? -d[i] : d[i];
+        const int64_t d = (int64_t)p[i] - q[i];
+        const int64_t ad = d < 0 ? -d : d;
         if (ad == 0) {
             return OG_ESINGULAR;
         }
@@ -448,8 +472,18 @@ static int row_recips(const og_fx_len p[3], const og_fx_len q[3], fx_recip r[3])
             }
         }
     }
+    return OG_OK;
+}
+
+/* 1 / (p_i - q_i) per row, after row_check's refusals. */
+static int row_recips(const og_fx_len p[3], const og_fx_len q[3], fx_recip r[3])
+{
+    const int err = row_check(p, q);
+    if (err != OG_OK) {
+        return err;
+    }
     for (int i = 0; i < 3; i++) {
-        r[i] = recip64(d[i]);
+        r[i] = recip64((int64_t)p[i] - q[i]);
     }
     return OG_OK;
 }
@@ -561,19 +595,23 @@ int og_fx_kin_cart_to_joint(const og_fx_kin_model *k, const og_fx_len p[3], cons
                             const og_fx_acc pdd[3], og_fx_len q[3], og_fx_vel qd[3],
                             og_fx_acc qdd[3])
 {
-    int32_t root[3], qq[3], u[3][3], qdv[3];
+    int32_t qq[3], u[3][3], qdv[3];
+    int64_t rr[3];
     fx_recip r[3];
     int err;
 
-    if ((err = mgi_roots(k, p, root)) != OG_OK) {
+    /* The MGI's roots, each with its reciprocal from the same iteration: p_i - q_i = -root_i,
+     * so -1 / sqrt(L^2 - p_j^2 - p_k^2) is the row's 1 / (p_i - q_i), shared by qd and qdd
+     * (of the exact root, which the rounded one is within about 2^-27 of), no division. */
+    if ((err = mgi_radicands(k, p, rr)) != OG_OK) {
         return err;
     }
     for (int i = 0; i < 3; i++) {
-        qq[i] = og_fx_sat32((int64_t)p[i] + root[i]); /* <= 2L: never saturates (og_fx_kin_mgi) */
+        const int32_t root = rr[i] > 0 ? isqrt_round_neg_recip((uint64_t)rr[i], &r[i]) : 0;
+        qq[i] = og_fx_sat32((int64_t)p[i] + root); /* <= 2L: never saturates (og_fx_kin_mgi) */
     }
-    /* p_i - q_i = -root_i: the same refusals as og_fx_kin_jac_inv, one reciprocal per row
-     * shared by qd and qdd. */
-    if ((err = row_recips(p, qq, r)) != OG_OK) {
+    /* The same refusals as og_fx_kin_jac_inv (a zero root among them). */
+    if ((err = row_check(p, qq)) != OG_OK) {
         return err;
     }
     leg_vectors(p, qq, u);

@@ -162,6 +162,9 @@ static og_mot_rate stop_next_rate(const og_mot *mo, const og_machine *m, const o
 /* The rate's change over a period dt from r to rn. */
 static og_mot_rate_dot rate_dot(og_mot_rate r, og_mot_rate rn, og_fx_time dt)
 {
+    if (rn == r) {
+        return 0; /* the running plan's every period: no division */
+    }
     int64_t num = ((int64_t)rn - r) * RATE_TIME_DIV;
     int64_t den = dt;
     while (den > INT32_MAX) {
@@ -748,21 +751,24 @@ static int mot_step(og_mot *mo, const og_machine *m, og_mot_time dt, bool keep,
     } else if (mo->state == OG_MOT_PAUSED) {
         err = entry_rest(mo, m, &mo->plan->entries[mo->entry], d);
     } else {
+        /* Running at rate 1 the plan's sample is the desired state itself: taken into d. */
+        const bool as_is = mo->state == OG_MOT_RUNNING && mo->rate == RATE_ONE;
+        og_traj_sample *at = as_is ? d : &s;
 #ifdef OG_REAL_FIXED
         if (keep && mo->state == OG_MOT_RUNNING) {
-            err = ff_step_sample(mo, &s);
+            err = ff_step_sample(mo, at);
         } else {
             ff_clear(mo);
-            err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau, &s);
+            err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau, at);
         }
 #else
         (void)keep;
-        err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau, &s);
+        err = sample_entry(mo, m, &mo->plan->entries[mo->entry], mo->tau, at);
 #endif
         if (err == OG_OK) {
             const og_mot_rate r = mo->rate;
             const og_mot_rate r_next =
-                mo->state == OG_MOT_STOPPING ? stop_next_rate(mo, m, &s, r, dt) : RATE_ONE;
+                mo->state == OG_MOT_STOPPING ? stop_next_rate(mo, m, at, r, dt) : RATE_ONE;
             const og_mot_rate_dot rd = rate_dot(r, r_next, dt);
             mo->last_on_plan = true;
             mo->last_entry = mo->entry;
@@ -770,7 +776,9 @@ static int mot_step(og_mot *mo, const og_machine *m, og_mot_time dt, bool keep,
             mo->last_rate = r;
             mo->last_rate_dot = rd;
             /* The plan's state at the scaled clock (at rate 1, the plan's own). */
-            scale_sample(&s, r, rd, d);
+            if (!as_is) {
+                scale_sample(&s, r, rd, d);
+            }
             clock_add(mo, clock_span(dt, r, r_next));
             mo->rate = r_next;
         }

@@ -103,6 +103,41 @@ static void test_fx_isqrt64_is_the_floor_of_the_root_everywhere(void **state)
     assert_int_equal(og_fx_isqrt64((uint64_t)UINT32_MAX * UINT32_MAX), UINT32_MAX);
 }
 
+/* og_fx_isqrt64_recip: the same root as og_fx_isqrt64, and m / 2^sh within 2^-28 of 1 / sqrt(x)
+ * (long double reference; measured 2^-28.4) with m in [2^29, 2^30], over 200 000 random x of
+ * every magnitude, the powers of two and the top of the range; x = 0 gives m = 0. */
+static void test_fx_isqrt64_recip_is_the_root_and_its_reciprocal_to_2_pow_minus_28(void **state)
+{
+    (void)state;
+    og_rng rng;
+    og_rng_seed(&rng, 14);
+    double worst = 0;
+    for (int n = 0; n < 200000 + 64 + 2; n++) {
+        uint64_t x;
+        if (n < 64) {
+            x = (uint64_t)1 << n;
+        } else if (n < 66) {
+            x = n == 64 ? UINT64_MAX : 3;
+        } else {
+            x = rand_u64(&rng) >> (int)og_rng_uniform(&rng, 0, 64);
+            x = x == 0 ? 1 : x;
+        }
+        uint32_t m;
+        int sh;
+        assert_int_equal(og_fx_isqrt64_recip(x, &m, &sh), og_fx_isqrt64(x));
+        assert_true(m >= (1u << 29) && m <= (1u << 30));
+        const long double want = 1.0L / sqrtl((long double)x);
+        const double rel = (double)fabsl(ldexpl((long double)m, -sh) / want - 1.0L);
+        worst = fmax(worst, rel);
+    }
+    uint32_t m = 1;
+    int sh = 1;
+    assert_int_equal(og_fx_isqrt64_recip(0, &m, &sh), 0);
+    assert_int_equal(m, 0);
+    print_message("1 / sqrt: worst relative error %.3g (2^%.1f)\n", worst, log2(worst));
+    assert_true(worst <= ldexp(1.0, -28));
+}
+
 /* sin and cos within 2 units of Q1.30 over the whole turn (1e6 angles + the octant ends). */
 static void test_fx_sincos_is_within_two_units_of_libm_over_the_turn(void **state)
 {
@@ -218,6 +253,7 @@ int main(void)
         cmocka_unit_test(test_fx_mul_rounds_to_nearest_and_saturates),
         cmocka_unit_test(test_fx_div_is_the_exactly_rounded_quotient_and_saturates),
         cmocka_unit_test(test_fx_isqrt64_is_the_floor_of_the_root_everywhere),
+        cmocka_unit_test(test_fx_isqrt64_recip_is_the_root_and_its_reciprocal_to_2_pow_minus_28),
         cmocka_unit_test(test_fx_sincos_is_within_two_units_of_libm_over_the_turn),
         cmocka_unit_test(test_fx_tanh_is_within_three_units_odd_and_monotonic),
         cmocka_unit_test(test_fx_from_real_rounds_saturates_and_flags_what_does_not_fit),

@@ -984,6 +984,43 @@ static int64_t sat32(int64_t x)
     return x > INT32_MAX ? INT32_MAX : (x < INT32_MIN ? INT32_MIN : x);
 }
 
+/* og_fx_drive_scale_apply is round(x mul / 2^shift) ties away from zero, saturated, for any
+ * scale: against og_fx_drive_mulshift's 96-bit sum (an independent construction: the 128-bit
+ * pair, its carry and its shift) on 200 000 random scales (mul in (2^60, 2^62], every shift
+ * 1..126) and x (random, 0, +-1, the int32_t ends), the shifts 33..95 of its two-product path
+ * and the others of the 96-bit one alike. */
+static void test_fx_drive_scale_is_the_exact_rounding_for_every_shift(void **state)
+{
+    (void)state;
+    uint64_t z = 0x9e3779b97f4a7c15u;
+    long fast = 0;
+    for (int n = 0; n < 200000; n++) {
+        /* splitmix64 */
+        z += 0x9e3779b97f4a7c15u;
+        uint64_t r = z;
+        r = (r ^ (r >> 30)) * 0xbf58476d1ce4e5b9u;
+        r = (r ^ (r >> 27)) * 0x94d049bb133111ebu;
+        r ^= r >> 31;
+        og_fx_drive_scale sc;
+        sc.mul = ((uint64_t)1 << 60) + 1 + (r >> 3) % (((uint64_t)3 << 60) - 1);
+        sc.shift = 1 + (int)((r >> 56) % 126);
+        static const int32_t ends[] = {0, 1, -1, INT32_MAX, INT32_MIN, INT32_MIN + 1};
+        const int32_t x = n % 8 < 6 ? ends[n % 8] : (int32_t)(uint32_t)(r * 0x2545f4914f6cdd1du);
+        const uint32_t ax = x < 0 ? (uint32_t)0 - (uint32_t)x : (uint32_t)x;
+        const uint64_t y = og_fx_drive_mulshift(sc.mul, ax, sc.shift);
+        const int32_t want = x < 0 ? (y >= (uint64_t)1 << 31 ? INT32_MIN : -(int32_t)y)
+                                   : (y > (uint64_t)INT32_MAX ? INT32_MAX : (int32_t)y);
+        const int32_t got = og_fx_drive_scale_apply(&sc, x);
+        if (got != want) {
+            fail_msg("mul %llu shift %d x %d: %d, want %d", (unsigned long long)sc.mul, sc.shift,
+                     x, got, want);
+        }
+        fast += sc.shift >= 33 && sc.shift <= 95;
+    }
+    print_message("scale: 200000 random scales exact, %ld of them by the two-product path\n", fast);
+    assert_true(fast > 50000 && fast < 150000);
+}
+
 /* The default drive (960 increments per mm, 1500 N rated, 3000 permille): every increment count
  * of the +-4 m format (4 m itself saturates), and velocities up to 32 m/s by a prime stride,
  * convert exactly to the correctly rounded og_fx_len / og_fx_vel (integer arithmetic in the test),
@@ -1162,6 +1199,7 @@ int main(void)
         cmocka_unit_test(test_fx_invalid_inputs_latch_their_fault_codes),
         cmocka_unit_test(test_fx_external_fault_latches_until_reset),
         cmocka_unit_test(test_fx_huge_errors_saturate_with_the_right_sign_never_wrap),
+        cmocka_unit_test(test_fx_drive_scale_is_the_exact_rounding_for_every_shift),
         cmocka_unit_test(test_fx_drive_increments_convert_exactly_to_the_rounding),
         cmocka_unit_test(test_fx_drive_torque_rounds_exactly_and_saturates_at_the_drive_limit),
         cmocka_unit_test(test_fx_drive_other_constants_follow_drive_c),

@@ -423,9 +423,10 @@ static void test_fx_mgd_agrees_with_og_real_over_the_joint_range_and_10_mm_past_
 
 /* og_fx_kin_mgd_near over the joint range and 10 mm past it: from starts 1 um to 2 mm from the
  * answer (Newton's two passes) it gives the closed form's pose to within 4 units of Q2.29
- * (TOL_NEAR; 1 unit from 30 um or less, as the servo's starts are) and agrees with og_real as og_fx_kin_mgd does; from starts too far for them (5 cm
- * away, or the ends of the format) too, the closed form taking over; where
- * og_fx_kin_mgd refuses q, it returns the same code and leaves p alone. */
+ * (TOL_NEAR; 1 unit from 30 um or less, as the servo's starts are) and agrees with og_real as
+ * og_fx_kin_mgd does; from starts too far for them (5 cm away, or the ends of the format) too,
+ * the closed form taking over; where og_fx_kin_mgd refuses q, it returns the same code and
+ * leaves p alone. */
 static void test_fx_mgd_near_gives_the_closed_form_from_any_start_and_its_codes(void **state)
 {
     (void)state;
