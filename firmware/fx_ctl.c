@@ -242,15 +242,17 @@ static void law(const og_fx_ctl_params *p, const og_fx_dyn_terms *t, const int64
     force_of(t, w, bias, raw);
 }
 
-/* The MGD of the measured q: from the last measured pose carried forward by its J,
- * p_last + J (q - q_last) (Q28 x Q29 >> 28, truncated: only a start; within about
- * |J|^2 |dq|^2 / L of the answer, microns at a period's travel), by og_fx_kin_mgd_near; the
- * closed form when there is none. */
+/* The MGD of the measured q and J there: from the last measured pose carried forward by its
+ * J, p_last + J (q - q_last) (Q28 x Q29 >> 28, truncated: only a start; within about
+ * |J|^2 |dq|^2 / L of the answer, a fraction of a micron at a period's travel), by
+ * og_fx_kin_mgd_jac_near (J at the start when that was within half an encoder increment); the
+ * closed form and og_fx_kin_jac when there is none. */
 static int measured_pose(const og_fx_kin_model *kin, const og_fx_ctl_state *s,
-                         const og_fx_len q[3], og_fx_len pose[3])
+                         const og_fx_len q[3], og_fx_len pose[3], og_fx_ratio j[3][3])
 {
+    int err;
     if (!s->have_last_q) {
-        return og_fx_kin_mgd(kin, q, pose);
+        return (err = og_fx_kin_mgd(kin, q, pose)) == OG_OK ? og_fx_kin_jac(pose, q, j) : err;
     }
     /* Past 2^-6 m (16 mm) of travel the pose itself is the start (og_fx_kin_mgd_near falls
      * back on the closed form); within it each product is below 2^54 and their sum fits. */
@@ -268,7 +270,7 @@ static int measured_pose(const og_fx_kin_model *kin, const og_fx_ctl_state *s,
                            (int64_t)s->last_j[r][2] * dq[2];
         guess[r] = og_fx_add(s->last_pose[r], (int32_t)(dp >> OG_FX_RATIO_FRAC));
     }
-    return og_fx_kin_mgd_near(kin, q, guess, pose);
+    return og_fx_kin_mgd_jac_near(kin, q, guess, pose, j);
 }
 
 int og_fx_ctl_step(const og_fx_kin_model *kin, const og_fx_dyn_model *dyn,
@@ -289,8 +291,7 @@ int og_fx_ctl_step(const og_fx_kin_model *kin, const og_fx_dyn_model *dyn,
     /* The measured position is usable when it has an MGD and J: remember it, them and its
      * gravity force (the safe stop falls back on them; the next step's MGD starts from the
      * pose and J). The terms at (q, qd) serve the law and the safe stop alike. */
-    const bool q_ok = (err = measured_pose(kin, s, q, pose)) == OG_OK &&
-                      (err = og_fx_kin_jac(pose, q, j)) == OG_OK;
+    const bool q_ok = (err = measured_pose(kin, s, q, pose, j)) == OG_OK;
     out->pose_ok = q_ok;
     for (int i = 0; i < 3; i++) {
         out->pose[i] = q_ok ? pose[i] : 0;

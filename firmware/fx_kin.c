@@ -290,36 +290,75 @@ static int mgd_domain(const og_fx_kin_model *k, const og_fx_len q[3])
     return OG_OK;
 }
 
+/* J = U^-1 D = cof^T D / det U from U (D its diagonal, p_i - q_i) and its cofactors scaled to
+ * 31 bits (cofactors with e < 0), det their determinant: one reciprocal. J_rc = cof_cr d_c /
+ * det U: cof_cr d_c (< 2^62) narrowed by 2^-31 (Q(3f - e - 31), so it fits whatever the input),
+ * (Q(3f - e - 31) / Q(3f - e - 2)) -> Q28, whatever the scale; an entry of 8 or more is
+ * singular. Returns OG_OK, OG_ESINGULAR (a zero det, p_i = q_i, or such an entry); j is
+ * untouched on error. */
+static int jac_from_cofactors(const int32_t u[3][3], const int32_t cof[3][3], int64_t det,
+                              og_fx_ratio j[3][3])
+{
+    int32_t out[3][3];
+    if (det == 0 || u[0][0] == 0 || u[1][1] == 0 || u[2][2] == 0) {
+        return OG_ESINGULAR;
+    }
+    const fx_recip r = recip64(det);
+    for (int rr = 0; rr < 3; rr++) {
+        for (int c = 0; c < 3; c++) {
+            const int32_t num = og_fx_round32((int64_t)cof[c][rr] * u[c][c], 31);
+            const int n = r.sh - 57; /* bitlen(det) - 28: below 1 only for a tiny det */
+            const int64_t v =
+                n >= 1 && n <= 62 ? og_fx_rshift64((int64_t)num * r.m, n) : mul_shift(num, r.m, n);
+            if (v > INT32_MAX || v < INT32_MIN) {
+                return OG_ESINGULAR;
+            }
+            out[rr][c] = (int32_t)v;
+        }
+    }
+    for (int rr = 0; rr < 3; rr++) {
+        for (int c = 0; c < 3; c++) {
+            j[rr][c] = out[rr][c];
+        }
+    }
+    return OG_OK;
+}
+
 /* Newton's step on f_i = |p - q_i e_i|^2 - L^2 from p0: U dp = -f / 2 with the rows
- * u_i = p0 - q_i e_i, dp = cof^T (-f / 2) / det U; with second, when dp is 15 um or more, the
- * step is taken again with -f / 2 - |dp|^2 / 2 (f is exactly quadratic:
- * f_i(p0 + dp) = f_i(p0) + 2 u_i dp + |dp|^2, the same |dp|^2 in every row), which leaves an
- * error of order |dp|^3 / L^2 instead of |dp|^2 / L, and the result must meet the constraints
- * four times closer (a unit or two of Q2.29 off).
- * Cofactors in Q29 (at most L^2 for consistent rows), det in Q56; the sums of cof times -f / 2
- * (Q40, <= 2^29; below 3 2^60 in Q69) narrowed to Q50 after the closed form (saturating only
- * past 2^-19 m^4, far beyond its few 1e-7 m), to Q40 with second (from a start millimetres
- * away: the clamp of -f / 2 at 2^-11 m^2 keeps them below 2^-12 m^4, and Q40 still resolves
- * 1e-10 m of dp), (Q50 or Q40 / Q56) -> Q29. Then the result is refused when it still misses
- * a constraint by more than residual_tol. Returns OG_OK, OG_ESINGULAR (a zero det: the legs
- * coplanar; or the miss). */
-static int newton(const og_fx_kin_model *k, const og_fx_len q[3], const int32_t p0[3],
-                  bool second, og_fx_len p[3])
+ * u_i = p0 - q_i e_i, dp = cof^T (-f / 2) / det U. After the closed form (near false): the
+ * cofactors in Q29 (at most L^2 for consistent rows), det in Q56, the sums of cof times -f / 2
+ * (Q40, <= 2^29; below 3 2^60 in Q69) narrowed to Q50 (saturating only past 2^-19 m^4, far
+ * beyond its few 1e-7 m), (Q50 / Q56) -> Q29.
+ *
+ * From a near start (near true): the cofactors scaled to 31 bits, as J's (the sums, below
+ * 3 2^60, narrowed by 2^-31: Q(67 - e) / Q(85 - e) -> Q29 whatever their scale e; -f / 2 is
+ * clamped at 2^-11 m^2, a start millimetres away); when dp is 15 um or more the step is taken
+ * again with -f / 2 - |dp|^2 / 2 (f is exactly quadratic: f_i(p0 + dp) = f_i(p0) + 2 u_i dp +
+ * |dp|^2, the same |dp|^2 in every row), which leaves an error of order |dp|^3 / L^2 instead of
+ * |dp|^2 / L; and the result must meet the constraints four times closer (a unit or two of
+ * Q2.29 off). With j, when the one step was below 2^-21 m (half an encoder increment), J at
+ * p0 from the same cofactors (jac_from_cofactors) and *j_set.
+ *
+ * The result is refused when it still misses a constraint by more than residual_tol. Returns
+ * OG_OK, OG_ESINGULAR (a zero det: the legs coplanar; or the miss). */
+static int newton(const og_fx_kin_model *k, const og_fx_len q[3], const int32_t p0[3], bool near,
+                  og_fx_len p[3], og_fx_ratio j[3][3], bool *j_set)
 {
     const int64_t l2 = k->leg_length_sq;
     int32_t u[3][3], cof[3][3], rhs[3], dp[3], p1[3];
+    bool one_pass = true;
 
     leg_vectors(p0, q, u);
     for (int i = 0; i < 3; i++) {
         rhs[i] = half_residual_q40(u[i], l2);
     }
-    const int64_t det = cofactors(u, LEN, cof);
+    const int64_t det = cofactors(u, near ? -1 : LEN, cof);
     if (det == 0) {
         return OG_ESINGULAR;
     }
     const fx_recip rdet = recip64(det);
-    const int sum_frac = second ? 40 : 50;
-    for (int pass = 0; pass < (second ? 2 : 1); pass++) {
+    const int narrow = near ? 31 : 19, extra = near ? -18 - LEN : 50 - 56 - LEN;
+    for (int pass = 0; pass < (near ? 2 : 1); pass++) {
         if (pass == 1) {
             /* Within 2^-16 m (15 um) the first pass's error, |dp|^2 / L, is below half a
              * unit of Q2.29: no second pass. */
@@ -328,6 +367,7 @@ static int newton(const og_fx_kin_model *k, const og_fx_len q[3], const int32_t 
                 dp[2] >= -lim) {
                 break;
             }
+            one_pass = false;
             /* |dp|^2 / 2: Q58 >> 19 -> Q40, bounded as the rows' -f / 2 are. */
             uint64_t d2 = 0;
             for (int c = 0; c < 3; c++) {
@@ -341,10 +381,10 @@ static int newton(const og_fx_kin_model *k, const og_fx_len q[3], const int32_t 
         }
         for (int c = 0; c < 3; c++) {
             int64_t sum = 0;
-            for (int j = 0; j < 3; j++) {
-                sum += (int64_t)cof[j][c] * rhs[j];
+            for (int i = 0; i < 3; i++) {
+                sum += (int64_t)cof[i][c] * rhs[i];
             }
-            dp[c] = div_recip(og_fx_round32(sum, 69 - sum_frac), rdet, sum_frac - 56 - LEN);
+            dp[c] = div_recip(og_fx_round32(sum, narrow), rdet, extra);
         }
     }
     for (int c = 0; c < 3; c++) {
@@ -354,16 +394,24 @@ static int newton(const og_fx_kin_model *k, const og_fx_len q[3], const int32_t 
     /* Refuse a result that still misses a constraint: near the merge of the branches, q far
      * outside the machine's scale where the closed form's formats lose their precision, or a
      * start too far away. */
-    leg_vectors(p1, q, u);
+    int32_t u1[3][3];
+    leg_vectors(p1, q, u1);
     for (int i = 0; i < 3; i++) {
-        const uint64_t n2 = norm2(u[i]);
+        const uint64_t n2 = norm2(u1[i]);
         const uint64_t miss = n2 >= (uint64_t)l2 ? n2 - (uint64_t)l2 : (uint64_t)l2 - n2;
-        if (miss > (uint64_t)(second ? k->residual_tol / 4 : k->residual_tol)) {
+        if (miss > (uint64_t)(near ? k->residual_tol / 4 : k->residual_tol)) {
             return OG_ESINGULAR;
         }
     }
     for (int i = 0; i < 3; i++) {
         p[i] = p1[i];
+    }
+    if (j != NULL && one_pass) {
+        const int32_t lim = (int32_t)1 << (LEN - 21);
+        if (dp[0] <= lim && dp[0] >= -lim && dp[1] <= lim && dp[1] >= -lim && dp[2] <= lim &&
+            dp[2] >= -lim) {
+            *j_set = jac_from_cofactors(u, cof, det, j) == OG_OK;
+        }
     }
     return OG_OK;
 }
@@ -436,7 +484,7 @@ int og_fx_kin_mgd(const og_fx_kin_model *k, const og_fx_len q[3], og_fx_len p[3]
     }
 
     /* One Newton step: it corrects a few 1e-7 m, so U^-1 needs little precision. */
-    return newton(k, q, p0, false, p);
+    return newton(k, q, p0, false, p, NULL, NULL);
 }
 
 int og_fx_kin_mgd_near(const og_fx_kin_model *k, const og_fx_len q[3], const og_fx_len p_near[3],
@@ -449,10 +497,32 @@ int og_fx_kin_mgd_near(const og_fx_kin_model *k, const og_fx_len q[3], const og_
     /* From a start within a few tenths of a millimetre the two passes land within a unit or
      * two of the closed form (the servo's starts are microns away); the residual check refuses
      * a start too far for them, and the closed form takes over. */
-    if (newton(k, q, p_near, true, p) == OG_OK) {
+    if (newton(k, q, p_near, true, p, NULL, NULL) == OG_OK) {
         return OG_OK;
     }
     return og_fx_kin_mgd(k, q, p);
+}
+
+int og_fx_kin_mgd_jac_near(const og_fx_kin_model *k, const og_fx_len q[3],
+                           const og_fx_len p_near[3], og_fx_len p[3], og_fx_ratio j[3][3])
+{
+    const int dom = mgd_domain(k, q);
+    if (dom != OG_OK) {
+        return dom;
+    }
+    og_fx_len pp[3];
+    bool j_set = false;
+    int err = newton(k, q, p_near, true, pp, j, &j_set);
+    if (err != OG_OK) {
+        err = og_fx_kin_mgd(k, q, pp);
+    }
+    if (err == OG_OK && !j_set) {
+        err = og_fx_kin_jac(pp, q, j);
+    }
+    for (int i = 0; i < 3 && err == OG_OK; i++) {
+        p[i] = pp[i];
+    }
+    return err;
 }
 
 /* J^-1's rows at (p, q) refused: p_i = q_i, or an entry of magnitude 8 or more
@@ -509,7 +579,7 @@ int og_fx_kin_jac_inv(const og_fx_len p[3], const og_fx_len q[3], og_fx_ratio ji
 
 int og_fx_kin_jac(const og_fx_len p[3], const og_fx_len q[3], og_fx_ratio j[3][3])
 {
-    int32_t u[3][3], cof[3][3], out[3][3];
+    int32_t u[3][3], cof[3][3];
     int64_t d[3];
     bool wide = false;
 
@@ -530,31 +600,7 @@ int og_fx_kin_jac(const og_fx_len p[3], const og_fx_len q[3], og_fx_ratio j[3][3
         }
     }
     const int64_t det = cofactors(u, -1, cof);
-    if (det == 0) {
-        return OG_ESINGULAR;
-    }
-    const fx_recip r = recip64(det);
-    /* J_rc = cof_cr d_c / det U: cof_cr d_c (< 2^62) narrowed by 2^-31 (Q(3f - e - 31), so it
-     * fits whatever the input), (Q(3f - e - 31) / Q(3f - e - 2)) -> Q28; an entry of 8 or more
-     * is singular. */
-    for (int rr = 0; rr < 3; rr++) {
-        for (int c = 0; c < 3; c++) {
-            const int32_t num = og_fx_round32((int64_t)cof[c][rr] * u[c][c], 31);
-            const int n = r.sh - 57; /* bitlen(det) - 28: below 1 only for a tiny det */
-            const int64_t v =
-                n >= 1 && n <= 62 ? og_fx_rshift64((int64_t)num * r.m, n) : mul_shift(num, r.m, n);
-            if (v > INT32_MAX || v < INT32_MIN) {
-                return OG_ESINGULAR;
-            }
-            out[rr][c] = (int32_t)v;
-        }
-    }
-    for (int rr = 0; rr < 3; rr++) {
-        for (int c = 0; c < 3; c++) {
-            j[rr][c] = out[rr][c];
-        }
-    }
-    return OG_OK;
+    return jac_from_cofactors(u, cof, det, j);
 }
 
 /* |pd - qd_i e_i|^2 in Q49: the difference exact in int64_t (|.| < 2^32, so its square < 2^64

@@ -51,6 +51,14 @@ int og_fx_kin_mgd(const og_fx_kin_model *k, const og_fx_len q[3], og_fx_len p[3]
 int og_fx_kin_mgd_near(const og_fx_kin_model *k, const og_fx_len q[3], const og_fx_len p_near[3],
                        og_fx_len p[3]);
 
+/* og_fx_kin_mgd_near's p and J at it, for the servo's measured pose: when Newton's one step
+ * from p_near was below 2^-21 m (half an encoder increment), J from that step's own cofactors,
+ * J at p_near (a pose no encoder tells from p; the difference to J at p is of order 1e-5),
+ * else og_fx_kin_jac's at p. Returns og_fx_kin_mgd_near's codes, then og_fx_kin_jac's; p and j
+ * are untouched when the MGD fails (j also when J does). */
+int og_fx_kin_mgd_jac_near(const og_fx_kin_model *k, const og_fx_len q[3],
+                           const og_fx_len p_near[3], og_fx_len p[3], og_fx_ratio j[3][3]);
+
 /* J^-1 = dq/dp at a consistent (p, q): row i = (p - q_i e_i)^T / (p_i - q_i).
  * Returns OG_OK, OG_ESINGULAR (p_i = q_i, or an entry past Q3.28: |p_k| >= 8 |p_i - q_i|). */
 int og_fx_kin_jac_inv(const og_fx_len p[3], const og_fx_len q[3], og_fx_ratio jinv[3][3]);

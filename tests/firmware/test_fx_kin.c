@@ -170,6 +170,7 @@ static sweep sweep_models(uint64_t seed, double grow_m)
 #define TOL_BIAS OG_TOL(2e-6, 1e-5) /* m/s^2 */
 #define TOL_NEAR ldexp(4.0, -LEN) /* m: fixed arithmetic only, the same in every build */
 #define TOL_NEAR_SERVO ldexp(1.0, -LEN) /* from starts of 30 um or less (the servo's) */
+#define TOL_J_START 2e-5 /* J at a start under half an increment away (measured 1e-5) */
 
 static void check_sweep(const char *what, sweep w)
 {
@@ -434,9 +435,9 @@ static void test_fx_mgd_near_gives_the_closed_form_from_any_start_and_its_codes(
     og_machine m = machine(&k);
     og_rng rng;
     og_rng_seed(&rng, 173);
-    static const double offset_m[] = {1e-6, 3e-5, 3e-4, 1e-3, 2e-3};
+    static const double offset_m[] = {1e-7, 3e-7, 1e-6, 3e-5, 3e-4, 1e-3, 2e-3};
     enum { N_OFF = sizeof(offset_m) / sizeof(offset_m[0]) };
-    double worst[N_OFF] = {0}, worst_ref = 0, worst_far = 0;
+    double worst[N_OFF] = {0}, worst_ref = 0, worst_far = 0, worst_j_start = 0;
     int n_ok = 0, n_err = 0;
     for (int n = 0; n < N_RANDOM; n++) {
         og_real qr[3], pr[3], v[3];
@@ -450,9 +451,12 @@ static void test_fx_mgd_near_gives_the_closed_form_from_any_start_and_its_codes(
         const int ec = og_fx_kin_mgd(&k, qf, pc);
         if (ec != OG_OK) {
             const int32_t untouched[3] = {11, 12, 13};
-            int32_t p[3] = {11, 12, 13};
+            int32_t p[3] = {11, 12, 13}, jj[3][3] = {{7}};
             assert_int_equal(og_fx_kin_mgd_near(&k, qf, untouched, p), ec);
             assert_memory_equal(p, untouched, sizeof(p));
+            assert_int_equal(og_fx_kin_mgd_jac_near(&k, qf, untouched, p, jj), ec);
+            assert_memory_equal(p, untouched, sizeof(p));
+            assert_int_equal(jj[0][0], 7);
             n_err++;
             continue;
         }
@@ -472,6 +476,23 @@ static void test_fx_mgd_near_gives_the_closed_form_from_any_start_and_its_codes(
             assert_int_equal(og_fx_kin_mgd_near(&k, qf, start, pn), OG_OK);
             for (int i = 0; i < 3; i++) {
                 worst[o] = fmax(worst[o], fabs(fxd((int64_t)pn[i] - pc[i], LEN)));
+            }
+            /* With J: the same pose; J from the step's cofactors (at the start) within
+             * TOL_J_START of og_fx_kin_jac's at the pose from starts below half an increment,
+             * og_fx_kin_jac's own from 1 um on. */
+            int32_t pj[3], jn[3][3], jc[3][3];
+            assert_int_equal(og_fx_kin_mgd_jac_near(&k, qf, start, pj, jn), OG_OK);
+            assert_memory_equal(pj, pn, sizeof(pj));
+            assert_int_equal(og_fx_kin_jac(pn, qf, jc), OG_OK);
+            for (int r = 0; r < 3; r++) {
+                for (int c = 0; c < 3; c++) {
+                    const double dj = fabs(fxd((int64_t)jn[r][c] - jc[r][c], RATIO));
+                    if (offset_m[o] < 4.5e-7) {
+                        worst_j_start = fmax(worst_j_start, dj);
+                    } else {
+                        assert_int_equal(jn[r][c], jc[r][c]);
+                    }
+                }
             }
             worst_ref = fmax(worst_ref, vec_err(pn, LEN, pr));
         }
@@ -494,6 +515,9 @@ static void test_fx_mgd_near_gives_the_closed_form_from_any_start_and_its_codes(
                       offset_m[o], worst[o], worst[o] * ldexp(1.0, LEN));
         assert_true(worst[o] <= (offset_m[o] <= 3e-5 ? TOL_NEAR_SERVO : TOL_NEAR));
     }
+    print_message("J from starts under half an increment: within %.2g of og_fx_kin_jac's\n",
+                  worst_j_start);
+    assert_true(worst_j_start <= TOL_J_START);
     print_message("far starts: within %.2g m; %d points on the branch, %d refused alike; against "
                   "og_real within %.4f increment\n",
                   worst_far, n_ok, n_err, worst_ref / INC);

@@ -16,18 +16,18 @@ enum { SPLIT_SAMPLES, SPLIT_FEEDBACK, SPLIT_CTL, SPLIT_N };
 
 /* The finer split (og_mcu_fx_bench_parts), measured; sample_joint and law are derived. One
  * og_fx_isqrt64 and one og_fx_div, the integer primitives the kinematics call most, and the
- * closed-form MGD (the law's when it has no last pose to start from), apart. */
+ * closed-form MGD and og_fx_kin_jac (the law's when it has no last pose to start from), apart. */
 enum {
     PART_PATH,
     PART_MGI,
     PART_MGD,
-    PART_JAC,
     PART_TERMS,
     PART_FRICTION,
     PART_TORQUE,
     PART_ISQRT,
     PART_DIV,
     PART_MGD_CLOSED,
+    PART_JAC_ALONE,
     PART_N
 };
 
@@ -164,11 +164,11 @@ int og_mcu_fx_bench_period(const fx_bench_model *m, fx_bench_state *s, uint32_t 
 /* The pieces of period k just run, timed apart on its inputs (all pure functions: the law's
  * state is not touched): the path part of its new sample (the rest of the samples part is the
  * sample's og_fx_kin_cart_to_joint and the feedforward's interpolation) and that sample's MGI,
- * og_fx_ctl_step's MGD (og_fx_kin_mgd_near from the pose the step kept: one Newton pass, as
- * from the step's own start microns away), J, dynamic terms, friction and the three torque
- * conversions (the rest of the step is the law: errors, integral, PID, A w, saturation); one
- * og_fx_isqrt64 (the MGI's first root), one og_fx_div (p_1 / q_1, Q28) and the closed-form
- * MGD. */
+ * og_fx_ctl_step's MGD and J (og_fx_kin_mgd_jac_near from the pose the step kept: one Newton
+ * pass and J from its cofactors, as from the step's own start a fraction of a micron away),
+ * dynamic terms, friction and the three torque conversions (the rest of the step is the law:
+ * errors, integral, PID, A w, saturation); one og_fx_isqrt64 (the MGI's first root), one
+ * og_fx_div (p_1 / q_1, Q28), the closed-form MGD and og_fx_kin_jac. */
 void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, uint32_t k,
                            uint32_t insn[PART_N])
 {
@@ -187,9 +187,7 @@ void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, uin
     const uint32_t t1 = og_mcu_insn_stamp();
     (void)og_fx_kin_mgi(&m->kin, newest->p, qi);
     const uint32_t t1m = og_mcu_insn_stamp();
-    (void)og_fx_kin_mgd_near(&m->kin, s->q, s->ctl.last_pose, pose);
-    const uint32_t t2 = og_mcu_insn_stamp();
-    (void)og_fx_kin_jac(pose, s->q, j);
+    (void)og_fx_kin_mgd_jac_near(&m->kin, s->q, s->ctl.last_pose, pose, j);
     const uint32_t t3 = og_mcu_insn_stamp();
     (void)og_fx_dyn_terms_from_jac(&m->dyn, s->q, pose, s->qd, j, &terms);
     const uint32_t t4 = og_mcu_insn_stamp();
@@ -207,18 +205,21 @@ void og_mcu_fx_bench_parts(const fx_bench_model *m, const fx_bench_state *s, uin
     const uint32_t t8 = og_mcu_insn_stamp();
     sink[1] = og_fx_div(num, s->q[0]);
     const uint32_t t9 = og_mcu_insn_stamp();
-    (void)og_fx_kin_mgd(&m->kin, s->q, pose);
+    og_fx_len closed[3];
+    (void)og_fx_kin_mgd(&m->kin, s->q, closed);
     const uint32_t t10 = og_mcu_insn_stamp();
+    (void)og_fx_kin_jac(closed, s->q, j);
+    const uint32_t t11 = og_mcu_insn_stamp();
     insn[PART_PATH] = between(t0, t1);
     insn[PART_MGI] = between(t1, t1m);
-    insn[PART_MGD] = between(t1m, t2);
-    insn[PART_JAC] = between(t2, t3);
+    insn[PART_MGD] = between(t1m, t3);
     insn[PART_TERMS] = between(t3, t4);
     insn[PART_FRICTION] = between(t4, t5);
     insn[PART_TORQUE] = between(t5, t6);
     insn[PART_ISQRT] = between(t7, t8);
     insn[PART_DIV] = between(t8, t9);
     insn[PART_MGD_CLOSED] = between(t9, t10);
+    insn[PART_JAC_ALONE] = between(t10, t11);
 }
 
 /* a - b, 0 when quantisation makes it negative. */
@@ -314,7 +315,7 @@ const char *og_mcu_fx_bench_run(const og_machine *mach, const og_servo_config *c
             stats_add(&part[i], p[i]);
         }
         stats_add(&sample_joint, rest_of(s[SPLIT_SAMPLES], p[PART_PATH]));
-        stats_add(&law, rest_of(s[SPLIT_CTL], p[PART_MGD] + p[PART_JAC] + p[PART_TERMS] +
+        stats_add(&law, rest_of(s[SPLIT_CTL], p[PART_MGD] + p[PART_TERMS] +
                                                   p[PART_FRICTION] + p[PART_TORQUE]));
         feedback(&model, &st, k + 1u);
     }
@@ -357,8 +358,7 @@ void og_mcu_fx_bench_json(og_sbuf *b)
     put_stats(b, "sample_path", &part[PART_PATH], true);
     put_stats(b, "sample_joint", &sample_joint, false);
     put_stats(b, "sample_mgi", &part[PART_MGI], false);
-    put_stats(b, "mgd", &part[PART_MGD], false);
-    put_stats(b, "jac", &part[PART_JAC], false);
+    put_stats(b, "mgd_jac", &part[PART_MGD], false);
     put_stats(b, "dyn_terms", &part[PART_TERMS], false);
     put_stats(b, "friction", &part[PART_FRICTION], false);
     put_stats(b, "torque", &part[PART_TORQUE], false);
@@ -367,6 +367,7 @@ void og_mcu_fx_bench_json(og_sbuf *b)
     put_stats(b, "isqrt64", &part[PART_ISQRT], true);
     put_stats(b, "div", &part[PART_DIV], false);
     put_stats(b, "mgd_closed_form", &part[PART_MGD_CLOSED], false);
+    put_stats(b, "jac", &part[PART_JAC_ALONE], false);
     og_sb_putc(b, '}');
     put_u(b, "saturated_periods", saturated_periods);
     put_u(b, "errors", errors);
