@@ -55,16 +55,18 @@ MCU_FIXED ?= 1
 # M4F's instructions on the path, docs/mcu.md): it is a regression guard, 24 % over its largest
 # period when it was set (92 520, approach); its text budget has room for libgcc's and libm's
 # soft-float routines (73 088 then). The M3-fixed image's: the issue's 12 000 instructions per
-# period on the path as a mean (MCU_M3_FIXED_INSN_MEAN_BUDGET: 11 781 when set; its periods that
-# cross an entry's end sample the lead apart, 13 360 at most); its largest periods guarded 22 %
-# over the largest when set (21 280, taking the first pose while enabling); its text holds both
-# the og_real controller and the fixed path (110 565 bytes then).
+# period on the path, every period's (MCU_M3_FIXED_INSN_PATH_BUDGET: 11 680 at most when set, at
+# the circle's start, where the smoothed Coulomb term's tanh runs on every axis) and so the mean
+# (MCU_M3_FIXED_INSN_MEAN_BUDGET: 10 203 then); every phase's largest period guarded 22 % over
+# it when set (21 280, taking the first pose while enabling); its text holds both the og_real
+# controller and the fixed path (110 565 bytes then).
 MCU_STACK_BUDGET_BYTES ?= 2048
 MCU_INSN_BUDGET ?= 10000
 MCU_TEXT_BUDGET_BYTES ?= 65536
 MCU_M3_FLOAT_INSN_BUDGET ?= 115000
 MCU_M3_FLOAT_TEXT_BUDGET_BYTES ?= 81920
 MCU_M3_FIXED_INSN_MEAN_BUDGET ?= 12000
+MCU_M3_FIXED_INSN_PATH_BUDGET ?= 12000
 MCU_M3_FIXED_INSN_BUDGET ?= 26000
 MCU_M3_FIXED_TEXT_BUDGET_BYTES ?= 131072
 # The fixed-point servo path on its own (tests/mcu/fx_bench.c: two trajectory samples, the
@@ -208,6 +210,7 @@ MCU_QEMU=$(MCU_QEMU) tests/mcu/run-image $(MCU_$(1)_ELF) $(MCU_TIMEOUT_S) \
 		--stack-budget $(MCU_$(1)_STACK_BUDGET_BYTES) --insn-budget $(MCU_$(1)_INSN_BUDGET) \
 		--text-budget $(MCU_$(1)_TEXT_BUDGET_BYTES) --name mcu-budget$(MCU_$(1)_TAG) \
 		$(if $(MCU_$(1)_INSN_MEAN_BUDGET),--insn-mean-budget $(MCU_$(1)_INSN_MEAN_BUDGET)) \
+		$(if $(MCU_$(1)_INSN_PATH_BUDGET),--insn-path-budget $(MCU_$(1)_INSN_PATH_BUDGET)) \
 		--results $(MCU_RESULTS); \
 		$(if $(MCU_$(1)_FX_PATH_INSN_BUDGET),tests/mcu/check-image $(MCU_$(1)_ELF) \
 		--fx-path-budget $(MCU_$(1)_DIR)/run.json --insn-budget $(MCU_$(1)_FX_PATH_INSN_BUDGET) \
