@@ -258,7 +258,10 @@ static void keep_moving(const og_fx_traj *f, og_fx_time t, og_fx_sample *s)
     }
 }
 
-int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time t, og_fx_sample *s)
+/* The sample at t; a JOINT motion's Cartesian state from the start p_near when one is given
+ * (og_fx_kin_mgd_jac_near), else by the closed form and og_fx_kin_jac. */
+static int sample_at(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time t,
+                     const og_fx_len *p_near, og_fx_sample *s)
 {
     int err;
 
@@ -276,10 +279,12 @@ int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time 
     og_fx_ratio j[3][3];
     og_fx_acc c[3], w[3];
     quintic_state(f, t, s->q, s->qd, s->qdd);
-    if ((err = og_fx_kin_mgd(k, s->q, s->p)) != OG_OK) {
-        return err;
-    }
-    if ((err = og_fx_kin_jac(s->p, s->q, j)) != OG_OK) {
+    if (p_near != NULL) {
+        if ((err = og_fx_kin_mgd_jac_near(k, s->q, p_near, s->p, j)) != OG_OK) {
+            return err;
+        }
+    } else if ((err = og_fx_kin_mgd(k, s->q, s->p)) != OG_OK ||
+               (err = og_fx_kin_jac(s->p, s->q, j)) != OG_OK) {
         return err;
     }
     for (int i = 0; i < 3; i++) {
@@ -296,6 +301,30 @@ int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time 
     }
     keep_moving(f, t, s);
     return OG_OK;
+}
+
+int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time t, og_fx_sample *s)
+{
+    return sample_at(k, f, t, NULL, s);
+}
+
+int og_fx_traj_sample_after(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time t,
+                            const og_fx_sample *prev, uint32_t dt_q32_s, og_fx_sample *s)
+{
+    if (f->kind != OG_TRAJ_JOINT || prev == NULL || dt_q32_s >= (uint32_t)1 << 28) {
+        return sample_at(k, f, t, NULL, s);
+    }
+    /* prev carried dt forward, p + pd dt + pdd dt^2 / 2: Q26 x Q32 >> 29 and Q20 x Q32 >> 24
+     * (dt^2 in Q32) to Q29; dt below 2^-4 s keeps both products below 2^59. Off by about
+     * jerk dt^3 / 6, nanometres at a servo period. */
+    const int64_t dt2 = (int64_t)(((uint64_t)dt_q32_s * dt_q32_s) >> 32);
+    og_fx_len start[3];
+    for (int i = 0; i < 3; i++) {
+        const int64_t d = og_fx_rshift64((int64_t)prev->pd[i] * dt_q32_s, 29) +
+                          og_fx_rshift64((int64_t)prev->pdd[i] * dt2, 24);
+        start[i] = og_fx_add(prev->p[i], og_fx_sat32(d));
+    }
+    return sample_at(k, f, t, start, s);
 }
 
 bool og_fx_traj_knot_between(const og_fx_traj *f, og_fx_time t0, og_fx_time t1)

@@ -149,6 +149,15 @@ int og_fx_traj_path_at(const og_fx_traj *f, og_fx_time t, og_fx_len x[3], og_fx_
  * OG_ESINGULAR, OG_EINVAL from og_fx_kin_mgd; cannot happen for a motion the planner accepted). */
 int og_fx_traj_sample(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time t, og_fx_sample *s);
 
+/* og_fx_traj_sample where the sample prev of the same motion, dt_q32_s earlier (Q0.32 s), is at
+ * hand (og_mot_step_ff_fx's nodes, a period apart): a JOINT motion's MGD and J start from prev
+ * carried forward, p + pd dt + pdd dt^2 / 2, by og_fx_kin_mgd_jac_near, instead of the closed
+ * form: q, qd, qdd the same bit for bit; p within a unit of Q2.29 of og_fx_traj_sample's, pd and
+ * pdd as J is (J of a pose within half an encoder increment). Other kinds, prev NULL or dt of
+ * 2^-4 s or more: og_fx_traj_sample. The same return codes. */
+int og_fx_traj_sample_after(const og_fx_kin_model *k, const og_fx_traj *f, og_fx_time t,
+                            const og_fx_sample *prev, uint32_t dt_q32_s, og_fx_sample *s);
+
 /* True when a knot of f's speed profile lies strictly between t0 and t1 (og_fx_time, t0 <= t1):
  * where its path acceleration changes. False for a quintic law. Integer only. */
 bool og_fx_traj_knot_between(const og_fx_traj *f, og_fx_time t0, og_fx_time t1);

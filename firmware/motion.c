@@ -442,12 +442,23 @@ static bool node_is(const og_mot_node *n, const plan_point *pt)
 }
 
 /* Append the sample at pt as the next node (ff_count < OG_MOT_FF_NODES): have when the caller
- * took it already, else sampled into the node. */
+ * took it already, else sampled into the node; inside a motion a period after the last node of
+ * the same motion, from that node (og_fx_traj_sample_after: a joint move's MGD and J start from
+ * it). */
 static int ff_append(og_mot *mo, const plan_point *pt, const og_fx_sample *have)
 {
     og_mot_node *n = &mo->ff_node[ff_slot(mo, mo->ff_count)];
+    const og_mot_node *prev = mo->ff_count > 0 ? &mo->ff_node[ff_slot(mo, mo->ff_count - 1)] : NULL;
     if (have != NULL) {
         n->s = *have;
+    } else if (prev != NULL && pt->kind == POINT_MOTION && prev->kind == POINT_MOTION &&
+               prev->entry == pt->entry && pt->tau - prev->tau == mo->ff_dt &&
+               mo->ff_dt_q32_s != 0 && mo->plan->entries[pt->entry].fx_ok) {
+        const int err = og_fx_traj_sample_after(&mo->fx_kin, &mo->plan->entries[pt->entry].fx,
+                                                pt->tau, &prev->s, mo->ff_dt_q32_s, &n->s);
+        if (err != OG_OK) {
+            return err;
+        }
     } else {
         const int err = point_fx(mo, pt, &n->s);
         if (err != OG_OK) {
@@ -863,6 +874,9 @@ int og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample
     /* The lead's nodes and weights, for this dt and lead (none for a lead of 0 or too long). */
     if (dt != mo->ff_dt || lead != mo->ff_lead) {
         mo->ff_dt = dt;
+        /* Q16 us to Q0.32 s: dt 2^16 / 10^6, once per change of dt. */
+        const uint64_t q32 = ((uint64_t)dt << 16) / 1000000u;
+        mo->ff_dt_q32_s = dt < ((og_fx_time)1000000 << OG_FX_TIME_FRAC) ? (uint32_t)q32 : 0;
         mo->ff_lead = lead;
         if (og_fx_lead_weights(dt, lead, OG_MOT_FF_NODES - 1, &mo->ff_k, mo->ff_w) != OG_OK) {
             mo->ff_k = 0;

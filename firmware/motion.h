@@ -112,6 +112,7 @@ typedef struct og_mot {
     unsigned ff_base;
     unsigned ff_count;
     og_fx_time ff_dt;
+    uint32_t ff_dt_q32_s; /* ff_dt in Q0.32 s (0 from 1 s on): a joint move's node from the last */
     og_fx_time ff_lead;
     int ff_k;          /* the newest node needed: ff_k periods after this one, 0 when none */
     int32_t ff_w[3];   /* og_fx_lead_weights' */

@@ -299,6 +299,61 @@ static void test_fx_sample_of_a_joint_move_is_within_the_targets(void **state)
     report("joint move", &w);
 }
 
+/* og_fx_traj_sample_after along the corner-to-corner joint move at 1 ms (each sample from the one
+ * a period before, as og_mot_step_ff_fx's nodes): q, qd, qdd bit for bit og_fx_traj_sample's; p
+ * within a unit of Q2.29, pd within 3e-7 m/s and pdd within 2e-5 m/s^2 (J of a pose within half
+ * an encoder increment); a line (not JOINT), no previous sample and a period of 2^-4 s or more
+ * give og_fx_traj_sample's bit for bit. */
+static void test_fx_sample_after_keeps_the_joint_state_and_the_pose_to_a_unit(void **state)
+{
+    (void)state;
+    og_machine m = machine();
+    og_fx_kin_model k = kin_model(&m);
+    og_traj t, line;
+    joint_move(&m, &t);
+    line_across(&m, 3, 0, &line);
+    og_fx_traj f, fl;
+    assert_int_equal(og_fx_traj_compile(&t, &f, NULL, 0), OG_OK);
+    assert_int_equal(og_fx_traj_compile(&line, &fl, NULL, 0), OG_OK);
+    const og_fx_time T = (og_fx_time)1000 << OG_FX_TIME_FRAC;
+    const uint32_t t_q32 = 4294967u; /* 1 ms in Q0.32 s */
+    double diff[3] = {0, 0, 0};
+    og_fx_sample prev, a, h, b;
+    assert_int_equal(og_fx_traj_sample(&k, &f, 0, &prev), OG_OK);
+    int n = 0;
+    for (og_fx_time tt = T; tt < f.t_f; tt += T, n++) {
+        assert_int_equal(og_fx_traj_sample(&k, &f, tt, &a), OG_OK);
+        assert_int_equal(og_fx_traj_sample_after(&k, &f, tt, &prev, t_q32, &h), OG_OK);
+        assert_memory_equal(a.q, h.q, sizeof a.q);
+        assert_memory_equal(a.qd, h.qd, sizeof a.qd);
+        assert_memory_equal(a.qdd, h.qdd, sizeof a.qdd);
+        for (int i = 0; i < 3; i++) {
+            diff[0] = fmax(diff[0], fabs(og_fx_to_real(a.p[i] - h.p[i], OG_FX_LEN_FRAC)));
+            diff[1] = fmax(diff[1], fabs(og_fx_to_real(a.pd[i] - h.pd[i], OG_FX_VEL_FRAC)));
+            diff[2] = fmax(diff[2], fabs(og_fx_to_real(a.pdd[i] - h.pdd[i], OG_FX_ACC_FRAC)));
+        }
+        /* The others: og_fx_traj_sample's own. */
+        assert_int_equal(og_fx_traj_sample_after(&k, &f, tt, NULL, t_q32, &b), OG_OK);
+        assert_memory_equal(&a, &b, sizeof a);
+        assert_int_equal(og_fx_traj_sample_after(&k, &f, tt, &prev, (uint32_t)1 << 28, &b), OG_OK);
+        assert_memory_equal(&a, &b, sizeof a);
+        if (tt < fl.t_f) {
+            og_fx_sample la, lb;
+            assert_int_equal(og_fx_traj_sample(&k, &fl, tt, &la), OG_OK);
+            assert_int_equal(og_fx_traj_sample_after(&k, &fl, tt, &la, t_q32, &lb), OG_OK);
+            assert_memory_equal(&la, &lb, sizeof la);
+        }
+        prev = h; /* the next from this one, as the nodes chain */
+    }
+    print_message("joint move, %d periods from the last: p within %.3g m, pd %.3g m/s, pdd %.3g "
+                  "m/s^2 of og_fx_traj_sample's\n",
+                  n, diff[0], diff[1], diff[2]);
+    assert_true(n > 100);
+    assert_true(diff[0] <= ldexp(1.0, -OG_FX_LEN_FRAC));
+    assert_true(diff[1] <= 3e-7);
+    assert_true(diff[2] <= 2e-5);
+}
+
 /* Moving or not, as og_traj_sample_at has it: 15 ps into a line and a joint move, and as little
  * before their end as og_real tells apart (rates far below the formats' resolution), every
  * moving joint has a non-zero qd or qdd, the joint a
@@ -775,6 +830,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_fx_path_of_every_kind_is_within_the_targets_of_og_traj),
         cmocka_unit_test(test_fx_sample_of_a_joint_move_is_within_the_targets),
+        cmocka_unit_test(test_fx_sample_after_keeps_the_joint_state_and_the_pose_to_a_unit),
         cmocka_unit_test(test_fx_sample_a_hair_into_a_motion_is_moving_where_the_og_real_one_is),
         cmocka_unit_test(test_fx_sample_of_lines_across_the_cube_is_within_the_targets),
         cmocka_unit_test(test_fx_sample_of_the_thesis_circle_is_within_the_targets),

@@ -576,7 +576,10 @@ static void test_fx_samples_are_carried_as_the_compiled_entry_gives_them(void **
  * joint move back to the start (a new plan at entry 0, time 0 again: nothing kept may be taken
  * for it). d is the same bit for bit every period; ff too where the clock does not run at rate
  * 1, where the nodes are not in one motion between two knots of its profile, and at a lead of
- * 1, 2 or 3 periods everywhere (the lead's node is its own sample). Elsewhere, at 1.5 periods,
+ * 1, 2 or 3 periods everywhere (the lead's node is its own sample). On the joint move the nodes'
+ * MGD and J start from the node a period before (og_fx_traj_sample_after): there the joint
+ * state is the same bit for bit, the Cartesian one within a unit of Q2.29 (p), JOINT_PD_TOL and
+ * JOINT_PDD_TOL of the closed form's. Elsewhere, at 1.5 periods,
  * the interpolation's joint state against the exact one (its error is about T^3 |x'''| / 16: on
  * the 10 mm rapid of 58 ms, measured q 1.7e-7 m, qd 1.9e-5 m/s, qdd 6.8e-4 m/s^2) within q
  * 4e-7 m, qd 4e-5 m/s, qdd 2e-3 m/s^2 (0.03 N on the heaviest axis). Each period at rate 1
@@ -584,6 +587,10 @@ static void test_fx_samples_are_carried_as_the_compiled_entry_gives_them(void **
  * first k (the start's own sample among them). */
 /* A program planned with G64 runs blended (as tests/firmware/test_blend.c builds them). */
 #define BLEND_KNOTS (2 * MAX_BLOCKS * (OG_BLEND_KNOTS + 1) + 2)
+/* A joint move's Cartesian rates from J of a pose within half an increment: 7.5e-8 m/s and
+ * 3.8e-6 m/s^2 measured (5 and 4 units of their formats). */
+#define JOINT_PD_TOL 3e-7  /* m/s */
+#define JOINT_PDD_TOL 2e-5 /* m/s^2 */
 typedef struct blended {
     program p;
     og_traj_knot knots[BLEND_KNOTS];
@@ -607,6 +614,27 @@ static void plan_blended(const og_machine *m, blended *bp, const char *text)
     assert_true(p->plan.fx_ok);
 }
 
+/* a and b: the same joint state bit for bit; the Cartesian one within one unit of Q2.29 (p),
+ * JOINT_PD_TOL and JOINT_PDD_TOL (J of a pose within half an encoder increment), the largest
+ * differences into worst (m, m/s, m/s^2). */
+static void joint_state_equal_pose_near(const og_fx_sample *a, const og_fx_sample *b,
+                                        double worst[3])
+{
+    assert_memory_equal(a->q, b->q, sizeof a->q);
+    assert_memory_equal(a->qd, b->qd, sizeof a->qd);
+    assert_memory_equal(a->qdd, b->qdd, sizeof a->qdd);
+    for (int i = 0; i < 3; i++) {
+        const double e[3] = {fabs(og_fx_to_real(a->p[i] - b->p[i], OG_FX_LEN_FRAC)),
+                             fabs(og_fx_to_real(a->pd[i] - b->pd[i], OG_FX_VEL_FRAC)),
+                             fabs(og_fx_to_real(a->pdd[i] - b->pdd[i], OG_FX_ACC_FRAC))};
+        const double tol[3] = {ldexp(1.0, -OG_FX_LEN_FRAC), JOINT_PD_TOL, JOINT_PDD_TOL};
+        for (int v = 0; v < 3; v++) {
+            assert_true(e[v] <= tol[v]);
+            worst[v] = fmax(worst[v], e[v]);
+        }
+    }
+}
+
 static void run_step_ff_against_step_and_lead(const og_machine *m, double lead_periods,
                                               bool exact)
 {
@@ -625,7 +653,8 @@ static void run_step_ff_against_step_and_lead(const og_machine *m, double lead_p
     int phase = 0; /* 0 the program, 1 stopping, 2 the joint move back, 3 done */
     long running = 0, one_sample = 0, fills = 0, guard = 0;
     double worst[3] = {0, 0, 0}; /* q, qd, qdd */
-    long exact_periods = 0, profile_periods = 0;
+    long exact_periods = 0, profile_periods = 0, joint_move_periods = 0;
+    double cart_worst[3] = {0, 0, 0}; /* the joint move's p, pd, pdd: the ring's - the exact */
     /* One idle period first (as the controller holds before a program): b knows the lead when
      * the plan starts, and og_mot_start keeps its first nodes. */
     og_traj_sample d0, f0;
@@ -650,7 +679,14 @@ static void run_step_ff_against_step_and_lead(const og_machine *m, double lead_p
         assert_int_equal(og_mot_step_ff_fx(&b, T, lead, &db, &fb), OG_OK);
         assert_int_equal(a.state, b.state);
         assert_true(da.fx_ok == db.fx_ok && fa.fx_ok == fb.fx_ok);
-        assert_memory_equal(&da.fx, &db.fx, sizeof da.fx);
+        if (phase == 2 && b.state == OG_MOT_RUNNING) {
+            /* The joint move: its nodes' MGD and J start from the node a period before
+             * (og_fx_traj_sample_after), the exact sample's by the closed form. */
+            joint_move_periods++;
+            joint_state_equal_pose_near(&da.fx, &db.fx, cart_worst);
+        } else {
+            assert_memory_equal(&da.fx, &db.fx, sizeof da.fx);
+        }
         const bool interp = b.state == OG_MOT_RUNNING;
         bool smooth = false; /* the three nodes in one motion, between two of its knots */
         if (interp) {
@@ -663,7 +699,11 @@ static void run_step_ff_against_step_and_lead(const og_machine *m, double lead_p
             profile_periods += smooth && e->fx.knots != NULL;
         }
         if (exact || !smooth) {
-            assert_memory_equal(&fa.fx, &fb.fx, sizeof fa.fx);
+            if (phase == 2 && interp) {
+                joint_state_equal_pose_near(&fa.fx, &fb.fx, cart_worst); /* a node's, as d */
+            } else {
+                assert_memory_equal(&fa.fx, &fb.fx, sizeof fa.fx);
+            }
             exact_periods += interp;
         } else {
             for (int i = 0; i < 3; i++) {
@@ -705,6 +745,10 @@ static void run_step_ff_against_step_and_lead(const og_machine *m, double lead_p
            "profiles) - exact: q %.3g m, qd %.3g m/s, qdd %.3g m/s^2\n",
            lead_periods, running, one_sample, fills, exact_periods, profile_periods, worst[0],
            worst[1], worst[2]);
+    printf("  the joint move back, %ld periods: the same joint state; p within %.3g m, pd %.3g "
+           "m/s, pdd %.3g m/s^2 of the closed form's\n",
+           joint_move_periods, cart_worst[0], cart_worst[1], cart_worst[2]);
+    assert_true(joint_move_periods >= 40);
     assert_true(exact || profile_periods > 100);
     /* The starts and the resume kept their first nodes: no period takes more than one. */
     assert_int_equal(fills, 0);
