@@ -254,16 +254,20 @@ static int measured_pose(const og_fx_kin_model *kin, const og_fx_ctl_state *s,
     if (!s->have_last_q) {
         return (err = og_fx_kin_mgd(kin, q, pose)) == OG_OK ? og_fx_kin_jac(pose, q, j) : err;
     }
-    /* Past 2^-6 m (16 mm) of travel the pose itself is the start (og_fx_kin_mgd_near falls
-     * back on the closed form); within it each product is below 2^54 and their sum fits. */
+    /* Past 2^-6 m (16 mm) of travel on an axis the last pose itself is the start (from which
+     * og_fx_kin_mgd_jac_near falls back on the closed form); within it each product is below
+     * 2^54 and their sum fits. */
     const int32_t lim = (int32_t)1 << (OG_FX_LEN_FRAC - 6);
+    int64_t d[3];
     int32_t dq[3];
     og_fx_len guess[3];
     bool near = true;
     for (int i = 0; i < 3; i++) {
-        const int64_t d = (int64_t)q[i] - s->last_q[i];
-        near = near && d <= lim && d >= -lim;
-        dq[i] = (int32_t)(near ? d : 0);
+        d[i] = (int64_t)q[i] - s->last_q[i];
+        near = near && d[i] <= lim && d[i] >= -lim;
+    }
+    for (int i = 0; i < 3; i++) {
+        dq[i] = near ? (int32_t)d[i] : 0;
     }
     for (int r = 0; r < 3; r++) {
         const int64_t dp = (int64_t)s->last_j[r][0] * dq[0] + (int64_t)s->last_j[r][1] * dq[1] +
