@@ -23,6 +23,12 @@ from ogtool.mdi import MdiClient
 
 PROGRAM = ROOT / "examples" / "thesis_circle.ngc"
 
+# How long a wait for the controller to reach a state may take before the test calls it a hang.
+# A guard, not a timing bound: the M0 program's run takes 23 s on an idle 2-core host, 38 s with
+# four busy loops beside it, and more on a host that also compiles; vcan-run ends the session
+# anyway at OG_VCAN_TIMEOUT (600 s).
+HANG_GUARD_S = 300.0
+
 
 def test_lockstep_thesis_program_at_1_ms_equals_og_sim_period_by_period(
     plant: object, tmp_path: Path
@@ -72,7 +78,7 @@ def test_lockstep_program_with_m0_resumed_over_mdi_equals_og_sim(
     try:
         _wait_socket(sock_path, fw)
         c = MdiClient(sock_path, timeout_s=60)
-        end = time.monotonic() + 60
+        end = time.monotonic() + HANG_GUARD_S
         while c.status()["state"] != "paused":
             assert time.monotonic() < end, "the program never reached its M0"
             time.sleep(0.05)
@@ -144,7 +150,7 @@ def test_mdi_round_trip_moves_reports_refuses_and_stops(plant: object, tmp_path:
         assert stat.S_IMODE(os.stat(sock_path).st_mode) == 0o660
         c = MdiClient(sock_path, timeout_s=30)
         # Ready once the drives are enabled and the first hold is over.
-        end = time.monotonic() + 10
+        end = time.monotonic() + HANG_GUARD_S
         while c.status()["phase"] != "run":
             assert time.monotonic() < end, "og-firmware never reached its run phase"
             time.sleep(0.1)
