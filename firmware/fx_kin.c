@@ -324,6 +324,13 @@ static int jac_from_cofactors(const int32_t u[3][3], const int32_t cof[3][3], in
     return OG_OK;
 }
 
+/* True when every |v_c| <= lim. */
+static bool all_within(const int32_t v[3], int32_t lim)
+{
+    return v[0] <= lim && v[0] >= -lim && v[1] <= lim && v[1] >= -lim && v[2] <= lim &&
+           v[2] >= -lim;
+}
+
 /* Newton's step on f_i = |p - q_i e_i|^2 - L^2 from p0: U dp = -f / 2 with the rows
  * u_i = p0 - q_i e_i, dp = cof^T (-f / 2) / det U. After the closed form (near false): the
  * cofactors in Q29 (at most L^2 for consistent rows), det in Q56, the sums of cof times -f / 2
@@ -362,9 +369,7 @@ static int newton(const og_fx_kin_model *k, const og_fx_len q[3], const int32_t 
         if (pass == 1) {
             /* Within 2^-16 m (15 um) the first pass's error, |dp|^2 / L, is below half a
              * unit of Q2.29: no second pass. */
-            const int32_t lim = (int32_t)1 << (LEN - 16);
-            if (dp[0] <= lim && dp[0] >= -lim && dp[1] <= lim && dp[1] >= -lim && dp[2] <= lim &&
-                dp[2] >= -lim) {
+            if (all_within(dp, (int32_t)1 << (LEN - 16))) {
                 break;
             }
             one_pass = false;
@@ -406,12 +411,8 @@ static int newton(const og_fx_kin_model *k, const og_fx_len q[3], const int32_t 
     for (int i = 0; i < 3; i++) {
         p[i] = p1[i];
     }
-    if (j != NULL && one_pass) {
-        const int32_t lim = (int32_t)1 << (LEN - 21);
-        if (dp[0] <= lim && dp[0] >= -lim && dp[1] <= lim && dp[1] >= -lim && dp[2] <= lim &&
-            dp[2] >= -lim) {
-            *j_set = jac_from_cofactors(u, cof, det, j) == OG_OK;
-        }
+    if (j != NULL && one_pass && all_within(dp, (int32_t)1 << (LEN - 21))) {
+        *j_set = jac_from_cofactors(u, cof, det, j) == OG_OK;
     }
     return OG_OK;
 }
@@ -487,35 +488,35 @@ int og_fx_kin_mgd(const og_fx_kin_model *k, const og_fx_len q[3], og_fx_len p[3]
     return newton(k, q, p0, false, p, NULL, NULL);
 }
 
-int og_fx_kin_mgd_near(const og_fx_kin_model *k, const og_fx_len q[3], const og_fx_len p_near[3],
-                       og_fx_len p[3])
+/* og_fx_kin_mgd_near and, with j, J from the step (newton's j and *j_set). From a start within
+ * a few tenths of a millimetre the two passes land within a unit or two of the closed form (the
+ * servo's starts are microns away); the residual check refuses a start too far for them, and
+ * the closed form takes over. */
+static int mgd_near(const og_fx_kin_model *k, const og_fx_len q[3], const og_fx_len p_near[3],
+                    og_fx_len p[3], og_fx_ratio j[3][3], bool *j_set)
 {
     const int dom = mgd_domain(k, q);
     if (dom != OG_OK) {
         return dom;
     }
-    /* From a start within a few tenths of a millimetre the two passes land within a unit or
-     * two of the closed form (the servo's starts are microns away); the residual check refuses
-     * a start too far for them, and the closed form takes over. */
-    if (newton(k, q, p_near, true, p, NULL, NULL) == OG_OK) {
+    if (newton(k, q, p_near, true, p, j, j_set) == OG_OK) {
         return OG_OK;
     }
     return og_fx_kin_mgd(k, q, p);
 }
 
+int og_fx_kin_mgd_near(const og_fx_kin_model *k, const og_fx_len q[3], const og_fx_len p_near[3],
+                       og_fx_len p[3])
+{
+    return mgd_near(k, q, p_near, p, NULL, NULL);
+}
+
 int og_fx_kin_mgd_jac_near(const og_fx_kin_model *k, const og_fx_len q[3],
                            const og_fx_len p_near[3], og_fx_len p[3], og_fx_ratio j[3][3])
 {
-    const int dom = mgd_domain(k, q);
-    if (dom != OG_OK) {
-        return dom;
-    }
     og_fx_len pp[3];
     bool j_set = false;
-    int err = newton(k, q, p_near, true, pp, j, &j_set);
-    if (err != OG_OK) {
-        err = og_fx_kin_mgd(k, q, pp);
-    }
+    int err = mgd_near(k, q, p_near, pp, j, &j_set);
     if (err == OG_OK && !j_set) {
         err = og_fx_kin_jac(pp, q, j);
     }

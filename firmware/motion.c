@@ -94,10 +94,13 @@ static int fx_rest(const og_plan_entry *e, og_fx_sample *fs)
     return OG_OK;
 }
 
-/* Entry e's motion at t into it, from its form compiled at plan time. */
-static int fx_motion(const og_mot *mo, const og_plan_entry *e, og_mot_time t, og_fx_sample *fs)
+/* Entry e's motion at t into it, from its form compiled at plan time; prev: its sample a period
+ * (mo->ff_dt) before, or NULL (og_fx_traj_sample_after: a joint move's MGD and J start from it). */
+static int fx_motion(const og_mot *mo, const og_plan_entry *e, og_mot_time t,
+                     const og_fx_sample *prev, og_fx_sample *fs)
 {
-    return e->fx_ok ? og_fx_traj_sample(&mo->fx_kin, &e->fx, t, fs) : OG_EINVAL;
+    return e->fx_ok ? og_fx_traj_sample_after(&mo->fx_kin, &e->fx, t, prev, mo->ff_dt_q32_s, fs)
+                    : OG_EINVAL;
 }
 
 static int entry_rest(const og_mot *mo, const og_machine *m, const og_plan_entry *e,
@@ -118,7 +121,7 @@ static int entry_motion(const og_mot *mo, const og_machine *m, const og_plan_ent
 {
     (void)m;
     og_fx_sample fs;
-    const int err = fx_motion(mo, e, t, &fs);
+    const int err = fx_motion(mo, e, t, NULL, &fs);
     if (err == OG_OK) {
         sample_of_fx(&fs, s);
     }
@@ -380,14 +383,17 @@ static void plan_point_at(const og_mot *mo, size_t k, og_mot_time tau, bool stop
 }
 
 #ifdef OG_REAL_FIXED
-/* The plan's own state at pt in the fixed formats (a motion's end at rest: its end pose). */
-static int point_fx(const og_mot *mo, const plan_point *pt, og_fx_sample *fs)
+/* The plan's own state at pt in the fixed formats (a motion's end at rest: its end pose); prev
+ * as fx_motion's, for a point in a motion. */
+static int point_fx(const og_mot *mo, const plan_point *pt, const og_fx_sample *prev,
+                    og_fx_sample *fs)
 {
     const og_plan_entry *e = &mo->plan->entries[pt->entry];
     if (pt->kind == POINT_REST) {
         return fx_rest(e, fs);
     }
-    const int err = fx_motion(mo, e, pt->kind == POINT_MOTION ? pt->tau : e->fx_duration, fs);
+    const int err = pt->kind == POINT_MOTION ? fx_motion(mo, e, pt->tau, prev, fs)
+                                             : fx_motion(mo, e, e->fx_duration, NULL, fs);
     if (err == OG_OK && pt->kind == POINT_MOTION_END) {
         og_fx_sample_zero_rates(fs);
     }
@@ -402,7 +408,7 @@ static int point_sample(const og_mot *mo, const og_machine *m, const plan_point 
 #ifdef OG_REAL_FIXED
     (void)m;
     og_fx_sample fs;
-    const int err = point_fx(mo, pt, &fs);
+    const int err = point_fx(mo, pt, NULL, &fs);
     if (err == OG_OK) {
         sample_of_fx(&fs, s);
     }
@@ -443,24 +449,18 @@ static bool node_is(const og_mot_node *n, const plan_point *pt)
 
 /* Append the sample at pt as the next node (ff_count < OG_MOT_FF_NODES): have when the caller
  * took it already, else sampled into the node; inside a motion a period after the last node of
- * the same motion, from that node (og_fx_traj_sample_after: a joint move's MGD and J start from
- * it). */
+ * the same motion, from that node (point_fx's prev). */
 static int ff_append(og_mot *mo, const plan_point *pt, const og_fx_sample *have)
 {
     og_mot_node *n = &mo->ff_node[ff_slot(mo, mo->ff_count)];
-    const og_mot_node *prev = mo->ff_count > 0 ? &mo->ff_node[ff_slot(mo, mo->ff_count - 1)] : NULL;
     if (have != NULL) {
         n->s = *have;
-    } else if (prev != NULL && pt->kind == POINT_MOTION && prev->kind == POINT_MOTION &&
-               prev->entry == pt->entry && pt->tau - prev->tau == mo->ff_dt &&
-               mo->ff_dt_q32_s != 0 && mo->plan->entries[pt->entry].fx_ok) {
-        const int err = og_fx_traj_sample_after(&mo->fx_kin, &mo->plan->entries[pt->entry].fx,
-                                                pt->tau, &prev->s, mo->ff_dt_q32_s, &n->s);
-        if (err != OG_OK) {
-            return err;
-        }
     } else {
-        const int err = point_fx(mo, pt, &n->s);
+        const og_mot_node *last =
+            mo->ff_count > 0 ? &mo->ff_node[ff_slot(mo, mo->ff_count - 1)] : NULL;
+        const bool after = last != NULL && last->kind == POINT_MOTION &&
+                           last->entry == pt->entry && pt->tau - last->tau == mo->ff_dt;
+        const int err = point_fx(mo, pt, after ? &last->s : NULL, &n->s);
         if (err != OG_OK) {
             return err;
         }
@@ -874,9 +874,11 @@ int og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample
     /* The lead's nodes and weights, for this dt and lead (none for a lead of 0 or too long). */
     if (dt != mo->ff_dt || lead != mo->ff_lead) {
         mo->ff_dt = dt;
-        /* Q16 us to Q0.32 s: dt 2^16 / 10^6, once per change of dt. */
+        /* Q16 us to Q0.32 s: dt 2^16 / 10^6, once per change of dt (from 1 s on saturated,
+         * which og_fx_traj_sample_after takes as too long to start from the last node). */
         const uint64_t q32 = ((uint64_t)dt << 16) / 1000000u;
-        mo->ff_dt_q32_s = dt < ((og_fx_time)1000000 << OG_FX_TIME_FRAC) ? (uint32_t)q32 : 0;
+        mo->ff_dt_q32_s =
+            dt < ((og_fx_time)1000000 << OG_FX_TIME_FRAC) ? (uint32_t)q32 : UINT32_MAX;
         mo->ff_lead = lead;
         if (og_fx_lead_weights(dt, lead, OG_MOT_FF_NODES - 1, &mo->ff_k, mo->ff_w) != OG_OK) {
             mo->ff_k = 0;

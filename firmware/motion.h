@@ -112,7 +112,7 @@ typedef struct og_mot {
     unsigned ff_base;
     unsigned ff_count;
     og_fx_time ff_dt;
-    uint32_t ff_dt_q32_s; /* ff_dt in Q0.32 s (0 from 1 s on): a joint move's node from the last */
+    uint32_t ff_dt_q32_s; /* ff_dt in Q0.32 s (saturated from 1 s on): a node from the last */
     og_fx_time ff_lead;
     int ff_k;          /* the newest node needed: ff_k periods after this one, 0 when none */
     int32_t ff_w[3];   /* og_fx_lead_weights' */
@@ -183,14 +183,17 @@ int og_mot_lead_fx(const og_mot *mo, og_fx_time lead, og_traj_sample *ff);
  * the quadratic interpolation at lead (og_fx_lead_weights) of the plan's samples k - 2, k - 1
  * and k periods after this one, k = max(2, ceil(lead / dt)), which are kept (mo->ff_node) until
  * they are this period's d: each period samples only k periods ahead (its Cartesian state is the
- * node's of the largest weight). d is og_mot_step_fx's bit for bit; ff is og_mot_lead_fx's bit
- * for bit for a lead of whole periods (1, 2, ...), within the interpolation's error otherwise
- * (docs/fixed-point.md); og_mot_lead_fx's own where the three nodes and the lead are not in one
- * motion between two knots of its profile (an entry's start or end, a knot), where the clock is
- * not at rate 1 (stopping, paused, idle), for a lead of 0 or beyond OG_MOT_FF_NODES - 1
- * periods. og_mot_start and og_mot_resume keep a run's first k nodes for the lead last given
- * here; a run started before any call, or with a new dt or lead, takes its k + 1 samples in its
- * first period. mo->ff_taken counts the nodes each call sampled. Returns as og_mot_step_fx,
+ * node's of the largest weight). d is og_mot_step_fx's bit for bit, but in a joint move, whose
+ * nodes take their MGD and J from the node a period before (og_fx_traj_sample_after): there its
+ * joint state is, its Cartesian one within a unit of Q2.29 and the rates J gives. ff is
+ * og_mot_lead_fx's bit for bit (in a joint move its joint state) for a lead of whole periods
+ * (1, 2, ...), within the interpolation's error otherwise (docs/fixed-point.md);
+ * og_mot_lead_fx's own where the three nodes and the lead are not in one motion between two
+ * knots of its profile (an entry's start or end, a knot), where the clock is not at rate 1
+ * (stopping, paused, idle), for a lead of 0 or beyond OG_MOT_FF_NODES - 1 periods.
+ * og_mot_start and og_mot_resume keep a run's first k nodes for the lead last given here; a run
+ * started before any call, or with a new dt or lead, takes its k + 1 samples in its first
+ * period. mo->ff_taken counts the nodes each call sampled. Returns as og_mot_step_fx,
  * else as og_mot_lead_fx. */
 int og_mot_step_ff_fx(og_mot *mo, og_fx_time dt, og_fx_time lead, og_traj_sample *d,
                       og_traj_sample *ff);
