@@ -92,6 +92,15 @@ static void random_vector(og_rng *rng, double r, og_real v[3])
     }
 }
 
+/* Joints drawn uniformly in the joint range, grown by margin_m on every side. */
+static void random_joints(const og_machine *m, og_rng *rng, double margin_m, og_real q[3])
+{
+    for (int i = 0; i < 3; i++) {
+        q[i] = (og_real)og_rng_uniform(rng, (double)m->q_min_m[i] - margin_m,
+                                       (double)m->q_max_m[i] + margin_m);
+    }
+}
+
 /* Worst errors of one sweep over a test set. */
 typedef struct sweep {
     double mgi, mgd, round_trip, jinv, jac, qd, qdd, bias;
@@ -380,15 +389,14 @@ static void test_fx_mgd_agrees_with_og_real_over_the_joint_range_and_10_mm_past_
     for (int n = 0; n < N_RANDOM + 16; n++) {
         og_real qr[3], pr[3];
         int32_t qf[3], pf[3];
-        for (int i = 0; i < 3; i++) {
-            const double lo = (double)m.q_min_m[i] - 0.010, hi = (double)m.q_max_m[i] + 0.010;
-            if (n < 8) {
-                qr[i] = (n >> i) & 1 ? m.q_max_m[i] : m.q_min_m[i];
-            } else if (n < 16) {
-                qr[i] = (og_real)((n >> i) & 1 ? hi : lo);
-            } else {
-                qr[i] = (og_real)og_rng_uniform(&rng, lo, hi);
+        if (n < 16) {
+            for (int i = 0; i < 3; i++) {
+                const double lo = (double)m.q_min_m[i] - 0.010, hi = (double)m.q_max_m[i] + 0.010;
+                qr[i] = n < 8 ? ((n >> i) & 1 ? m.q_max_m[i] : m.q_min_m[i])
+                              : (og_real)((n >> i) & 1 ? hi : lo);
             }
+        } else {
+            random_joints(&m, &rng, 0.010, qr);
         }
         to_fx(qr, LEN, qf);
         to_real(qf, LEN, qr);
@@ -442,10 +450,7 @@ static void test_fx_mgd_near_gives_the_closed_form_from_any_start_and_its_codes(
     for (int n = 0; n < N_RANDOM; n++) {
         og_real qr[3], pr[3], v[3];
         int32_t qf[3], pc[3], pn[3], start[3];
-        for (int i = 0; i < 3; i++) {
-            qr[i] = (og_real)og_rng_uniform(&rng, (double)m.q_min_m[i] - 0.010,
-                                            (double)m.q_max_m[i] + 0.010);
-        }
+        random_joints(&m, &rng, 0.010, qr);
         to_fx(qr, LEN, qf);
         to_real(qf, LEN, qr);
         const int ec = og_fx_kin_mgd(&k, qf, pc);
@@ -517,7 +522,9 @@ static void test_fx_mgd_near_gives_the_closed_form_from_any_start_and_its_codes(
     }
     print_message("J from starts under half an increment: within %.2g of og_fx_kin_jac's\n",
                   worst_j_start);
-    assert_true(worst_j_start <= TOL_J_START);
+    /* ... and taken: J at the start differs from J at the pose somewhere (the step's own path
+     * runs; a closed form taking over every time would give og_fx_kin_jac's everywhere). */
+    assert_true(worst_j_start > 0 && worst_j_start <= TOL_J_START);
     print_message("far starts: within %.2g m; %d points on the branch, %d refused alike; against "
                   "og_real within %.4f increment\n",
                   worst_far, n_ok, n_err, worst_ref / INC);

@@ -352,6 +352,8 @@ static void test_fx_sample_after_keeps_the_joint_state_and_the_pose_to_a_unit(vo
     assert_true(diff[0] <= ldexp(1.0, -OG_FX_LEN_FRAC));
     assert_true(diff[1] <= 3e-7);
     assert_true(diff[2] <= 2e-5);
+    /* The start is taken: the rates of J at it differ from the closed form's somewhere. */
+    assert_true(diff[1] > 0 || diff[2] > 0);
 }
 
 /* Moving or not, as og_traj_sample_at has it: 15 ps into a line and a joint move, and as little

@@ -749,6 +749,8 @@ static void run_step_ff_against_step_and_lead(const og_machine *m, double lead_p
            "m/s, pdd %.3g m/s^2 of the closed form's\n",
            joint_move_periods, cart_worst[0], cart_worst[1], cart_worst[2]);
     assert_true(joint_move_periods >= 40);
+    /* The nodes start from the last: their rates (J at the start) differ somewhere. */
+    assert_true(cart_worst[1] > 0 || cart_worst[2] > 0);
     assert_true(exact || profile_periods > 100);
     /* The starts and the resume kept their first nodes: no period takes more than one. */
     assert_int_equal(fills, 0);
